@@ -1,0 +1,127 @@
+"""Ackermann steering geometry and the wheel-odometry forward kinematics.
+
+Frames follow ROS REP-103: the body frame has x forward, y left, z up, with its
+origin at the chassis centre. The kinematic reference point of a car-like
+vehicle is the rear-axle centre (no lateral slip there), which sits
+``wheelbase_m / 2`` behind the chassis centre.
+
+Wheel order everywhere in the package: front-left, front-right, rear-left,
+rear-right (``FL, FR, RL, RR``). Steering angles: front-left, front-right,
+positive to the left.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
+STEER_NAMES = ("front_left", "front_right")
+
+
+@dataclass(frozen=True)
+class AckermannGeometry:
+    """Geometry the kinematics needs; ``RoverConfig.geometry`` builds one."""
+
+    wheelbase_m: float
+    track_m: float
+    wheel_radius_m: float
+
+    def __post_init__(self) -> None:
+        for name in ("wheelbase_m", "track_m", "wheel_radius_m"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"AckermannGeometry.{name} must be positive and finite, got {value!r}")
+
+    def wheel_positions_m(self) -> np.ndarray:
+        """(4, 2) contact positions (x, y) relative to the rear-axle centre."""
+        half = self.track_m / 2
+        L = self.wheelbase_m
+        return np.array([[L, half], [L, -half], [0.0, half], [0.0, -half]])
+
+    @property
+    def rear_axle_offset_m(self) -> float:
+        """x of the chassis centre relative to the rear-axle centre."""
+        return self.wheelbase_m / 2
+
+
+def ackermann_steer_angles(curvature_1pm: np.ndarray | float, geometry: AckermannGeometry) -> np.ndarray:
+    """Front wheel angles (rad; ..., 2) for a path curvature (1/m, positive left).
+
+    Each wheel's axis passes through the instantaneous centre of rotation, so the
+    inner wheel steers more than the outer one.
+    """
+    k = np.asarray(curvature_1pm, dtype=float)
+    L, half = geometry.wheelbase_m, geometry.track_m / 2
+    left = np.arctan2(L * k, 1.0 - k * half)
+    right = np.arctan2(L * k, 1.0 + k * half)
+    # arctan2 keeps the sign of the numerator; the denominator stays positive
+    # as long as the turning radius exceeds half the track.
+    return np.stack([left, right], axis=-1)
+
+
+def ackermann_wheel_speeds(
+    speed_mps: np.ndarray | float, curvature_1pm: np.ndarray | float, geometry: AckermannGeometry
+) -> np.ndarray:
+    """Wheel angular speeds (rad/s; ..., 4) for a rear-axle speed and curvature.
+
+    Each wheel rolls at the speed of its own contact point, so no wheel scrubs
+    in a steady turn.
+    """
+    v = np.asarray(speed_mps, dtype=float)
+    k = np.asarray(curvature_1pm, dtype=float)
+    pos = geometry.wheel_positions_m()
+    # Contact-point velocity of a rigid body moving at (v, 0) with yaw rate v k.
+    vx = v[..., None] * (1.0 - k[..., None] * pos[:, 1])
+    vy = v[..., None] * k[..., None] * pos[:, 0]
+    return np.hypot(vx, vy) * np.sign(v)[..., None] / geometry.wheel_radius_m
+
+
+def forward_kinematics(
+    wheel_speed_radps: np.ndarray, steer_angle_rad: np.ndarray, geometry: AckermannGeometry
+) -> tuple[np.ndarray, np.ndarray]:
+    """The twist the wheels imply: the paper's x_a = J(q) q_dot.
+
+    Each wheel's rolling speed ``r * q_dot_i`` is the projection of its contact
+    point's velocity on its heading; with the no-lateral-slip rear axle that is
+    linear in the rear-axle speed ``v`` and yaw rate ``w``. The four equations
+    are solved in the least-squares sense (the pseudo-inverse of J), so wheels
+    that disagree, as they do when some of them slip, are averaged rather than
+    ignored.
+
+    Args:
+        wheel_speed_radps: (..., 4) wheel angular speeds, FL FR RL RR.
+        steer_angle_rad: (..., 2) front-left and front-right steering angles.
+
+    Returns:
+        ``(v_body, w_body)``: (..., 3) linear velocity (m/s) of the chassis
+        centre and angular velocity (rad/s), both in the body frame.
+    """
+    q_dot = np.asarray(wheel_speed_radps, dtype=float)
+    delta = np.asarray(steer_angle_rad, dtype=float)
+    if q_dot.shape[-1:] != (4,):
+        raise ValueError(f"wheel_speed_radps must have last dimension 4, got shape {q_dot.shape}")
+    if delta.shape[-1:] != (2,):
+        raise ValueError(f"steer_angle_rad must have last dimension 2, got shape {delta.shape}")
+    pos = geometry.wheel_positions_m()
+    zeros = np.zeros(delta.shape[:-1] + (2,))
+    angles = np.concatenate([delta, zeros], axis=-1)  # rear wheels do not steer
+    c, s = np.cos(angles), np.sin(angles)
+    a_v = c
+    a_w = -pos[:, 1] * c + pos[:, 0] * s
+    rolling = q_dot * geometry.wheel_radius_m
+    # Normal equations of the 4x2 system, solved in closed form for any batch.
+    s_vv = np.sum(a_v * a_v, axis=-1)
+    s_vw = np.sum(a_v * a_w, axis=-1)
+    s_ww = np.sum(a_w * a_w, axis=-1)
+    b_v = np.sum(a_v * rolling, axis=-1)
+    b_w = np.sum(a_w * rolling, axis=-1)
+    det = s_vv * s_ww - s_vw * s_vw
+    v = (s_ww * b_v - s_vw * b_w) / det
+    w = (s_vv * b_w - s_vw * b_v) / det
+    x_c = geometry.rear_axle_offset_m
+    zero = np.zeros_like(v)
+    v_body = np.stack([v, w * x_c, zero], axis=-1)
+    w_body = np.stack([zero, zero, w], axis=-1)
+    return v_body, w_body
