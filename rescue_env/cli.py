@@ -43,6 +43,49 @@ def build_parser() -> argparse.ArgumentParser:
     )
     replay.set_defaults(func=_lazy("rescue_env.replay:cli_replay"))
 
+    fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
+    fit.add_argument("--seeds", type=int, default=4, help="training seeds per scenario")
+    fit.add_argument("--eval-seeds", type=int, default=4, help="held-out seeds per scenario")
+    fit.add_argument("--duration", type=float, default=None, help="seconds per recording")
+    fit.add_argument("--out", default="out/fit", help="output folder")
+    fit.add_argument("--json", action="store_true", help="print the result as JSON only")
+    fit.set_defaults(func=_lazy("rescue_env.fitting:cli_fit"))
+
+    record = sub.add_parser("record", help="drive one rover through a scenario and log its sensors")
+    record.add_argument("--scenario", required=True, choices=["flat", "rocky", "high_centered", "jiggling"])
+    record.add_argument("--seed", type=int, default=0)
+    record.add_argument("--duration", type=float, default=None, help="seconds (default: scenario's)")
+    record.add_argument("--out", required=True, help="output .npz file")
+    record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
+    record.set_defaults(func=_lazy("rescue_env.recording:cli_record"))
+
+    demo = sub.add_parser("demo", help="run the scripted rescue end to end and write video, plots, timeline")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--scenario", choices=["high_centered", "jiggling"], default="high_centered")
+    demo.add_argument("--rescuer", default="scripted", help="scripted, learned, or a path to an SB3 policy")
+    demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    demo.add_argument("--no-video", action="store_true", help="skip the video")
+    demo.add_argument("--json", action="store_true", help="print summary.json to stdout and nothing else")
+    demo.add_argument("--max-cycles", type=int, default=None, help="cap on control steps")
+    demo.set_defaults(func=_lazy("rescue_env.demo:cli_demo"))
+
+    train = sub.add_parser("train", help="train an approach policy with Stable-Baselines3")
+    train.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    train.add_argument("--timesteps", type=int, default=200_000)
+    train.add_argument("--n-envs", type=int, default=2)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--out", default="out/train")
+    train.add_argument("--eval-freq", type=int, default=10_000, help="timesteps between evaluations")
+    train.add_argument("--eval-episodes", type=int, default=10)
+    train.set_defaults(func=_lazy("agents.training:cli_train"))
+
+    evaluate = sub.add_parser("evaluate", help="evaluate an approach policy against the scripted rescuer")
+    evaluate.add_argument("--policy", default="learned", help="learned, scripted, or a path")
+    evaluate.add_argument("--episodes", type=int, default=50)
+    evaluate.add_argument("--seed", type=int, default=1000)
+    evaluate.add_argument("--json", action="store_true")
+    evaluate.set_defaults(func=_lazy("agents.training:cli_evaluate"))
+
     return parser
 
 
