@@ -1,0 +1,144 @@
+"""The entrapment alarm: turns a stream of scores into a latched SOS decision.
+
+It raises when the score stays above ``threshold`` for ``hold_s``; once raised
+it stays raised while the rover stays put (the authors' node keeps reporting
+"entrapped" through later "stopped" readings) and releases only when the
+rover has been seen moving or slipping for ``release_hold_s``. The rising edge
+is the moment to send an SOS.
+
+Durations are counted in whole updates (integers), so the decision is exactly
+reproducible and independent of floating-point time accumulation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from detector._validation import check_batch_shape, finite_float, non_negative_float, positive_float
+
+
+def _ticks(duration_s: float, interval_s: float) -> int:
+    """Consecutive updates needed for a condition to have lasted ``duration_s``:
+    the first update starts the clock, so a zero duration needs one update."""
+    # The small tolerance keeps e.g. 0.5 s / 0.01 s = 50.000000000000007 at 50.
+    return 1 + max(0, math.ceil(duration_s / interval_s - 1e-9))
+
+
+class EntrapmentAlarm:
+    """Batched latched alarm over any detector's estimates.
+
+    Args:
+        threshold: the score must be strictly above this to count.
+        hold_s: how long the score must stay above the threshold to raise.
+        release_hold_s: how long the rover must be seen moving to release.
+        update_interval_s: time between updates (the detector's).
+        batch_shape: fix the batch shape now instead of at the first update.
+    """
+
+    def __init__(
+        self,
+        threshold: float = 0.5,
+        hold_s: float = 0.5,
+        release_hold_s: float = 0.5,
+        update_interval_s: float = 0.01,
+        batch_shape: tuple[int, ...] | None = None,
+    ) -> None:
+        self.threshold = finite_float("threshold", threshold)
+        self.hold_s = non_negative_float("hold_s", hold_s)
+        self.release_hold_s = non_negative_float("release_hold_s", release_hold_s)
+        self.update_interval_s = positive_float("update_interval_s", update_interval_s)
+        self.hold_ticks = _ticks(self.hold_s, self.update_interval_s)
+        self.release_ticks = _ticks(self.release_hold_s, self.update_interval_s)
+        self._shape: tuple[int, ...] | None = None
+        if batch_shape is not None:
+            self._allocate(tuple(int(k) for k in batch_shape))
+
+    def _allocate(self, shape: tuple[int, ...]) -> None:
+        self._shape = shape
+        self._above = np.zeros(shape, dtype=np.int64)  # consecutive updates above threshold
+        self._moving = np.zeros(shape, dtype=np.int64)  # consecutive updates seen moving
+        self._raised = np.zeros(shape, dtype=bool)
+        self._rising = np.zeros(shape, dtype=bool)
+        self._falling = np.zeros(shape, dtype=bool)
+
+    @property
+    def batch_shape(self) -> tuple[int, ...] | None:
+        return self._shape
+
+    @property
+    def raised(self) -> np.ndarray:
+        """Alarm state per rover after the last update (a copy)."""
+        return self._state_copy(self._raised)
+
+    @property
+    def rising_edge(self) -> np.ndarray:
+        """Rovers whose alarm went up at the last update: send the SOS now."""
+        return self._state_copy(self._rising)
+
+    @property
+    def falling_edge(self) -> np.ndarray:
+        """Rovers whose alarm was released at the last update."""
+        return self._state_copy(self._falling)
+
+    def _state_copy(self, array: np.ndarray) -> np.ndarray:
+        if self._shape is None:
+            raise ValueError("the alarm has no state before its first update")
+        return array.copy()
+
+    def reset(self, rovers: object = None) -> None:
+        """Forget everything (``rovers=None``), or clear the selected rovers' alarms."""
+        if rovers is None:
+            self._shape = None
+            return
+        if self._shape is None:
+            raise ValueError("reset(rovers=...) needs alarm state; none exists before the first update")
+        try:
+            for array in (self._above, self._moving, self._raised, self._rising, self._falling):
+                array[rovers] = 0
+        except IndexError as error:
+            raise ValueError(f"rovers={rovers!r} does not index batch shape {self._shape}: {error}") from None
+
+    def update(self, estimate: object, moving: object = None) -> np.ndarray:
+        """Advance one update; returns the raised state per rover (a fresh bool array).
+
+        Args:
+            estimate: a detector estimate with ``score`` and ``moving`` arrays,
+                or an array of scores (then ``moving`` is required).
+            moving: per-rover "seen moving or slipping" flags; overrides the
+                estimate's.
+        """
+        if hasattr(estimate, "score"):
+            score = estimate.score
+            if moving is None:
+                moving = estimate.moving
+        else:
+            score = estimate
+            if moving is None:
+                raise ValueError("moving is required when estimate is a plain score array")
+        score = np.asarray(score, dtype=float)
+        moving = np.asarray(moving)
+        if moving.dtype != bool:
+            raise ValueError(f"moving must be a boolean array, got dtype {moving.dtype}")
+        if moving.shape != score.shape:
+            raise ValueError(f"moving has shape {moving.shape}, but score has shape {score.shape}")
+        if np.isnan(score).any():
+            raise ValueError("score must not contain NaN")
+        if self._shape is None:
+            self._allocate(score.shape)
+        else:
+            check_batch_shape(self._shape, score.shape, type(self).__name__)
+
+        above = score > self.threshold
+        self._above = np.where(above, self._above + 1, 0)
+        self._moving = np.where(moving, self._moving + 1, 0)
+        was = self._raised
+        rise = ~was & (self._above >= self.hold_ticks)
+        # Moving implies a low P(entrapped) for the Naive Bayes detector; the
+        # extra "not above" keeps the rule sound for scores that ignore motion.
+        release = was & (self._moving >= self.release_ticks) & ~above
+        self._raised = (was | rise) & ~release
+        self._rising = rise
+        self._falling = release
+        return self._raised.copy()

@@ -1,0 +1,144 @@
+"""The entrapment model: four likelihoods and the weight matrix of the divergence Q.
+
+Presets live in :data:`MODELS` (read-only); add one by defining the constant in
+its own module and listing it there, then every tool that takes a model name
+(``get_model``, the CLI) knows it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from detector.distributions import Density, Gaussian, HalfGaussian, density_from_dict
+
+Weight = tuple[tuple[float, float], tuple[float, float]]
+
+#: The authors' R = diag(1, 0.05): angular error (rad/s) counts 0.05 as much as
+#: linear error (m/s). The paper states no R; this is from their ROS node.
+AUTHORS_WEIGHT: Weight = ((1.0, 0.0), (0.0, 0.05))
+
+_ROLES = ("diverged", "consistent", "moving", "stopped")
+
+
+def _checked_weight(weight: object) -> Weight:
+    try:
+        matrix = np.asarray(weight, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"EntrapmentModel.weight must be a 2x2 matrix, got {weight!r}") from None
+    if matrix.shape != (2, 2):
+        raise ValueError(f"EntrapmentModel.weight must be 2x2, got shape {matrix.shape}")
+    if not np.isfinite(matrix).all():
+        raise ValueError(f"EntrapmentModel.weight must be finite, got {matrix.tolist()}")
+    if matrix[0, 1] != matrix[1, 0]:
+        raise ValueError(f"EntrapmentModel.weight must be symmetric, got {matrix.tolist()}")
+    scale = float(np.abs(matrix).max())
+    if scale == 0.0:
+        raise ValueError("EntrapmentModel.weight must not be all zero (Q would always be 0)")
+    if float(np.linalg.eigvalsh(matrix).min()) < -1e-12 * scale:
+        raise ValueError(f"EntrapmentModel.weight must be positive semi-definite, got {matrix.tolist()}")
+    return ((float(matrix[0, 0]), float(matrix[0, 1])), (float(matrix[1, 0]), float(matrix[1, 1])))
+
+
+@dataclass(frozen=True)
+class EntrapmentModel:
+    """``Q | D`` and ``|v_m| | M`` likelihoods plus the weight R of ``Q``.
+
+    Attributes:
+        diverged: density of Q when odometry and measurement diverge.
+        consistent: density of Q when they agree.
+        moving: density of the measured speed |v_m| (m/s) when moving.
+        stopped: density of |v_m| when stopped.
+        weight: R in ``Q = sqrt([e_v e_w] R [e_v e_w]^T)``, symmetric PSD,
+            stored as a tuple of tuples so the model stays hashable.
+    """
+
+    diverged: Density
+    consistent: Density
+    moving: Density
+    stopped: Density
+    weight: Weight = AUTHORS_WEIGHT
+
+    def __post_init__(self) -> None:
+        for role in _ROLES:
+            density = getattr(self, role)
+            if not isinstance(density, (Gaussian, HalfGaussian)):
+                raise ValueError(
+                    f"EntrapmentModel.{role} must be a Gaussian or HalfGaussian, got {type(density).__name__}"
+                )
+        object.__setattr__(self, "weight", _checked_weight(self.weight))
+
+    @property
+    def weight_matrix(self) -> np.ndarray:
+        """R as a fresh (2, 2) array."""
+        return np.array(self.weight)
+
+    def log_likelihood_ratio_coefficients(self) -> np.ndarray:
+        """(2, 3) array: row 0 gives ``log p(Q|diverged) - log p(Q|consistent)`` and
+        row 1 ``log p(s|stopped) - log p(s|moving)`` as ``a x^2 + b x + c`` (x >= 0)."""
+        d = np.subtract(self.diverged.log_density_coefficients(), self.consistent.log_density_coefficients())
+        m = np.subtract(self.stopped.log_density_coefficients(), self.moving.log_density_coefficients())
+        return np.stack([d, m])
+
+    def likelihood_crossovers(self) -> tuple[float, float]:
+        """Smallest ``Q`` and ``|v_m|`` >= 0 at which one sample favours diverged / stopped
+        equally to consistent / moving (NaN when the two densities never cross)."""
+
+        def crossing(a: float, b: float, c: float) -> float:
+            # Smallest root of a x^2 + b x + c = 0 on x >= 0.
+            roots = np.roots([a, b, c]) if a != 0.0 else np.array([-c / b]) if b != 0.0 else np.array([])
+            real = sorted(float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and r.real >= 0)
+            return real[0] if real else math.nan
+
+        (a_d, b_d, c_d), (a_m, b_m, c_m) = self.log_likelihood_ratio_coefficients()
+        return crossing(a_d, b_d, c_d), crossing(a_m, b_m, c_m)
+
+    def to_dict(self) -> dict:
+        """JSON-ready description, the inverse of :meth:`from_dict`."""
+        data: dict = {role: getattr(self, role).to_dict() for role in _ROLES}
+        data["weight"] = [list(row) for row in self.weight]
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> EntrapmentModel:
+        missing = [key for key in (*_ROLES, "weight") if key not in data]
+        if missing:
+            raise ValueError(f"EntrapmentModel.from_dict: missing keys {missing}")
+        return cls(**{role: density_from_dict(data[role]) for role in _ROLES}, weight=data["weight"])
+
+
+#: The four distributions fitted in the paper (AutoKrawler data, variances) with the authors' R.
+PAPER_MODEL = EntrapmentModel(
+    diverged=Gaussian(0.426055, 0.011208),
+    consistent=HalfGaussian(0.042947),
+    moving=Gaussian(0.252618, 0.022222),
+    stopped=HalfGaussian(0.000137),
+    weight=AUTHORS_WEIGHT,
+)
+
+#: The re-tuned values of the authors' later ROS node.
+AUTHORS_MODEL = EntrapmentModel(
+    diverged=Gaussian(0.40272, 0.10208),
+    consistent=HalfGaussian(0.08947),
+    moving=Gaussian(0.252618, 0.12222),
+    stopped=HalfGaussian(0.03013),
+    weight=AUTHORS_WEIGHT,
+)
+
+#: Named presets. Read-only: presets are code, not runtime state.
+MODELS: Mapping[str, EntrapmentModel] = MappingProxyType({"paper": PAPER_MODEL, "authors": AUTHORS_MODEL})
+
+
+def get_model(name: str | EntrapmentModel) -> EntrapmentModel:
+    """A preset by name (see :data:`MODELS`); an ``EntrapmentModel`` passes through."""
+    if isinstance(name, EntrapmentModel):
+        return name
+    try:
+        return MODELS[name]
+    except (KeyError, TypeError):
+        choices = sorted(MODELS)
+        raise ValueError(f"model must be one of {choices} or an EntrapmentModel, got {name!r}") from None

@@ -1,0 +1,379 @@
+"""The paper's Naive Bayes entrapment detector, with its literal recursion and an HMM filter.
+
+Two binary variables are tracked per rover: divergence ``D`` (odometry vs
+measurement, from ``Q``) and movement ``M`` (from the measured speed
+``|v_m|``). ``P(entrapped) = P(D = diverged) P(M = stopped)``.
+
+``recursion="paper"``
+    The prior of each step is the previous posterior, then each probability is
+    clamped to ``[floor, 1 - floor]`` (the authors' fix). With ``floor = 0``
+    this is the paper's literal rule: in double precision both posteriors reach
+    exactly 0 or 1 within a few hundred steps of normal driving and stay there,
+    so the rule cannot flag an entrapment that starts later.
+``recursion="hmm"`` (default)
+    A two-state forward filter per variable with sticky transitions, ``prior_t
+    = T posterior_{t-1}``. Switching rates are given per second and turned into
+    per-step probabilities ``1 - exp(-rate * dt)``, so the prior dynamics do not
+    depend on the sensor rate; the transitions bound how far a posterior can
+    saturate, so it reacts to an entrapment after hours of driving and falls
+    again once the rover is freed.
+
+Each update costs one pass of a few fused array operations over the batch;
+a batch of one rover takes a pure-float path (same math, no array overhead).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from detector._validation import (
+    check_batch_shape,
+    non_negative_float,
+    open_unit_float,
+    positive_float,
+    report_non_finite,
+    twist_arrays,
+)
+from detector.model import PAPER_MODEL, EntrapmentModel, get_model
+
+TWIST_NAMES = ("v_assumed", "w_assumed", "v_measured", "w_measured")
+
+#: Log-likelihood ratios are limited to this magnitude so ``exp`` never
+#: overflows; exp(700) ~ 1e304 already saturates any posterior whose prior is
+#: above 1e-300, so the literal rule's saturation is unaffected.
+LLR_LIMIT = 700.0
+
+Recursion = Literal["hmm", "paper"]
+
+
+class RoverStatus(IntEnum):
+    """The paper's four statuses, in the order of ``status_probabilities``."""
+
+    ENTRAPPED = 0  # diverged and stopped
+    SLIPPING = 1  # diverged and moving
+    MOVING = 2  # consistent and moving
+    STOPPED = 3  # consistent and stopped
+
+
+@dataclass(frozen=True)
+class StatusEstimate:
+    """One update's output for a batch of rovers; arrays are read-only.
+
+    Attributes:
+        q: the weighted divergence ``Q`` of this sample.
+        speed_mps: measured speed ``|v_m|``.
+        p_diverged: posterior ``P(D = diverged)``.
+        p_stationary: posterior ``P(M = stopped)``.
+        p_entrapped: ``p_diverged * p_stationary``.
+    """
+
+    q: np.ndarray
+    speed_mps: np.ndarray
+    p_diverged: np.ndarray
+    p_stationary: np.ndarray
+    p_entrapped: np.ndarray
+
+    @property
+    def score(self) -> np.ndarray:
+        """The streaming-protocol score (here the probability of entrapment)."""
+        return self.p_entrapped
+
+    @cached_property
+    def status_probabilities(self) -> np.ndarray:
+        """(..., 4) probabilities ordered as :class:`RoverStatus`."""
+        d, s = self.p_diverged, self.p_stationary
+        return np.stack([d * s, d * (1.0 - s), (1.0 - d) * (1.0 - s), (1.0 - d) * s], axis=-1)
+
+    @cached_property
+    def status(self) -> np.ndarray:
+        """Most probable :class:`RoverStatus` per rover (int8 codes)."""
+        return np.argmax(self.status_probabilities, axis=-1).astype(np.int8)
+
+    @cached_property
+    def moving(self) -> np.ndarray:
+        """Rover seen moving (moving or slipping): ``P(M = stopped) < 0.5``."""
+        return self.p_stationary < 0.5
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+class NaiveBayesEntrapmentDetector:
+    """Batched streaming entrapment detector (see the module docstring).
+
+    Args:
+        model: likelihoods and weight R (an :class:`EntrapmentModel` or a preset name).
+        recursion: ``"hmm"`` (default) or ``"paper"``.
+        prior_diverged: initial ``P(D = diverged)``.
+        prior_stationary: initial ``P(M = stopped)``.
+        probability_floor: clamp of the paper recursion, in [0, 0.5); 0 is the
+            literal rule. The HMM ignores it: its transitions already keep the
+            posteriors off 0 and 1.
+        update_interval_s: time between samples, used to convert the rates.
+        diverge_rate_per_s, reconverge_rate_per_s: HMM switching rates
+            consistent -> diverged and diverged -> consistent.
+        stop_rate_per_s, start_rate_per_s: HMM switching rates moving ->
+            stopped and stopped -> moving.
+        batch_shape: fix the batch shape now instead of at the first update.
+
+    Attributes:
+        transition_matrices: (2, 2, 2) per-step transition matrices of the D and
+            M filters over ``[alarm state (diverged / stopped), other state]``,
+            ``T[i, j] = P(j at t | i at t-1)``; identities for the paper recursion.
+
+    The priors are the belief one update interval before the first sample
+    (the HMM applies its transition once before the first correction).
+    """
+
+    default_threshold = 0.5
+
+    def __init__(
+        self,
+        model: EntrapmentModel | str = PAPER_MODEL,
+        recursion: Recursion = "hmm",
+        prior_diverged: float = 0.01,
+        prior_stationary: float = 0.99,
+        probability_floor: float = 1e-4,
+        update_interval_s: float = 0.01,
+        diverge_rate_per_s: float = 0.05,
+        reconverge_rate_per_s: float = 0.5,
+        stop_rate_per_s: float = 0.05,
+        start_rate_per_s: float = 0.5,
+        batch_shape: tuple[int, ...] | None = None,
+    ) -> None:
+        self.model = get_model(model)
+        if recursion not in ("hmm", "paper"):
+            raise ValueError(f"recursion must be 'hmm' or 'paper', got {recursion!r}")
+        self.recursion: Recursion = recursion
+        self.prior_diverged = open_unit_float("prior_diverged", prior_diverged)
+        self.prior_stationary = open_unit_float("prior_stationary", prior_stationary)
+        self.probability_floor = non_negative_float("probability_floor", probability_floor)
+        if self.probability_floor >= 0.5:
+            raise ValueError(f"probability_floor must be below 0.5, got {probability_floor!r}")
+        self.update_interval_s = positive_float("update_interval_s", update_interval_s)
+        rates = {
+            "diverge_rate_per_s": diverge_rate_per_s,
+            "reconverge_rate_per_s": reconverge_rate_per_s,
+            "stop_rate_per_s": stop_rate_per_s,
+            "start_rate_per_s": start_rate_per_s,
+        }
+        for name, value in rates.items():
+            setattr(self, name, non_negative_float(name, value))
+        dt = self.update_interval_s
+        # Per-step switching probabilities into the "alarm" state (diverged,
+        # stopped) and out of it, per filter row [D, M]. The paper's recursion
+        # has no transitions at all.
+        hmm = self.recursion == "hmm"
+        enter_rates = (self.diverge_rate_per_s, self.stop_rate_per_s)
+        leave_rates = (self.reconverge_rate_per_s, self.start_rate_per_s)
+        enter = np.array([switch_probability(rate, dt) for rate in enter_rates]) * hmm
+        leave = np.array([switch_probability(rate, dt) for rate in leave_rates]) * hmm
+        matrices = [[[1.0 - lv, lv], [en, 1.0 - en]] for en, lv in zip(enter, leave, strict=True)]
+        self.transition_matrices = _readonly(np.array(matrices))
+        self._enter = enter[:, None]
+        self._keep = (1.0 - enter - leave)[:, None]
+        self._enter_f = tuple(enter.tolist())
+        self._keep_f = tuple((1.0 - enter - leave).tolist())
+        self._prior = np.array([[self.prior_diverged], [self.prior_stationary]])
+
+        weight = self.model.weight
+        self._r00, self._r01, self._r11 = weight[0][0], weight[0][1], weight[1][1]
+        coefficients = self.model.log_likelihood_ratio_coefficients()
+        self._llr = coefficients[:, :, None]  # (2, 3, 1): broadcast over the batch
+        self._llr_f = tuple(tuple(row) for row in coefficients.tolist())
+
+        self._batch_shape: tuple[int, ...] | None = None
+        self._p: np.ndarray | None = None  # (2, n): rows P(D = diverged), P(M = stopped)
+        if batch_shape is not None:
+            self._allocate(tuple(int(k) for k in batch_shape))
+
+    # -- state ---------------------------------------------------------------
+
+    @property
+    def batch_shape(self) -> tuple[int, ...] | None:
+        """Batch shape of the current filter state (None before the first update)."""
+        return self._batch_shape
+
+    def _allocate(self, batch_shape: tuple[int, ...]) -> None:
+        if any(k <= 0 for k in batch_shape):
+            raise ValueError(f"batch_shape must have positive sizes, got {batch_shape}")
+        n = math.prod(batch_shape)
+        self._batch_shape = batch_shape
+        self._n = n
+        self._p = _readonly(np.repeat(self._prior, n, axis=1))
+        # Scratch buffers owned by this instance (never shared, never returned).
+        self._diff = np.empty((2, n, 3))
+        self._sq = np.empty((3, n))
+        self._work = np.empty((2, n))
+        self._work2 = np.empty((2, n))
+
+    def reset(self, rovers: object = None) -> None:
+        """Forget all state (``rovers=None``; the batch shape may then change), or
+        restart the filters of the rovers selected by an index or boolean mask."""
+        if rovers is None:
+            self._batch_shape = None
+            self._p = None
+            return
+        if self._p is None:
+            raise ValueError("reset(rovers=...) needs filter state; none exists before the first update")
+        p = self._p.reshape((2, *self._batch_shape)).copy()
+        try:
+            p[:, rovers] = self._prior.reshape(2, *([1] * len(self._batch_shape)))
+        except IndexError as error:
+            shape = self._batch_shape
+            raise ValueError(f"rovers={rovers!r} does not index batch shape {shape}: {error}") from None
+        self._p = _readonly(p.reshape(2, self._n))
+
+    # -- update --------------------------------------------------------------
+
+    def update(
+        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+    ) -> StatusEstimate:
+        """Fold in one sample per rover.
+
+        Args:
+            v_assumed, w_assumed: (..., 3) linear (m/s) and angular (rad/s)
+                velocity from wheel odometry, body frame.
+            v_measured, w_measured: (..., 3) the same from an independent sensor.
+
+        Raises:
+            ValueError: non-finite values, mismatched shapes, or a batch shape
+                different from the current state's. The state is then unchanged.
+        """
+        arrays = twist_arrays(TWIST_NAMES, (v_assumed, w_assumed, v_measured, w_measured))
+        batch = arrays[0].shape[:-1]
+        if self._batch_shape is None:
+            self._allocate(batch)
+        else:
+            check_batch_shape(self._batch_shape, batch, type(self).__name__)
+        if self._n == 1:
+            return self._update_one(arrays)
+        return self._update_batch(arrays)
+
+    def _update_batch(self, arrays: list[np.ndarray]) -> StatusEstimate:
+        n = self._n
+        va, wa, vm, wm = (a.reshape(n, 3) for a in arrays)
+        diff, sq, work, work2 = self._diff, self._sq, self._work, self._work2
+        np.subtract(va, vm, out=diff[0])
+        np.subtract(wa, wm, out=diff[1])
+        np.einsum("kni,kni->kn", diff, diff, out=sq[:2])  # e_v^2, e_w^2
+        np.einsum("ni,ni->n", vm, vm, out=sq[2])  # |v_m|^2
+        # Q^2 goes into sq[1], so sq[1:] holds the squared features [Q^2, |v_m|^2].
+        if self._r01 != 0.0:
+            np.multiply(sq[0], sq[1], out=work[0])
+            np.sqrt(work[0], out=work[0])
+            np.multiply(work[0], 2.0 * self._r01, out=work[0])
+        np.multiply(sq[1], self._r11, out=sq[1])
+        if self._r00 != 1.0:
+            np.multiply(sq[0], self._r00, out=sq[0])
+        np.add(sq[1], sq[0], out=sq[1])
+        if self._r01 != 0.0:
+            np.add(sq[1], work[0], out=sq[1])
+            np.maximum(sq[1], 0.0, out=sq[1])  # rounding can push a PSD form just below 0
+        f2 = sq[1:]
+        # NaN/inf in any argument propagates into these sums; one reduction
+        # checks all four inputs, the slow search only runs on failure.
+        if not math.isfinite(float(np.add.reduce(f2, axis=None))):
+            report_non_finite(TWIST_NAMES, arrays)
+
+        f = np.sqrt(f2)  # fresh: rows Q, |v_m| are returned
+        a, b, c = self._llr[:, 0], self._llr[:, 1], self._llr[:, 2]
+        llr = work
+        np.multiply(f, a, out=llr)
+        np.add(llr, b, out=llr)
+        np.multiply(llr, f, out=llr)
+        np.add(llr, c, out=llr)
+        np.clip(llr, -LLR_LIMIT, LLR_LIMIT, out=llr)
+        np.exp(llr, out=llr)  # likelihood ratio of the alarm state
+
+        if self.recursion == "hmm":
+            prior = work2
+            np.multiply(self._p, self._keep, out=prior)
+            np.add(prior, self._enter, out=prior)
+        else:
+            prior = self._p
+        np.multiply(llr, prior, out=llr)  # numerator of Bayes' rule
+        np.subtract(1.0, prior, out=work2)
+        np.add(work2, llr, out=work2)  # denominator
+        posterior = np.divide(llr, work2)
+        floor = self.probability_floor
+        if self.recursion == "paper" and floor > 0.0:
+            np.clip(posterior, floor, 1.0 - floor, out=posterior)
+        p_entrapped = np.multiply(posterior[0], posterior[1])
+        self._p = _readonly(posterior)
+        _readonly(f)
+        shape = self._batch_shape
+        return StatusEstimate(
+            q=f[0].reshape(shape),
+            speed_mps=f[1].reshape(shape),
+            p_diverged=posterior[0].reshape(shape),
+            p_stationary=posterior[1].reshape(shape),
+            p_entrapped=_readonly(p_entrapped).reshape(shape),
+        )
+
+    def _update_one(self, arrays: list[np.ndarray]) -> StatusEstimate:
+        # The same math as _update_batch on Python floats: for one rover the
+        # array calls' fixed overhead would dominate.
+        (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = (x.reshape(3).tolist() for x in arrays)
+        dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
+        ev2 = dx * dx + dy * dy + dz * dz
+        dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
+        ew2 = dx * dx + dy * dy + dz * dz
+        s2 = m0 * m0 + m1 * m1 + m2 * m2
+        q2 = self._r11 * ew2 + self._r00 * ev2
+        if self._r01 != 0.0:
+            q2 = max(q2 + 2.0 * self._r01 * math.sqrt(ev2 * ew2), 0.0)
+        if not math.isfinite(q2 + s2):
+            report_non_finite(TWIST_NAMES, arrays)
+        q, s = math.sqrt(q2), math.sqrt(s2)
+        (ad, bd, cd), (am, bm, cm) = self._llr_f
+        ld = min(max((ad * q + bd) * q + cd, -LLR_LIMIT), LLR_LIMIT)
+        lm = min(max((am * s + bm) * s + cm, -LLR_LIMIT), LLR_LIMIT)
+        pd, pm = self._p.ravel().tolist()
+        if self.recursion == "hmm":
+            pd = pd * self._keep_f[0] + self._enter_f[0]
+            pm = pm * self._keep_f[1] + self._enter_f[1]
+        ed, em = math.exp(ld) * pd, math.exp(lm) * pm
+        pd, pm = ed / (1.0 - pd + ed), em / (1.0 - pm + em)
+        floor = self.probability_floor
+        if self.recursion == "paper" and floor > 0.0:
+            pd = min(max(pd, floor), 1.0 - floor)
+            pm = min(max(pm, floor), 1.0 - floor)
+        posterior = _readonly(np.array([[pd], [pm]]))
+        f = _readonly(np.array([q, s]))
+        shape = self._batch_shape
+        self._p = posterior
+        return StatusEstimate(
+            q=f[0:1].reshape(shape),
+            speed_mps=f[1:2].reshape(shape),
+            p_diverged=posterior[0].reshape(shape),
+            p_stationary=posterior[1].reshape(shape),
+            p_entrapped=_readonly(np.array([pd * pm])).reshape(shape),
+        )
+
+
+def switch_probability(rate_per_s: float, interval_s: float) -> float:
+    """Probability of at least one switch in ``interval_s`` for a Poisson rate: ``1 - exp(-rate dt)``.
+
+    Composing ``k`` steps of ``dt`` gives exactly the dynamics of one step of
+    ``k dt``, which is what makes the HMM independent of the sensor rate.
+    """
+    return -math.expm1(-rate_per_s * interval_s)
+
+
+__all__ = [
+    "LLR_LIMIT",
+    "NaiveBayesEntrapmentDetector",
+    "RoverStatus",
+    "StatusEstimate",
+    "TWIST_NAMES",
+    "switch_probability",
+]
