@@ -7,6 +7,7 @@ model fitting, baselines and an evaluation harness.
 """
 
 from detector.alarm import EntrapmentAlarm
+from detector.baselines import AuthorsClampedDetector, BaselineEstimate, CusumDetector, SlipRatioDetector
 from detector.criteria import (
     DEFAULT_THRESHOLDS,
     ENTRAPPED,
@@ -18,8 +19,28 @@ from detector.criteria import (
     entrapment_truth,
 )
 from detector.distributions import Gaussian, HalfGaussian
+from detector.evaluate import (
+    DelayStats,
+    Episode,
+    EvaluationReport,
+    evaluate,
+    evaluate_traces,
+    roc_curve,
+    run_detector,
+)
+from detector.features import divergence_features
+from detector.fit import PAPER_MIN_DIVERGED_Q, FitReport, fit_labelled, fit_model
 from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, MODELS, PAPER_MODEL, EntrapmentModel, get_model
 from detector.naive_bayes import NaiveBayesEntrapmentDetector, RoverStatus, StatusEstimate, switch_probability
+from detector.protocol import Estimate, StreamingDetector
+from detector.synthetic import (
+    TRACE_KEYS,
+    Segment,
+    TraceNoise,
+    driving_trace,
+    paper_like_trace,
+    synthetic_trace,
+)
 
 __all__ = [
     "AUTHORS_MODEL",
@@ -28,19 +49,43 @@ __all__ = [
     "ENTRAPPED",
     "MODELS",
     "NOT_ENTRAPPED",
+    "PAPER_MIN_DIVERGED_Q",
     "PAPER_MODEL",
+    "TRACE_KEYS",
     "UNDEFINED",
+    "AuthorsClampedDetector",
+    "BaselineEstimate",
     "CriterionThresholds",
+    "CusumDetector",
+    "DelayStats",
     "EntrapmentAlarm",
     "EntrapmentModel",
+    "Episode",
+    "Estimate",
+    "EvaluationReport",
+    "FitReport",
     "Gaussian",
     "HalfGaussian",
     "Label",
     "NaiveBayesEntrapmentDetector",
     "RoverStatus",
+    "Segment",
+    "SlipRatioDetector",
     "StatusEstimate",
+    "StreamingDetector",
+    "TraceNoise",
+    "divergence_features",
+    "driving_trace",
     "entrapment_measured",
     "entrapment_truth",
+    "evaluate",
+    "evaluate_traces",
+    "fit_labelled",
+    "fit_model",
     "get_model",
+    "paper_like_trace",
+    "roc_curve",
+    "run_detector",
     "switch_probability",
+    "synthetic_trace",
 ]

@@ -25,7 +25,7 @@ AUTHORS_WEIGHT: Weight = ((1.0, 0.0), (0.0, 0.05))
 _ROLES = ("diverged", "consistent", "moving", "stopped")
 
 
-def _checked_weight(weight: object) -> Weight:
+def checked_weight(weight: object) -> Weight:
     try:
         matrix = np.asarray(weight, dtype=float)
     except (TypeError, ValueError):
@@ -70,7 +70,7 @@ class EntrapmentModel:
                 raise ValueError(
                     f"EntrapmentModel.{role} must be a Gaussian or HalfGaussian, got {type(density).__name__}"
                 )
-        object.__setattr__(self, "weight", _checked_weight(self.weight))
+        object.__setattr__(self, "weight", checked_weight(self.weight))
 
     @property
     def weight_matrix(self) -> np.ndarray:

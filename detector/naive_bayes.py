@@ -134,6 +134,7 @@ class NaiveBayesEntrapmentDetector:
     """
 
     default_threshold = 0.5
+    score_is_probability = True
 
     def __init__(
         self,

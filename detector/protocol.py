@@ -1,0 +1,35 @@
+"""The streaming interface every detector in this package implements.
+
+``evaluate`` and the alarm rely only on this: ``update`` takes one sample per
+rover and returns an estimate with a per-rover ``score`` (higher means more
+likely entrapped) and ``moving`` flags (rover seen moving or slipping, which
+releases a latched alarm). ``default_threshold`` is the alarm threshold the
+score was designed for; ``score_is_probability`` (optional) says whether the
+score is a calibrated probability.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+class Estimate(Protocol):
+    @property
+    def score(self) -> np.ndarray: ...
+
+    @property
+    def moving(self) -> np.ndarray: ...
+
+
+@runtime_checkable
+class StreamingDetector(Protocol):
+    update_interval_s: float
+    default_threshold: float
+
+    def update(
+        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+    ) -> Estimate: ...
+
+    def reset(self, rovers: object = None) -> None: ...
