@@ -31,7 +31,12 @@ from detector.evaluate import (
 from detector.features import divergence_features
 from detector.fit import PAPER_MIN_DIVERGED_Q, FitReport, fit_labelled, fit_model
 from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, MODELS, PAPER_MODEL, EntrapmentModel, get_model
-from detector.naive_bayes import NaiveBayesEntrapmentDetector, RoverStatus, StatusEstimate, switch_probability
+from detector.naive_bayes import (
+    NaiveBayesEntrapmentDetector,
+    RoverStatus,
+    StatusEstimate,
+    switch_probabilities,
+)
 from detector.protocol import Estimate, StreamingDetector
 from detector.synthetic import (
     TRACE_KEYS,
@@ -86,6 +91,6 @@ __all__ = [
     "paper_like_trace",
     "roc_curve",
     "run_detector",
-    "switch_probability",
+    "switch_probabilities",
     "synthetic_trace",
 ]

@@ -13,10 +13,10 @@ measurement, from ``Q``) and movement ``M`` (from the measured speed
 ``recursion="hmm"`` (default)
     A two-state forward filter per variable with sticky transitions, ``prior_t
     = T posterior_{t-1}``. Switching rates are given per second and turned into
-    per-step probabilities ``1 - exp(-rate * dt)``, so the prior dynamics do not
-    depend on the sensor rate; the transitions bound how far a posterior can
-    saturate, so it reacts to an entrapment after hours of driving and falls
-    again once the rover is freed.
+    the exact per-step transition matrix ``expm(G dt)`` (about ``1 - exp(-rate
+    dt)`` per switch), so the prior dynamics do not depend on the sensor rate.
+    The transitions bound how far a posterior can saturate, so it reacts to an
+    entrapment after hours of driving and falls again once the rover is freed.
 
 Each update costs one pass of a few fused array operations over the batch;
 a batch of one rover takes a pure-float path (same math, no array overhead).
@@ -173,10 +173,11 @@ class NaiveBayesEntrapmentDetector:
         # stopped) and out of it, per filter row [D, M]. The paper's recursion
         # has no transitions at all.
         hmm = self.recursion == "hmm"
-        enter_rates = (self.diverge_rate_per_s, self.stop_rate_per_s)
-        leave_rates = (self.reconverge_rate_per_s, self.start_rate_per_s)
-        enter = np.array([switch_probability(rate, dt) for rate in enter_rates]) * hmm
-        leave = np.array([switch_probability(rate, dt) for rate in leave_rates]) * hmm
+        rates = (
+            (self.diverge_rate_per_s, self.reconverge_rate_per_s),
+            (self.stop_rate_per_s, self.start_rate_per_s),
+        )
+        enter, leave = np.array([switch_probabilities(e, lv, dt) for e, lv in rates]).T * hmm
         matrices = [[[1.0 - lv, lv], [en, 1.0 - en]] for en, lv in zip(enter, leave, strict=True)]
         self.transition_matrices = _readonly(np.array(matrices))
         self._enter = enter[:, None]
@@ -361,13 +362,23 @@ class NaiveBayesEntrapmentDetector:
         )
 
 
-def switch_probability(rate_per_s: float, interval_s: float) -> float:
-    """Probability of at least one switch in ``interval_s`` for a Poisson rate: ``1 - exp(-rate dt)``.
+def switch_probabilities(
+    enter_rate_per_s: float, leave_rate_per_s: float, interval_s: float
+) -> tuple[float, float]:
+    """Per-step probabilities ``(enter, leave)`` of a two-state Markov chain with switching rates per second.
 
-    Composing ``k`` steps of ``dt`` gives exactly the dynamics of one step of
-    ``k dt``, which is what makes the HMM independent of the sensor rate.
+    The exact transition matrix over ``interval_s`` is ``expm(G dt)`` for the
+    generator ``G = [[-leave, leave], [enter, -enter]]``, which for two states is
+    ``I + G (1 - exp(-(enter + leave) dt)) / (enter + leave)``. Composing ``k``
+    steps of ``dt`` therefore gives exactly one step of ``k dt``: the filter's
+    prior dynamics do not depend on the sensor rate. For small rates each
+    probability is about ``1 - exp(-rate dt)``.
     """
-    return -math.expm1(-rate_per_s * interval_s)
+    total = enter_rate_per_s + leave_rate_per_s
+    if total == 0.0:
+        return 0.0, 0.0
+    scale = -math.expm1(-total * interval_s) / total
+    return enter_rate_per_s * scale, leave_rate_per_s * scale
 
 
 __all__ = [
@@ -376,5 +387,5 @@ __all__ = [
     "RoverStatus",
     "StatusEstimate",
     "TWIST_NAMES",
-    "switch_probability",
+    "switch_probabilities",
 ]
