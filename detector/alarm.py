@@ -70,22 +70,22 @@ class EntrapmentAlarm:
     @property
     def raised(self) -> np.ndarray:
         """Alarm state per rover after the last update (a copy)."""
-        return self._state_copy(self._raised)
+        return self._state_copy("_raised")
 
     @property
     def rising_edge(self) -> np.ndarray:
         """Rovers whose alarm went up at the last update: send the SOS now."""
-        return self._state_copy(self._rising)
+        return self._state_copy("_rising")
 
     @property
     def falling_edge(self) -> np.ndarray:
         """Rovers whose alarm was released at the last update."""
-        return self._state_copy(self._falling)
+        return self._state_copy("_falling")
 
-    def _state_copy(self, array: np.ndarray) -> np.ndarray:
+    def _state_copy(self, name: str) -> np.ndarray:
         if self._shape is None:
             raise ValueError("the alarm has no state before its first update")
-        return array.copy()
+        return getattr(self, name).copy()
 
     def reset(self, rovers: object = None) -> None:
         """Forget everything (``rovers=None``), or clear the selected rovers' alarms."""

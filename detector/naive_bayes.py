@@ -226,13 +226,13 @@ class NaiveBayesEntrapmentDetector:
             return
         if self._p is None:
             raise ValueError("reset(rovers=...) needs filter state; none exists before the first update")
-        p = self._p.reshape((2, *self._batch_shape)).copy()
+        selected = np.zeros(self._batch_shape, dtype=bool)
         try:
-            p[:, rovers] = self._prior.reshape(2, *([1] * len(self._batch_shape)))
+            selected[rovers] = True
         except IndexError as error:
             shape = self._batch_shape
             raise ValueError(f"rovers={rovers!r} does not index batch shape {shape}: {error}") from None
-        self._p = _readonly(p.reshape(2, self._n))
+        self._p = _readonly(np.where(selected.reshape(1, self._n), self._prior, self._p))
 
     # -- update --------------------------------------------------------------
 
