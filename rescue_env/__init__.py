@@ -1,3 +1,50 @@
-"""rover-rescue: planetary rovers in PyBullet that detect entrapment and rescue each other."""
+"""rover-rescue: planetary rovers in PyBullet that detect entrapment and rescue each other.
+
+``rescue_env.parallel_env(...)`` is the rescue mission as a PettingZoo
+``ParallelEnv`` and ``rescue_env.env(...)`` its AEC form; both are registered
+at import time as ``RoverRescue/Mission-v0``::
+
+    import pettingzoo, rescue_env
+    env = pettingzoo.make("parallel", "RoverRescue/Mission-v0")
+
+The environment module (:mod:`rescue_env.mission_env`) is imported only when
+an environment is built, so importing the package (and the detector-only CLI
+commands) never loads PyBullet. It is not called ``rescue_env/env.py`` because
+importing such a submodule would replace the ``rescue_env.env`` function with
+the module.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pettingzoo
 
 __version__ = "0.1.0"
+
+MISSION_ENV_ID = "RoverRescue/Mission-v0"
+
+
+def parallel_env(render_mode: str | None = None, **config: Any):
+    """The rescue mission as a PettingZoo ``ParallelEnv``; keywords are ``MissionConfig`` fields."""
+    from rescue_env.mission_env import parallel_env as make
+
+    return make(render_mode=render_mode, **config)
+
+
+def env(render_mode: str | None = None, **config: Any):
+    """The AEC form of :func:`parallel_env`."""
+    from rescue_env.mission_env import env as make
+
+    return make(render_mode=render_mode, **config)
+
+
+def _register() -> None:
+    # Importing the package twice (e.g. a spawned SubprocVecEnv worker) must not warn about overrides.
+    if MISSION_ENV_ID not in pettingzoo.parallel_registry:
+        pettingzoo.register("parallel", MISSION_ENV_ID, entry_point="rescue_env.mission_env:parallel_env")
+    if MISSION_ENV_ID not in pettingzoo.aec_registry:
+        pettingzoo.register("aec", MISSION_ENV_ID, entry_point="rescue_env.mission_env:env")
+
+
+_register()

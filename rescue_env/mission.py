@@ -125,6 +125,10 @@ class MissionRules:
     hazard_clearance_m: float = 1.4
     #: Distance from the victim's tow point to the rescuer's tow point in the docking goal.
     dock_gap_m: float = 0.12
+    #: How long the criterion must stay clear before an undetected "entrapped" rover counts as exploring.
+    entrapped_clear_s: float = 1.0
+    #: With victim_side="auto", hook the victim's front only when the rescuer is this far ahead of it.
+    front_hook_min_ahead_m: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -136,9 +140,10 @@ class MissionRules:
             "resume_progress_m",
             "waypoint_reached_m",
             "hazard_clearance_m",
+            "entrapped_clear_s",
         ):
             _check(getattr(self, name), name, "MissionRules")
-        for name in ("tow_tension_threshold_n", "release_grace_s", "dock_gap_m"):
+        for name in ("tow_tension_threshold_n", "release_grace_s", "dock_gap_m", "front_hook_min_ahead_m"):
             _check(getattr(self, name), name, "MissionRules", allow_zero=True)
 
 
@@ -287,7 +292,8 @@ class Mission:
         tow_points_x_m: x of the front and rear tow points in the body frame
             (tow points are taken on the centre line for the docking geometry).
         rescuer_side: which tow point of a rescuer carries the claw.
-        victim_side: "front", "rear" or "auto" (the one facing the rescuer).
+        victim_side: "front", "rear" or "auto" (the rear, the way the victim came, unless
+            the rescuer is ``front_hook_min_ahead_m`` ahead of it when it answers).
         control_dt_s: control period.
     """
 
@@ -337,6 +343,7 @@ class Mission:
         self._approach_dist: dict[int, float] = {}
         self._progress = [0.0] * self.n
         self._own_est: dict[int, np.ndarray] = {}
+        self._truth_clear_s = [math.inf] * self.n
         self._started = False
 
     def peer_of(self, i: int) -> int | None:
@@ -423,12 +430,17 @@ class Mission:
                     assignments.append(assignment)
                     events[r].append("sos_received")
 
-        # Ground truth phases that need no message.
+        # Ground truth phases that need no message. The criterion flickers while a stuck rover
+        # rocks, so "entrapped" ends only after it has been clear for entrapped_clear_s.
         for i in range(self.n):
+            if inp.entrapped_truth[i]:
+                self._truth_clear_s[i] = 0.0
+            else:
+                self._truth_clear_s[i] += self.dt
             if self.phase[i] == "explore" and inp.entrapped_truth[i] and not inp.alarm[i]:
                 self.phase[i] = "entrapped"
                 events[i].append("entrapped")
-            elif self.phase[i] == "entrapped" and not inp.entrapped_truth[i]:
+            elif self.phase[i] == "entrapped" and self._truth_clear_s[i] >= rules.entrapped_clear_s - 1e-9:
                 self.phase[i] = "explore"
 
         # Tow line and freed test, per rescue.
@@ -589,7 +601,9 @@ class Mission:
             return self.victim_side
         heading = np.array([math.cos(victim_pose[2]), math.sin(victim_pose[2])])
         ahead = float(heading @ (rescuer_pose[:2] - victim_pose[:2]))
-        return "front" if ahead > 0 else "rear"
+        # A hazard lies ahead of the victim (it drove onto it), so the rear hook, the way back out,
+        # is the default unless the rescuer is clearly ahead already.
+        return "front" if ahead > self.rules.front_hook_min_ahead_m else "rear"
 
     def _tow_status(self, inp: MissionInputs, r: int | None) -> TowStatus | None:
         if r is None:

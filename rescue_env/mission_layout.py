@@ -44,10 +44,12 @@ class LayoutConfig:
     """Placement of lanes and the hazard (metres, radians)."""
 
     lane_spacing_m: float = 5.0
-    lane_length_m: float = 12.0
+    lane_length_m: float = 10.0
     loop_width_m: float = 2.5
-    start_x_m: float = -6.0
-    hazard_distance_m: float = 2.5
+    start_x_m: float = -5.0
+    # 3.5 m ahead (about 14 s at the nominal 0.25 m/s) leaves a sand trap's 1.8 m channel
+    # mouth well ahead of the victim's start.
+    hazard_distance_m: float = 3.5
     hazard_distance_jitter_m: float = 0.4
     start_lateral_jitter_m: float = 0.08
     start_heading_jitter_rad: float = 0.04

@@ -101,7 +101,7 @@ class TowConfig:
     retract_rate_mps: float = 0.1
     spare_lines: int = 1
     rescuer_side: str = "rear"
-    #: Victim tow point: "front", "rear", or "auto" (the one facing the rescuer when it is assigned).
+    #: Victim tow point: "front", "rear", or "auto" (see ``rescue_env.mission.Mission``).
     victim_side: str = "auto"
 
     def __post_init__(self) -> None:
@@ -317,11 +317,14 @@ class TowRig:
 
     def _point_state(self, body: int, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         pos, quat = self._pose(body)
-        lin, ang = self._vel(body)
+        lin, (wx, wy, wz) = self._vel(body)
         rot = _rotation(quat)
-        arm = rot @ local
+        ax, ay, az = arm = rot @ local
         point = np.asarray(pos) + arm
-        velocity = np.asarray(lin) + np.cross(ang, arm)
+        # The tow point's velocity v + w x r, written out (np.cross costs ~10 us a call).
+        velocity = np.array(
+            [lin[0] + wy * az - wz * ay, lin[1] + wz * ax - wx * az, lin[2] + wx * ay - wy * ax]
+        )
         outward = rot[:, 0] * (1.0 if local[0] > 0 else -1.0)
         return point, velocity, outward
 
