@@ -1,0 +1,312 @@
+"""Mission logic on plain arrays: layout, routes, SOS over comms, phases, freed test, rewards."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rescue_env.comms import Channel, ChannelConfig
+from rescue_env.mission import (
+    PHASES,
+    Mission,
+    MissionInputs,
+    MissionRules,
+    RewardConfig,
+    RouteTracker,
+    TowStatus,
+    docking_goal_pose,
+    moving_freely,
+    tow_point_xy,
+)
+from rescue_env.mission_layout import (
+    HAZARD_KINDS,
+    SCENARIO_KINDS,
+    LayoutConfig,
+    detour_route,
+    lane_route,
+    make_layout,
+)
+
+TOW_X = {"front": 0.42, "rear": -0.42}
+DT = 0.1
+
+
+# -- layout ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scenario", SCENARIO_KINDS)
+def test_layout_is_seeded_and_puts_the_hazard_on_the_victims_route(scenario):
+    a = make_layout(scenario, 2, None, np.random.default_rng(3))
+    b = make_layout(scenario, 2, None, np.random.default_rng(3))
+    np.testing.assert_array_equal(a.start_xy_m, b.start_xy_m)
+    assert a.victim == b.victim
+    if scenario in HAZARD_KINDS:
+        v = a.agents.index(a.victim)
+        hx, hy = a.hazard.position_m
+        # The hazard lies across the victim's first leg, ahead of its start.
+        assert abs(hy - a.routes[v][0, 1]) < 1e-9
+        assert hx > a.start_xy_m[v, 0] + 1.0
+        other = 1 - v
+        assert abs(hy - a.routes[other][0, 1]) >= LayoutConfig().lane_spacing_m - 1e-9
+    else:
+        assert a.hazard is None and a.victim is None
+
+
+def test_layout_victim_choice_and_errors():
+    victims = {make_layout("high_centered", 3, None, np.random.default_rng(s)).victim for s in range(20)}
+    assert victims == {"rover_0", "rover_1", "rover_2"}
+    assert make_layout("jiggling", 2, "rover_1", np.random.default_rng(0)).victim == "rover_1"
+    with pytest.raises(ValueError, match="scenario"):
+        make_layout("lava", 2, None, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="num_rovers"):
+        make_layout("flat", 1, None, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="victim"):
+        make_layout("flat", 2, "rover_7", np.random.default_rng(0))
+    with pytest.raises(ValueError, match="loop_width_m"):
+        LayoutConfig(loop_width_m=6.0)
+
+
+def test_detour_keeps_waypoints_clear_of_the_hazard():
+    route = lane_route(0.0, LayoutConfig())
+    centre = np.array([-3.5, 0.0])
+    new, starts = detour_route(route, centre, 1.4)
+    assert len(new) == len(route) + 2
+    assert np.all(np.linalg.norm(new - centre, axis=1) >= 1.4 - 1e-9)
+    # The legs around the hazard stay clear too (sampled).
+    for k in range(len(new)):
+        a, b = new[k], new[(k + 1) % len(new)]
+        s = np.linspace(0, 1, 50)[:, None]
+        assert np.min(np.linalg.norm(a + s * (b - a) - centre, axis=1)) > 0.5
+    np.testing.assert_array_equal(new[starts[1]], route[1])
+
+
+# -- pure helpers ------------------------------------------------------------------------------------
+
+
+def test_route_progress_grows_along_the_route_and_advances_waypoints():
+    tracker = RouteTracker(np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 2.0]]), reached_m=0.5)
+    p0 = tracker.progress(np.array([0.0, 0.0]))
+    tracker.update(np.array([0.6, 0.0]))
+    assert tracker.index == 1  # within 0.5 m of the first waypoint
+    p1 = tracker.progress(np.array([0.6, 0.0]))
+    assert p1 == pytest.approx(p0 + 0.6, abs=1e-9)
+    assert tracker.progress(np.array([2.0, 0.0])) > p1
+
+
+def test_docking_goal_puts_the_claw_at_the_hook_facing_it():
+    for victim_yaw in (0.0, 1.0, -2.5):
+        victim = np.array([1.0, 2.0, victim_yaw])
+        for side in ("front", "rear"):
+            goal = docking_goal_pose(victim, side, "rear", TOW_X, 0.1)
+            claw = tow_point_xy(goal, TOW_X["rear"])
+            hook = tow_point_xy(victim, TOW_X[side])
+            assert np.linalg.norm(claw - hook) == pytest.approx(0.1)
+            # Rear claw faces the hook: the rescuer's rear axis points at the victim's tow point.
+            rear_axis = -np.array([math.cos(goal[2]), math.sin(goal[2])])
+            assert rear_axis @ (hook - claw) / 0.1 == pytest.approx(1.0)
+
+
+def test_moving_freely_needs_true_motion_agreeing_with_odometry():
+    rules = MissionRules()
+    v_true = np.array([[0.2, 0, 0], [0.2, 0, 0], [0.0, 0, 0]])
+    v_assumed = np.array([[0.21, 0, 0], [0.0, 0, 0], [0.0, 0, 0]])  # rover 1 dragged with locked wheels
+    crit = np.array([False, False, False])
+    np.testing.assert_array_equal(moving_freely(v_assumed, v_true, crit, rules), [True, False, False])
+
+
+def test_configs_reject_bad_values():
+    with pytest.raises(ValueError, match="freed_hold_s"):
+        MissionRules(freed_hold_s=0.0)
+    with pytest.raises(ValueError, match="dock_bonus"):
+        RewardConfig(dock_bonus=float("nan"))
+
+
+# -- the mission's state machine, driven with synthetic inputs --------------------------------------------
+
+
+class Scripted:
+    """Two rovers on their lanes; rover_1 is the victim parked at the hazard."""
+
+    def __init__(self, latency_s=0.0, drop=0.0, rules=None, victim_side="auto"):
+        layout = make_layout("high_centered", 2, "rover_1", np.random.default_rng(0))
+        self.channel = Channel(
+            ChannelConfig(latency_s=latency_s, drop_probability=drop, range_m=100.0), np.random.default_rng(1)
+        )
+        self.mission = Mission(
+            layout.agents,
+            layout.routes,
+            self.channel,
+            rules or MissionRules(),
+            RewardConfig(),
+            (TOW_X["front"], TOW_X["rear"]),
+            "rear",
+            victim_side,
+            DT,
+        )
+        self.pose = np.array([[-6.0, -2.5, 0.0], [-3.5, 2.5, 0.0]])
+        self.t = 0.0
+        self.alarm = np.array([False, False])
+
+    def step(
+        self, rose=(False, False), truth=(False, True), free=(False, False), tow=None, flipped=(False, False)
+    ):
+        self.t = round(self.t + DT, 9)
+        self.alarm = self.alarm | np.array(rose)
+        inp = MissionInputs(
+            t_s=self.t,
+            alarm=self.alarm.copy(),
+            alarm_rose=np.array(rose),
+            entrapped_truth=np.array(truth),
+            moving_freely=np.array(free),
+            true_pose=self.pose.copy(),
+            est_pose=self.pose.copy(),
+            flipped=np.array(flipped),
+            collided=np.array([False, False]),
+            tow=tow or {},
+        )
+        return self.mission.step(inp)
+
+
+def test_full_rescue_sequence_of_phases_events_and_rewards():
+    s = Scripted(latency_s=0.2)
+    m = s.mission
+    r = s.step()
+    assert m.phase == ["explore", "entrapped"] and "entrapped" in r.events["rover_1"]
+    r = s.step(rose=(False, True))
+    assert m.phase[1] == "sos_sent" and m.role[1] == "victim" and "sos_sent" in r.events["rover_1"]
+    assert m.role[0] == "explorer"  # the SOS is still in the air (0.2 s latency)
+    for _ in range(3):
+        r = s.step()
+        if r.assignments:
+            break
+    assert r.assignments == [("rover_0", "rover_1", "rear")]  # rover_0 is behind the victim
+    assert "sos_received" in r.events["rover_0"] and m.sos_received[0]
+    assert m.role == ["rescuer", "victim"] and m.phase == ["approaching", "approaching"]
+    goal = m.waypoint(0)
+    expected = docking_goal_pose(s.pose[1], "rear", "rear", TOW_X, MissionRules().dock_gap_m)
+    np.testing.assert_allclose(goal, expected[:2])
+    # The rescuer's claw closing in earns approach reward.
+    s.pose[0] = [-5.0, 2.5, math.pi]
+    r = s.step()
+    s.pose[0, 0] = -4.9
+    r = s.step()
+    assert r.rewards["rover_0"] > 0
+    r = s.step(tow={"rover_0": TowStatus(True, 0.0, ("latched",), False)})
+    assert m.phase == ["docked", "docked"] and "latched" in r.events["rover_1"]
+    assert r.rewards["rover_0"] >= RewardConfig().dock_bonus - 1
+    r = s.step(tow={"rover_0": TowStatus(True, 20.0, (), False)})
+    assert m.phase == ["towing", "towing"]
+    # Freed after freed_hold_s of free motion without the criterion.
+    hold = int(round(MissionRules().freed_hold_s / DT))
+    for k in range(hold):
+        r = s.step(
+            truth=(False, False), free=(False, True), tow={"rover_0": TowStatus(True, 20.0, (), False)}
+        )
+        if k < hold - 1:
+            assert m.phase[1] == "towing"
+    assert m.phase == ["freed", "freed"] and r.rewards["rover_1"] >= RewardConfig().extrication_bonus - 1
+    r = s.step(truth=(False, False), tow={"rover_0": TowStatus(False, 0.0, ("released",), False)})
+    assert m.phase == ["resumed", "resumed"] and m.role == ["explorer", "explorer"]
+    assert "resumed" in r.events["rover_0"]
+    # The freed victim's route now avoids the hazard it reported.
+    hazard = np.array([-3.5, 2.5])
+    assert np.all(
+        np.linalg.norm(m.routes[1].waypoints - hazard, axis=1) >= MissionRules().hazard_clearance_m - 1e-9
+    )
+    # Both make route progress: done.
+    for _ in range(60):
+        for i in range(2):
+            wp = m.routes[i].current
+            d = wp - s.pose[i, :2]
+            s.pose[i, :2] += 0.25 * DT * 2 * d / max(np.linalg.norm(d), 1e-9)
+        r = s.step(truth=(False, False))
+        if r.terminated:
+            break
+    assert r.terminated and r.failure_reason is None
+    assert m.phase == ["done", "done"] and "done" in r.events["rover_0"]
+    assert r.rewards["rover_0"] >= RewardConfig().success_bonus - 1
+
+
+def test_sos_is_repeated_until_it_gets_through():
+    s = Scripted(drop=0.7)
+    s.step(rose=(False, True))
+    sent = 1
+    for _ in range(400):
+        r = s.step()
+        sent += "sos_sent" in r.events["rover_1"]
+        if r.assignments:
+            break
+    assert r.assignments, "the SOS never got through a 70% lossy channel"
+    assert sent >= 1
+
+
+def test_auto_release_after_grace_and_flip_failure():
+    rules = MissionRules(release_grace_s=0.5, freed_hold_s=0.2)
+    s = Scripted(rules=rules)
+    s.step(rose=(False, True))
+    while s.mission.role[0] != "rescuer":
+        s.step()
+    latched = {"rover_0": TowStatus(True, 10.0, ("latched",), False)}
+    s.step(tow=latched)
+    latched = {"rover_0": TowStatus(True, 10.0, (), False)}
+    for _ in range(2):
+        r = s.step(truth=(False, False), free=(False, True), tow=latched)
+    assert s.mission.phase[1] == "freed"
+    releases = []
+    for _ in range(10):
+        r = s.step(truth=(False, False), tow=latched)
+        releases += r.auto_release
+    assert releases and releases[0] == "rover_0"
+    r = s.step(truth=(False, False), flipped=(True, False))
+    assert r.terminated and r.failure_reason.startswith("flipped: rover_0")
+    assert s.mission.phase == ["failed", "failed"]
+
+
+def test_last_line_broken_while_trapped_fails_with_reason():
+    s = Scripted()
+    s.step(rose=(False, True))
+    while s.mission.role[0] != "rescuer":
+        s.step()
+    r = s.step(tow={"rover_0": TowStatus(False, 0.0, ("line_broken",), True)})
+    assert r.terminated and "line_broken" in r.failure_reason
+    assert "line_broken" in r.events["rover_0"] and "line_broken" in r.events["rover_1"]
+    assert r.rewards["rover_0"] < 0
+
+
+def test_nearest_free_rover_answers():
+    layout = make_layout("high_centered", 3, "rover_1", np.random.default_rng(0))
+    channel = Channel(
+        ChannelConfig(latency_s=0.0, drop_probability=0.0, range_m=100.0), np.random.default_rng(1)
+    )
+    rules = MissionRules()
+    m = Mission(
+        layout.agents, layout.routes, channel, rules, RewardConfig(), (0.42, -0.42), "rear", "auto", DT
+    )
+    pose = np.array([[-6.0, -5.0, 0.0], [-3.5, 0.0, 0.0], [-4.0, 1.0, 0.0]])
+    assigned = []
+    for k in range(5):
+        inp = MissionInputs(
+            t_s=(k + 1) * DT,
+            alarm=np.array([False, k >= 0, False]),
+            alarm_rose=np.array([False, k == 0, False]),
+            entrapped_truth=np.array([False, True, False]),
+            moving_freely=np.zeros(3, dtype=bool),
+            true_pose=pose,
+            est_pose=pose,
+            flipped=np.zeros(3, dtype=bool),
+            collided=np.zeros(3, dtype=bool),
+        )
+        assigned += m.step(inp).assignments
+    assert [a[0] for a in assigned] == ["rover_2"]
+    assert m.role == ["explorer", "victim", "rescuer"]
+
+
+def test_truncation_reason_names_the_unfinished_rescue():
+    s = Scripted()
+    s.step(rose=(False, True))
+    assert "rover_1 still entrapped" in s.mission.truncation_reason()
+    assert PHASES[-2:] == ("done", "failed")
+    assert replace(MissionRules(), sos_repeat_s=1.0).sos_repeat_s == 1.0
