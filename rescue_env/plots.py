@@ -1,0 +1,123 @@
+"""Figures in the paper's style.
+
+matplotlib is imported only when a figure is drawn, and figures are drawn on
+an Agg canvas through ``matplotlib.figure.Figure`` (not pyplot), so plotting
+never changes a global backend or leaves figures open.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+#: Probability rows of each detector series, plotted one panel each.
+SERIES_KEYS = ("p_diverged", "p_stationary", "p_entrapped")
+
+
+def _truth_spans(t_s: np.ndarray, truth: np.ndarray) -> list[tuple[float, float]]:
+    """(start, end) times of the runs where ``truth`` holds."""
+    flags = np.concatenate([[False], np.asarray(truth, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 0.0
+    return [(float(t_s[a]), float(t_s[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def plot_detector_trace(
+    t_s: np.ndarray,
+    *,
+    q: np.ndarray,
+    speed_mps: np.ndarray,
+    series: Mapping[str, Mapping[str, np.ndarray]],
+    entrapped_truth: np.ndarray,
+    path: str | Path,
+    title: str | None = None,
+    threshold: float | None = 0.5,
+    markers: Mapping[str, float] | None = None,
+    notes: Sequence[str] = (),
+) -> Path:
+    """Q, |v_m|, P(diverged), P(stopped) and P(entrapped) over time, truth shaded.
+
+    Args:
+        t_s: (N,) sample times.
+        q, speed_mps: (N,) the detector's raw features.
+        series: per detector label, a mapping with (N,) ``p_diverged``,
+            ``p_stationary`` and ``p_entrapped`` arrays.
+        entrapped_truth: (N,) ground-truth label; entrapped spans are shaded.
+        path: PNG file to write (parent folders are created).
+        threshold: drawn as a dashed line on the P(entrapped) panel.
+        markers: vertical lines to label, e.g. ``{"SOS (HMM)": 6.8}`` (s).
+        notes: lines of text printed in the last panel (e.g. the literal rule's saturation).
+
+    Returns:
+        The path written.
+    """
+    from matplotlib.figure import Figure
+
+    t_s = np.asarray(t_s, dtype=float)
+    n = t_s.size
+    for name, values in (("q", q), ("speed_mps", speed_mps), ("entrapped_truth", entrapped_truth)):
+        if np.shape(values) != (n,):
+            raise ValueError(f"{name} must have shape ({n},) like t_s, got {np.shape(values)}")
+    for label, rows in series.items():
+        for key in SERIES_KEYS:
+            if key not in rows or np.shape(rows[key]) != (n,):
+                raise ValueError(f"series[{label!r}][{key!r}] must be an array of shape ({n},)")
+
+    fig = Figure(figsize=(10, 10), layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True)
+    spans = _truth_spans(t_s, entrapped_truth)
+    axes[0].plot(t_s, q, color="tab:blue", lw=0.8)
+    axes[0].set_ylabel("Q")
+    axes[1].plot(t_s, speed_mps, color="tab:blue", lw=0.8)
+    axes[1].set_ylabel("|v_m| (m/s)")
+    panels = zip(axes[2:], SERIES_KEYS, ("P(diverged)", "P(stopped)", "P(entrapped)"), strict=True)
+    styles = ("-", "--", "-.", ":")
+    for ax, key, ylabel in panels:
+        for i, (label, rows) in enumerate(series.items()):
+            # Thinner, differently dashed lines on top so that coinciding curves stay visible.
+            width = max(2.6 - 0.5 * i, 0.8)
+            ax.plot(t_s, rows[key], lw=width, ls=styles[i % len(styles)], label=label, drawstyle="steps-post")
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(-0.05, 1.05)
+    if threshold is not None:
+        axes[4].axhline(threshold, color="grey", ls="--", lw=0.8, label=f"threshold {threshold:g}")
+    for ax in axes:
+        for start, end in spans:
+            ax.axvspan(start, end, color="tab:red", alpha=0.12, lw=0)
+        ax.grid(alpha=0.3)
+    for name, time in (markers or {}).items():
+        for ax in axes:
+            ax.axvline(time, color="black", lw=0.8, ls=":")
+        axes[0].annotate(
+            name, (time, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", fontsize=8
+        )
+    if spans:
+        axes[0].plot([], [], color="tab:red", alpha=0.3, lw=6, label="entrapped (ground truth)")
+        axes[0].legend(loc="upper left", fontsize=8)
+    axes[4].legend(loc="upper left", fontsize=8, ncol=2)
+    if notes:
+        axes[4].text(
+            0.99,
+            0.5,
+            "\n".join(notes),
+            transform=axes[4].transAxes,
+            ha="right",
+            va="center",
+            fontsize=8,
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
+        )
+    axes[4].set_xlabel("time (s)")
+    if n > 1:
+        dt = float(np.median(np.diff(t_s)))
+        top = axes[0].secondary_xaxis(
+            "top", functions=(lambda t: (t - t_s[0]) / dt, lambda k: t_s[0] + k * dt)
+        )
+        top.set_xlabel(f"step ({dt * 1e3:g} ms)")
+    if title:
+        fig.suptitle(title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
