@@ -145,18 +145,22 @@ class MeasuredVelocitySensor(Protocol):
 # --------------------------------------------------------------------------- configurations
 
 
+def _is_real(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
 def _check_positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value > 0):
+    if not (_is_real(value) and math.isfinite(value) and value > 0):
         raise ValueError(f"{owner}.{name} must be positive and finite, got {value!r}")
 
 
 def _check_non_negative(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value >= 0):
+    if not (_is_real(value) and math.isfinite(value) and value >= 0):
         raise ValueError(f"{owner}.{name} must be non-negative and finite, got {value!r}")
 
 
 def _check_probability(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and 0.0 <= value < 1.0):
+    if not (_is_real(value) and 0.0 <= value < 1.0):
         raise ValueError(f"{owner}.{name} must be in [0, 1), got {value!r}")
 
 
@@ -217,8 +221,8 @@ class TrackerConfig:
     The defaults give sub-millimetre position jitter and a 50 ms first-order
     low-pass on the differenced velocity; together they leave about 9 mm/s of
     velocity noise per axis on a still rover (see
-    :meth:`velocity_noise_std_mps`), the spread of the paper's "stopped"
-    model (variance 0.000137 of the speed over three axes).
+    :meth:`velocity_noise_std_mps`), close to the spread of the paper's
+    "stopped" model (variance 0.000137 of the speed, 6.8 mm/s per axis).
 
     Dropouts follow a two-state (Gilbert) process: ``dropout_probability`` is
     the long-run fraction of samples that are missing and

@@ -123,6 +123,7 @@ def stacked(readings, field: str) -> np.ndarray:
         (EncoderConfig, "wheel_angle_noise_std_rad", -1e-3),
         (EncoderConfig, "steer_noise_std_rad", math.inf),
         (TrackerConfig, "rate_hz", -100.0),
+        (TrackerConfig, "rate_hz", True),
         (TrackerConfig, "position_noise_std_m", -0.001),
         (TrackerConfig, "orientation_noise_std_rad", math.nan),
         (TrackerConfig, "velocity_filter_time_constant_s", -0.1),
@@ -374,6 +375,24 @@ def test_tracker_without_filter_differences_exactly():
         v[:, 1], np.broadcast_to(car.v_body()[1], v[:, 1].shape), atol=car.v[1] * yaw_step
     )
     assert np.all(stacked(readings, "valid")) and np.all(stacked(readings, "fresh"))
+
+
+def test_tracker_rotates_into_the_body_frame_with_its_measured_orientation():
+    # Exact positions, noisy orientation, no filter: the true world velocity seen through a heading
+    # that is off by e shows up as a sideways velocity of about -v e.
+    sigma = 0.05
+    config = TrackerConfig(
+        position_noise_std_m=0.0, orientation_noise_std_rad=sigma, velocity_filter_time_constant_s=0.0
+    )
+    car = CarOnArc(np.full(4, 0.25), np.zeros(4))
+    tracker = Tracker(config, 4, np.random.default_rng(8))
+    tracker.reset(0.0, car.position(0.0), car.quaternion(0.0))
+    readings = run(tracker, car, 2000)
+    lateral = stacked(readings, "v_body_mps")[..., 1]
+    yaw_error = stacked(readings, "pose_xyyaw")[..., 2]
+    # Roll and pitch noise blur the relation at second order only.
+    assert np.corrcoef(lateral.ravel(), -np.sin(yaw_error).ravel())[0, 1] > 0.99
+    assert np.std(lateral) == pytest.approx(0.25 * sigma, rel=0.05)
 
 
 def test_tracker_filter_settles_on_the_true_body_twist():

@@ -1,0 +1,172 @@
+"""Cost of one sensor tick for 2 rovers: each sensor, all of them, and batched against per-rover calls.
+
+Prints microseconds per call (best of repeated, interleaved runs) for the batched
+sensors of two rovers driving on an arc, the share of the encoders' time spent
+in the Ackermann forward kinematics, the same sensors run as two single-rover
+instances (the ratio is what batching saves), and the log recorder's cost per
+sample. Run: ``.venv/bin/python benchmarks/bench_sensors.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from rescue_env.kinematics import (
+    AckermannGeometry,
+    ackermann_steer_angles,
+    ackermann_wheel_speeds,
+    forward_kinematics,
+)
+from rescue_env.logs import LogRecorder
+from rescue_env.sensors import (
+    EncoderConfig,
+    Encoders,
+    GroundTruth,
+    Tracker,
+    TrackerConfig,
+    VisualOdometry,
+    VisualOdometryConfig,
+)
+
+GEOMETRY = AckermannGeometry(wheelbase_m=0.5, track_m=0.45, wheel_radius_m=0.13)
+DT = 0.01
+
+
+def trajectory(n_rovers: int, n_ticks: int) -> dict[str, np.ndarray]:
+    """Per-tick inputs of rovers on arcs: arrays with leading axes (tick, rover)."""
+    t = DT * np.arange(1, n_ticks + 1)[:, None]
+    speed = np.linspace(0.2, 0.3, n_rovers)
+    curvature = np.linspace(-0.5, 0.5, n_rovers)
+    yaw = speed * curvature * t
+    zeros = np.zeros_like(yaw)
+    position = np.stack([speed * t * np.cos(yaw), speed * t * np.sin(yaw), zeros + 0.2], axis=-1)
+    quaternion = np.stack([zeros, zeros, np.sin(yaw / 2), np.cos(yaw / 2)], axis=-1)
+    velocity = np.stack([speed * np.cos(yaw), speed * np.sin(yaw), zeros], axis=-1)
+    spin = np.stack([zeros, zeros, zeros + speed * curvature], axis=-1)
+    wheels = ackermann_wheel_speeds(speed, curvature, GEOMETRY)[None] * t[..., None]
+    steer = np.broadcast_to(ackermann_steer_angles(curvature, GEOMETRY), (n_ticks, n_rovers, 2))
+    return dict(
+        t=t[:, 0],
+        p=position,
+        q=quaternion,
+        v=velocity,
+        w=spin,
+        wheels=wheels,
+        steer=np.ascontiguousarray(steer),
+    )
+
+
+def per_call_us(
+    makers: list[Callable[[], Callable[[int], object]]], n_ticks: int, repeats: int
+) -> list[float]:
+    """Best of ``repeats`` fresh runs of the mean time per tick, for each maker (the least disturbed run).
+
+    The makers' runs are interleaved, so a burst of load on the machine hits all of them alike.
+    """
+    runs: list[list[float]] = [[] for _ in makers]
+    for _ in range(repeats):
+        for out, make in zip(runs, makers, strict=True):
+            step = make()
+            start = time.perf_counter()
+            for k in range(n_ticks):
+                step(k)
+            out.append((time.perf_counter() - start) / n_ticks * 1e6)
+    return [min(r) for r in runs]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=2000)
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args()
+    n_ticks, repeats = args.ticks, args.repeats
+    x = trajectory(2, n_ticks)
+    singles = [{k: (v if k == "t" else v[:, i : i + 1]) for k, v in x.items()} for i in range(2)]
+
+    def encoders(data, n):
+        def make():
+            sensor = Encoders(EncoderConfig(), GEOMETRY, n, np.random.default_rng(0))
+            sensor.reset(0.0, np.zeros((n, 4)), data["steer"][0])
+            return lambda k: sensor.measure(data["t"][k], data["wheels"][k], data["steer"][k])
+
+        return make
+
+    def tracker(data, n):
+        def make():
+            sensor = Tracker(TrackerConfig(), n, np.random.default_rng(0))
+            sensor.reset(0.0, data["p"][0], data["q"][0])
+            return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+
+        return make
+
+    def visual_odometry(data, n):
+        def make():
+            sensor = VisualOdometry(VisualOdometryConfig(), n, np.random.default_rng(0))
+            sensor.reset(0.0, data["p"][0], data["q"][0])
+            return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+
+        return make
+
+    def truth(data, n):
+        def make():
+            sensor = GroundTruth(n)
+            return lambda k: sensor.measure(data["p"][k], data["q"][k], data["v"][k], data["w"][k])
+
+        return make
+
+    def kinematics():
+        speeds = np.diff(x["wheels"], axis=0, prepend=0.0) / DT
+        return lambda k: forward_kinematics(speeds[k], x["steer"][k], GEOMETRY)
+
+    def all_sensors(data, n):
+        makers = [encoders(data, n), tracker(data, n), truth(data, n)]
+
+        def make():
+            steps = [m() for m in makers]
+
+            def step(k):
+                for s in steps:
+                    s(k)
+
+            return step
+
+        return make
+
+    def recorder():
+        enc, ref, tru = encoders(x, 2)(), tracker(x, 2)(), truth(x, 2)()
+        readings = [(enc(k), ref(k), tru(k)) for k in range(n_ticks)]
+        log = LogRecorder(2, capacity=n_ticks)
+        commands = np.zeros(2)
+        flags = np.zeros(2, dtype=bool)
+        log.clear()
+        return lambda k: log.append_readings(
+            x["t"][k], *readings[k], throttle=commands, steer=commands, entrapped_truth=flags
+        )
+
+    rows = []
+    for name, maker in (
+        ("Encoders (incl. forward kinematics)", encoders),
+        ("Tracker", tracker),
+        ("VisualOdometry (20 Hz, called at 100 Hz)", visual_odometry),
+        ("GroundTruth", truth),
+        ("Encoders + Tracker + GroundTruth", all_sensors),
+    ):
+        batched, *single = per_call_us([maker(x, 2)] + [maker(s, 1) for s in singles], n_ticks, repeats)
+        rows.append((name, batched, sum(single)))
+    fk, append = per_call_us([kinematics, recorder], n_ticks, repeats)
+
+    print(f"sensor tick for 2 rovers, {n_ticks} ticks x {repeats} runs (best), microseconds per tick")
+    print(f"{'':44s} {'batched':>9s} {'2 singles':>10s} {'singles/batched':>16s}")
+    for name, batched, single in rows:
+        print(f"{name:44s} {batched:9.1f} {single:10.1f} {single / batched:16.2f}")
+    encoder_us = rows[0][1]
+    print(f"forward_kinematics alone: {fk:.1f} us ({fk / encoder_us:.0%} of the encoders' tick)")
+    print(f"LogRecorder.append_readings: {append:.1f} us per sample")
+
+
+if __name__ == "__main__":
+    main()
