@@ -74,17 +74,21 @@ def twist_arrays(names: Sequence[str], values: Sequence[object]) -> list[np.ndar
     Finiteness is *not* checked here: the detector checks it on derived
     quantities for speed and calls :func:`report_non_finite` to name the culprit.
     """
-    arrays = []
-    for name, value in zip(names, values, strict=True):
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be an array of numbers, got {type(value).__name__}") from None
+    try:
+        arrays = [np.asarray(value, dtype=float) for value in values]
+    except (TypeError, ValueError):
+        for name, value in zip(names, values, strict=True):
+            try:
+                np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be an array of numbers, got {type(value).__name__}") from None
+        raise
+    shape = arrays[0].shape
+    if shape[-1:] == (3,) and all(array.shape == shape for array in arrays):
+        return arrays  # the common case, checked in one pass
+    for name, array in zip(names, arrays, strict=True):
         if array.ndim == 0 or array.shape[-1] != 3:
             raise ValueError(f"{name} must have last dimension 3 (x, y, z), got shape {array.shape}")
-        arrays.append(array)
-    shape = arrays[0].shape
-    for name, array in zip(names[1:], arrays[1:], strict=True):
         if array.shape != shape:
             raise ValueError(f"{name} has shape {array.shape}, but {names[0]} has shape {shape}")
     return arrays

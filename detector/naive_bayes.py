@@ -210,6 +210,7 @@ class NaiveBayesEntrapmentDetector:
         n = math.prod(batch_shape)
         self._batch_shape = batch_shape
         self._n = n
+        self._single_shape = (5, *batch_shape)
         self._p = _readonly(np.repeat(self._prior, n, axis=1))
         # Scratch buffers owned by this instance (never shared, never returned).
         self._diff = np.empty((2, n, 3))
@@ -349,17 +350,10 @@ class NaiveBayesEntrapmentDetector:
         if self.recursion == "paper" and floor > 0.0:
             pd = min(max(pd, floor), 1.0 - floor)
             pm = min(max(pm, floor), 1.0 - floor)
-        posterior = _readonly(np.array([[pd], [pm]]))
-        f = _readonly(np.array([q, s]))
-        shape = self._batch_shape
-        self._p = posterior
-        return StatusEstimate(
-            q=f[0:1].reshape(shape),
-            speed_mps=f[1:2].reshape(shape),
-            p_diverged=posterior[0].reshape(shape),
-            p_stationary=posterior[1].reshape(shape),
-            p_entrapped=_readonly(np.array([pd * pm])).reshape(shape),
-        )
+        # One read-only allocation holds every output; ``[i, ...]`` views keep the batch shape.
+        values = _readonly(np.array([q, s, pd, pm, pd * pm]).reshape(self._single_shape))
+        self._p = values[2:4].reshape(2, 1)
+        return StatusEstimate(values[0, ...], values[1, ...], values[2, ...], values[3, ...], values[4, ...])
 
 
 def switch_probabilities(

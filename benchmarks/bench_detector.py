@@ -1,0 +1,144 @@
+"""Detector speed: single-rover latency and batched throughput, beside a minimal numpy expression.
+
+The "minimal expression" is the same math (features, log-likelihood ratios,
+HMM prediction and Bayes update) written as the shortest plain numpy code,
+without validation, preallocated buffers or read-only outputs; it is checked
+against the detector before timing. Both are timed in the same run,
+interleaved, and the best of several repeats is kept (the machine is shared).
+
+Targets: single update <= 20 us; >= 10 M rover-updates/s at batch 100k and
+within 1.5x of the minimal expression.
+
+    python benchmarks/bench_detector.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import timeit
+
+import numpy as np
+
+from detector import PAPER_MODEL, EntrapmentAlarm, NaiveBayesEntrapmentDetector
+
+
+class Minimal:
+    """The detector's HMM math as plain numpy, with the detector's own constants."""
+
+    def __init__(self, detector: NaiveBayesEntrapmentDetector, n: int) -> None:
+        (self.r00, _), (_, self.r11) = detector.model.weight
+        coefficients = detector.model.log_likelihood_ratio_coefficients()
+        self.a, self.b, self.c = (coefficients[:, i, None] for i in range(3))
+        t = detector.transition_matrices  # rows [D, M]; state 0 is the alarm state
+        self.enter = t[:, 1, 0][:, None]
+        self.keep = (t[:, 0, 0] - t[:, 1, 0])[:, None]
+        self.p = np.repeat([[detector.prior_diverged], [detector.prior_stationary]], n, axis=1)
+
+    def update(self, va, wa, vm, wm):
+        dv, dw = va - vm, wa - wm
+        q2 = self.r00 * np.einsum("ij,ij->i", dv, dv) + self.r11 * np.einsum("ij,ij->i", dw, dw)
+        f = np.sqrt(np.stack([q2, np.einsum("ij,ij->i", vm, vm)]))
+        e = np.exp(np.clip((self.a * f + self.b) * f + self.c, -700.0, 700.0))
+        prior = self.p * self.keep + self.enter
+        self.p = e * prior / (e * prior + 1.0 - prior)
+        return self.p[0] * self.p[1]
+
+
+def _inputs(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """A mix of driving and stuck rovers (values do not change the cost, but keep it honest)."""
+    va = np.zeros((n, 3))
+    va[:, 0] = rng.choice([0.25, 0.42], n)
+    vm = np.zeros((n, 3))
+    vm[:, 0] = np.where(va[:, 0] > 0.3, 0.0, 0.25)
+    va += rng.normal(0, 0.01, va.shape)
+    vm += rng.normal(0, 0.007, vm.shape)
+    return [va, rng.normal(0, 0.05, (n, 3)), vm, rng.normal(0, 0.05, (n, 3))]
+
+
+def _best_of(functions: dict[str, callable], budget_s: float, repeats: int) -> dict[str, float]:
+    """Seconds per call of each function: best of ``repeats``, interleaved."""
+    calls = {}
+    for name, fn in functions.items():
+        fn()
+        single = timeit.timeit(fn, number=1) or 1e-7
+        calls[name] = max(1, int(budget_s / repeats / single))
+    best = dict.fromkeys(functions, math.inf)
+    for _ in range(repeats):
+        for name, fn in functions.items():
+            best[name] = min(best[name], timeit.timeit(fn, number=calls[name]) / calls[name])
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budget", type=float, default=1.5, help="seconds of timing per function and size")
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(0)
+    print(
+        f"numpy {np.__version__}, {platform.python_implementation()} {platform.python_version()}, "
+        f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}; best of {args.repeats}"
+    )
+
+    # Correctness first: the minimal expression is the same math.
+    check = NaiveBayesEntrapmentDetector(PAPER_MODEL)
+    minimal = Minimal(check, 64)
+    for _ in range(50):
+        x = _inputs(rng, 64)
+        np.testing.assert_allclose(check.update(*x).p_entrapped, minimal.update(*x), rtol=1e-12, atol=1e-300)
+
+    # Single rover: (3,) inputs, the call the environment makes for one rover.
+    single = NaiveBayesEntrapmentDetector(PAPER_MODEL)
+    x1 = [a[0] for a in _inputs(rng, 1)]
+    minimal1 = Minimal(single, 1)
+    x1b = [a[None, :] for a in x1]
+    t = _best_of(
+        {"detector": lambda: single.update(*x1), "minimal": lambda: minimal1.update(*x1b)},
+        args.budget,
+        args.repeats,
+    )
+    print("\nsingle-rover update latency (us)")
+    print(
+        f"  detector {t['detector'] * 1e6:8.2f}   minimal numpy {t['minimal'] * 1e6:8.2f}   "
+        f"ratio {t['detector'] / t['minimal']:.2f}   target <= 20 us: "
+        f"{'PASS' if t['detector'] <= 20e-6 else 'FAIL'}"
+    )
+
+    print("\nbatched throughput (M rover-updates/s)")
+    print(f"  {'batch':>7}  {'detector':>9}  {'minimal':>9}  {'det/min time':>12}")
+    results = {}
+    for n in (1, 1_000, 100_000):
+        detector = NaiveBayesEntrapmentDetector(PAPER_MODEL)
+        reference = Minimal(detector, n)
+        x = _inputs(rng, n)
+        t = _best_of(
+            {"detector": lambda: detector.update(*x), "minimal": lambda: reference.update(*x)},  # noqa: B023
+            args.budget,
+            args.repeats,
+        )
+        results[n] = t
+        print(
+            f"  {n:>7}  {n / t['detector'] / 1e6:9.2f}  {n / t['minimal'] / 1e6:9.2f}  "
+            f"{t['detector'] / t['minimal']:12.2f}"
+        )
+    big = results[100_000]
+    rate = 100_000 / big["detector"]
+    ratio = big["detector"] / big["minimal"]
+    print(
+        f"  batch 100k: {rate / 1e6:.1f} M/s (target >= 10: {'PASS' if rate >= 10e6 else 'FAIL'}), "
+        f"{ratio:.2f}x the minimal expression's time (target <= 1.5: {'PASS' if ratio <= 1.5 else 'FAIL'})"
+    )
+
+    # The environment's per-tick cost: two rovers, detector then alarm.
+    env_detector, alarm = NaiveBayesEntrapmentDetector(PAPER_MODEL), EntrapmentAlarm()
+    x2 = _inputs(rng, 2)
+    t = _best_of({"tick": lambda: alarm.update(env_detector.update(*x2))}, args.budget, args.repeats)
+    print(f"\nenvironment tick, 2 rovers, detector + alarm: {t['tick'] * 1e6:.1f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
