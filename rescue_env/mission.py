@@ -33,9 +33,11 @@ rescue sends no new SOS of its own.
 
 Freed test: the victim is freed once, for ``freed_hold_s`` without a break,
 the formal criterion does not hold and it moves under its own wheels: its
-true speed exceeds ``freed_speed_mps`` and its wheel odometry agrees with its
+true speed exceeds ``freed_speed_mps``, its wheel odometry agrees with its
 true motion within ``freed_odometry_tolerance_mps`` (a rover dragged with
-locked or spinning wheels does not count). The rescuer should then release
+locked or spinning wheels does not count), and its own drive command pushes
+it the way it moves (a rover dragged by the line rolls its wheels along, so
+agreement alone would count it as free while it is still being towed). The rescuer should then release
 the line (tow command below -1/3); if it has not after ``release_grace_s`` the
 claw opens on its own. The freed victim's route is then re-planned around the
 hazard it reported (see :func:`rescue_env.mission_layout.detour_route`).
@@ -219,18 +221,28 @@ class MissionStep:
 
 
 def moving_freely(
-    v_assumed: np.ndarray, v_true: np.ndarray, criterion_true: np.ndarray, rules: MissionRules
+    v_assumed: np.ndarray,
+    v_true: np.ndarray,
+    criterion_true: np.ndarray,
+    rules: MissionRules,
+    commanded_speed_mps: np.ndarray,
 ) -> np.ndarray:
-    """Per rover: moving under its own wheels at this tick (see the module docstring).
+    """Per rover: moving under its own wheels now (see the module docstring).
 
     ``v_assumed`` and ``v_true`` are (N, 3) body-frame linear velocities;
-    ``criterion_true`` is (N,) bool (the formal criterion holds).
+    ``criterion_true`` is (N,) bool (the formal criterion holds);
+    ``commanded_speed_mps`` (N,) is the rover's own drive command. Its own
+    motors must be driving it the way it moves: a rover dragged by the line
+    turns its wheels too, so agreement of odometry and motion alone would
+    count a towed rover as free.
     """
     speed_true = np.hypot(v_true[:, 0], v_true[:, 1])
     agree = np.hypot(v_assumed[:, 0] - v_true[:, 0], v_assumed[:, 1] - v_true[:, 1])
-    return (
-        (speed_true > rules.freed_speed_mps) & (agree < rules.freed_odometry_tolerance_mps) & ~criterion_true
+    moving = speed_true > rules.freed_speed_mps
+    driven = (np.abs(commanded_speed_mps) > rules.freed_speed_mps) & (
+        np.sign(commanded_speed_mps) == np.sign(v_true[:, 0])
     )
+    return moving & driven & (agree < rules.freed_odometry_tolerance_mps) & ~criterion_true
 
 
 class RouteTracker:

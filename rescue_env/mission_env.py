@@ -519,7 +519,9 @@ class RoverRescueEnv(ParallelEnv):
             enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps
         )
         crit = criterion == _criteria.ENTRAPPED
-        free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules)
+        max_speed = self._rover_cfg.max_speed_mps
+        commanded = np.array([rover.last_command[0] * max_speed for rover in self._rovers])
+        free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules, commanded)
         self._t_s = round(self._t_s + self._dt_control, 9)
         self._enc, self._ref, self._tru, self._estimate = enc, ref, tru, estimate
         self._alarm_state = self._alarm.raised

@@ -109,12 +109,16 @@ def test_docking_goal_puts_the_claw_at_the_hook_facing_it():
             assert rear_axis @ (hook - claw) / 0.1 == pytest.approx(1.0)
 
 
-def test_moving_freely_needs_true_motion_agreeing_with_odometry():
+def test_moving_freely_needs_own_drive_and_true_motion_agreeing_with_odometry():
     rules = MissionRules()
-    v_true = np.array([[0.2, 0, 0], [0.2, 0, 0], [0.0, 0, 0]])
-    v_assumed = np.array([[0.21, 0, 0], [0.0, 0, 0], [0.0, 0, 0]])  # rover 1 dragged with locked wheels
-    crit = np.array([False, False, False])
-    np.testing.assert_array_equal(moving_freely(v_assumed, v_true, crit, rules), [True, False, False])
+    v_true = np.array([[0.2, 0, 0], [0.2, 0, 0], [0.0, 0, 0], [0.2, 0, 0], [-0.2, 0, 0]])
+    # rover 1 is dragged with locked wheels; rover 3 is dragged with rolling wheels and no command;
+    # rover 4 is pulled backwards while commanding forwards.
+    v_assumed = np.array([[0.21, 0, 0], [0.0, 0, 0], [0.0, 0, 0], [0.2, 0, 0], [-0.2, 0, 0]])
+    commanded = np.array([0.25, 0.25, 0.25, 0.0, 0.25])
+    crit = np.zeros(5, dtype=bool)
+    free = moving_freely(v_assumed, v_true, crit, rules, commanded)
+    np.testing.assert_array_equal(free, [True, False, False, False, False])
 
 
 def test_configs_reject_bad_values():
@@ -310,3 +314,75 @@ def test_truncation_reason_names_the_unfinished_rescue():
     assert "rover_1 still entrapped" in s.mission.truncation_reason()
     assert PHASES[-2:] == ("done", "failed")
     assert replace(MissionRules(), sos_repeat_s=1.0).sos_repeat_s == 1.0
+
+
+# -- physics: a hard-coded latch-and-pull frees a high-centred victim ---------------------------------
+
+
+def test_scripted_latch_and_pull_frees_a_high_centered_victim():
+    import rescue_env
+    from rescue_env.observation import OBS_INDEX as I
+
+    env = rescue_env.parallel_env(
+        scenario="high_centered", victim="rover_1", terrain="flat", fidelity="fast", max_cycles=900
+    )
+    obs, infos = env.reset(seed=0, options={"start": "behind_victim"})
+    rescuer, victim = "rover_0", "rover_1"
+    winch_limit = env.config.tow.winch_force_limit_n
+    events: dict[str, list[str]] = {rescuer: [], victim: []}
+    stage, t_mark, x_mark, idle_shift, drag_shift = "drive", 0.0, 0.0, None, None
+    peak = 0.0
+
+    def victim_x() -> float:
+        return float(env.rovers[1].read_base()[0][0])
+
+    while env.agents and stage != "resumed":
+        o = obs[rescuer]
+        a_r, a_v = np.zeros(3, np.float32), np.zeros(3, np.float32)
+        t = infos[rescuer]["t_s"]
+        if stage == "drive":  # the victim drives onto the ridge at full speed until its SOS is answered
+            a_v[0] = 1.0
+            if infos[rescuer]["role"] == "rescuer":
+                stage = "approach"
+        if stage == "approach":  # back the claw onto the victim's rear hook: docking sensor, else waypoint
+            key = "target" if o[I["target_valid"]] > 0 else "waypoint"
+            dx, dy = o[I[f"{key}_dx_m"]], o[I[f"{key}_dy_m"]]
+            a_r[0] = -float(np.clip(0.3 + abs(dx), 0.2, 0.7))
+            a_r[1] = float(np.clip(3.0 * dy, -1.0, 1.0))  # reversing with left steer moves the tail left
+            if o[I["tow_in_capture"]] > 0:
+                a_r[:] = (0.0, 0.0, 1.0)
+            if o[I["tow_latched"]] > 0:
+                stage, t_mark, x_mark = "idle", t, victim_x()
+        if stage == "idle":  # latched but nobody pulls: the victim stays on the ridge
+            if t - t_mark >= 1.0:
+                idle_shift = victim_x() - x_mark
+                stage, t_mark, x_mark = "drag", t, victim_x()
+        if stage in ("drag", "drive_out"):  # drive away and retract the winch
+            a_r[0], a_r[2] = 1.0, 1.0
+        if stage == "drag" and t - t_mark >= 2.0:  # the victim's wheels idle: only the line moves it
+            drag_shift = victim_x() - x_mark
+            stage = "drive_out"
+        if stage == "drive_out":  # now it backs out under its own wheels, behind the rescuer
+            a_v[0] = -1.0
+            if infos[victim]["phase"] == "freed":
+                stage = "release"
+        if stage == "release":
+            a_r[2] = -1.0
+            if infos[victim]["phase"] == "resumed":
+                stage = "resumed"
+        obs, rewards, terms, truncs, infos = env.step({rescuer: a_r, victim: a_v})
+        peak = max(peak, infos[rescuer]["tow_force_n"])
+        for agent in events:
+            events[agent] += infos[agent]["events"] if agent in infos else []
+
+    assert stage == "resumed", f"rescue stopped at stage {stage!r}"
+    for event in ("sos_sent", "latched", "towing", "freed", "released", "resumed"):
+        assert event in events[victim], event
+    assert "sos_received" in events[rescuer]
+    assert abs(idle_shift) < 0.02
+    assert drag_shift < -0.1, f"the line moved the victim only {drag_shift:.3f} m"
+    assert 0.0 < peak <= winch_limit + 1e-6
+    assert not infos[victim]["entrapped_truth"]
+    hazard_x = env.layout.hazard.position_m[0]
+    assert victim_x() < hazard_x - 0.5  # off the ridge, behind it
+    env.close()
