@@ -104,24 +104,25 @@ def forward_kinematics(
         raise ValueError(f"wheel_speed_radps must have last dimension 4, got shape {q_dot.shape}")
     if delta.shape[-1:] != (2,):
         raise ValueError(f"steer_angle_rad must have last dimension 2, got shape {delta.shape}")
-    pos = geometry.wheel_positions_m()
-    zeros = np.zeros(delta.shape[:-1] + (2,))
-    angles = np.concatenate([delta, zeros], axis=-1)  # rear wheels do not steer
-    c, s = np.cos(angles), np.sin(angles)
-    a_v = c
-    a_w = -pos[:, 1] * c + pos[:, 0] * s
+    L, half = geometry.wheelbase_m, geometry.track_m / 2
+    # Rows of J: front wheels a_v = cos(delta), a_w = -y cos(delta) + L sin(delta)
+    # with y = +half (FL) and -half (FR); rear wheels a_v = 1, a_w = -y. The
+    # normal equations are written out per term because this runs at sensor
+    # rate for every rover and generic reductions cost several times more.
+    c, s = np.cos(delta), np.sin(delta)
+    a_w = c * np.array([-half, half]) + L * s
     rolling = q_dot * geometry.wheel_radius_m
-    # Normal equations of the 4x2 system, solved in closed form for any batch.
-    s_vv = np.sum(a_v * a_v, axis=-1)
-    s_vw = np.sum(a_v * a_w, axis=-1)
-    s_ww = np.sum(a_w * a_w, axis=-1)
-    b_v = np.sum(a_v * rolling, axis=-1)
-    b_w = np.sum(a_w * rolling, axis=-1)
+    front, rear = rolling[..., :2], rolling[..., 2:]
+    s_vv = (c * c).sum(-1) + 2.0
+    s_vw = (c * a_w).sum(-1)  # the rear wheels' terms cancel (-half + half)
+    s_ww = (a_w * a_w).sum(-1) + 2.0 * half * half
+    b_v = (c * front).sum(-1) + rear.sum(-1)
+    b_w = (a_w * front).sum(-1) + half * (rear[..., 1] - rear[..., 0])
     det = s_vv * s_ww - s_vw * s_vw
     v = (s_ww * b_v - s_vw * b_w) / det
     w = (s_vv * b_w - s_vw * b_v) / det
-    x_c = geometry.rear_axle_offset_m
-    zero = np.zeros_like(v)
-    v_body = np.stack([v, w * x_c, zero], axis=-1)
-    w_body = np.stack([zero, zero, w], axis=-1)
-    return v_body, w_body
+    out = np.zeros(v.shape + (2, 3))
+    out[..., 0, 0] = v
+    out[..., 0, 1] = w * geometry.rear_axle_offset_m
+    out[..., 1, 2] = w
+    return out[..., 0, :], out[..., 1, :]
