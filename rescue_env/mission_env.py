@@ -17,7 +17,9 @@ the line is released and both resume exploring. The mission logic lives in
 in :mod:`rescue_env.mission_layout`; this module is the thin PettingZoo layer.
 
 Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default
-(20 physics substeps and 10 sensor/detector ticks per ``step``).
+(20 physics substeps and 10 sensor/detector ticks per ``step``); the ``fast``
+fidelity preset runs physics at 100 Hz with 10 solver iterations and sphere
+wheels, and sensors/detector at 50 Hz (see :mod:`rescue_env.mission_config`).
 
 ## Agents
 
@@ -366,7 +368,6 @@ class RoverRescueEnv(ParallelEnv):
         self._peak_force: dict[int, float] = {}
         n = self._n
         self._wheel_angle = np.zeros((n, 4))
-        self._wheel_speed = np.zeros((n, 4))
         self._steer_angle = np.zeros((n, 2))
         self._position = np.zeros((n, 3))
         self._quaternion = np.zeros((n, 4))
@@ -465,9 +466,8 @@ class RoverRescueEnv(ParallelEnv):
     def _read_state(self, velocities: bool = True) -> None:
         pose, velocity = self._sim.get_base_pose, self._sim.get_base_velocity
         for i, rover in enumerate(self._rovers):
-            angle, speed, steer = rover.read_joints()
+            angle, _, steer = rover.read_joints()
             self._wheel_angle[i] = angle
-            self._wheel_speed[i] = speed
             self._steer_angle[i] = steer
             pos, quat = pose(rover.body_id)
             self._position[i] = pos
@@ -649,8 +649,7 @@ class RoverRescueEnv(ParallelEnv):
             row[idx["waypoint_dx_m"]] = dx
             row[idx["waypoint_dy_m"]] = dy
             row[idx["waypoint_distance_m"]] = math.hypot(dx, dy)
-            patch = self._layout_slices["height_patch"]
-            row[patch] = self._patch.sample(true_pose[i, 0], true_pose[i, 1], true_pose[i, 2])
+        obs[:, self._layout_slices["height_patch"]] = self._patch.sample_many(true_pose)
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         obs32 = obs.astype(np.float32)
         return {a: obs32[i].copy() for i, a in enumerate(self.possible_agents) if a in self.agents}

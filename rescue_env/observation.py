@@ -197,24 +197,28 @@ class HeightPatch:
         self._radii = np.asarray(radii, dtype=float).reshape(n) + self._reach
 
     def sample(self, x: float, y: float, yaw: float) -> np.ndarray:
-        c, s = math.cos(yaw), math.sin(yaw)
-        # The last sample is the rover's own centre, the patch's zero.
+        """The patch (size * size,) of one rover at pose (x, y, yaw)."""
+        return self.sample_many(np.array([[x, y, yaw]], dtype=float))[0]
+
+    def sample_many(self, poses: np.ndarray) -> np.ndarray:
+        """Patches (N, size * size) of N rovers at poses (N, 3), in one vectorised pass."""
+        x, y, yaw = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
+        c, s = np.cos(yaw), np.sin(yaw)
+        # The last sample of each row is the rover's own centre, the patch's zero.
         wx = x + c * self._gx - s * self._gy
         wy = y + s * self._gx + c * self._gy
-        h = self.terrain.height_at(wx, wy)
-        centre = float(h[-1])  # ground under the rover, rocks aside
+        ground = self.terrain.height_at(wx, wy)
+        h = ground
         if len(self._obstacles):
-            d2 = (self._centres[:, 0] - x) ** 2 + (self._centres[:, 1] - y) ** 2
-            for k in np.flatnonzero(d2 <= self._radii**2):
+            d2 = (self._centres[None, :, 0] - x) ** 2 + (self._centres[None, :, 1] - y) ** 2
+            for k in np.flatnonzero((d2 <= self._radii**2).any(axis=0)):
                 poly, edges, top = self._obstacles[k]
                 # Inside a counter-clockwise convex polygon: left of every edge.
-                cross = edges[:, 0, None] * (wy[None, :] - poly[:, 1, None]) - edges[:, 1, None] * (
-                    wx[None, :] - poly[:, 0, None]
-                )
+                cross = edges[:, 0, None, None] * (wy[None] - poly[:, 1, None, None]) - edges[
+                    :, 1, None, None
+                ] * (wx[None] - poly[:, 0, None, None])
                 inside = np.all(cross >= 0.0, axis=0)
-                if inside.any():
-                    h = np.where(inside, np.maximum(h, top), h)
-        ground = h
+                h = np.where(inside, np.maximum(h, top), h)
         for profile in self._profiles:
             h = np.maximum(h, ground + profile(wx, wy))
-        return h[:-1] - centre
+        return h[:, :-1] - ground[:, -1:]

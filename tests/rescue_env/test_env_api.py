@@ -199,3 +199,24 @@ def test_three_rovers_and_mixed_reference_sensors():
         obs, *_ = env.step(zero_actions(env))
     assert all(env.observation_space(a).contains(o) for a, o in obs.items())
     env.close()
+
+
+def test_height_patch_sees_obstacles_in_the_own_frame():
+    from rescue_env.observation import HeightPatch
+    from rescue_env.terrain import Obstacle, Terrain, TerrainConfig, rectangle_footprint
+
+    ground = np.zeros((41, 41))
+    ground[25:, :] = 0.05  # a step up beyond x = 0.5 m
+    rock = Obstacle("rock", (0.0, 0.9), 0.2, 0.3, rectangle_footprint((0.0, 0.9), 0.3, 0.3, 0.0))
+    terrain = Terrain(TerrainConfig(kind="flat"), -1, ground, (-2.0, -2.0), 0.1, [rock])
+    patch = HeightPatch(terrain, 7, 0.3)
+    grid = patch.sample(0.0, 0.0, 0.0).reshape(
+        7, 7
+    )  # [i along x (behind -> ahead), j along y (right -> left)]
+    assert grid[6, 3] == pytest.approx(0.05) and grid[0, 3] == pytest.approx(0.0)
+    assert grid[3, 6] == pytest.approx(0.3)  # the rock 0.9 m to the left
+    # Turned to face +y, the rock is straight ahead and the step is on the right.
+    turned = patch.sample(0.0, 0.0, np.pi / 2).reshape(7, 7)
+    assert turned[6, 3] == pytest.approx(0.3) and turned[3, 0] == pytest.approx(0.05)
+    both = patch.sample_many(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2]]))
+    np.testing.assert_allclose(both, [grid.ravel(), turned.ravel()])
