@@ -66,7 +66,7 @@ class RoverSpec:
         Read by attribute so that this package never imports the PyBullet side;
         the environment's policies should build their spec this way.
         """
-        geometry = config.geometry()
+        geometry = config.geometry
         return cls.from_geometry(
             geometry,
             min_turn_radius_m=float(config.min_turn_radius_m),
@@ -154,9 +154,17 @@ def body_point_world(pose: np.ndarray, x_body_m: float, y_body_m: float = 0.0) -
 
 def world_to_body(pose: np.ndarray, point: np.ndarray) -> np.ndarray:
     """Body-frame (x, y) of a world point (or (N, 2) points) as seen from ``pose``."""
-    d = np.asarray(point, dtype=float) - pose[:2]
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+    p = np.asarray(point, dtype=float)
+    if p.ndim == 1:
+        # The common single-point case without array plumbing: it runs every control step.
+        dx, dy = float(p[0]) - float(pose[0]), float(p[1]) - float(pose[1])
+        return np.array([c * dx + s * dy, -s * dx + c * dy])
+    d = p - pose[:2]
+    out = np.empty(d.shape)
+    out[..., 0] = c * d[..., 0] + s * d[..., 1]
+    out[..., 1] = -s * d[..., 0] + c * d[..., 1]
+    return out
 
 
 def chassis_to_reference(chassis_pose: object, spec: RoverSpec) -> np.ndarray:
@@ -188,8 +196,8 @@ def peer_pose_world(own_pose: object, peer_rel_xy_m: object, peer_rel_yaw_rad: f
 
 def motion_from_command(throttle: float, steer: float, spec: RoverSpec) -> tuple[float, float]:
     """(speed m/s, curvature 1/m) a normalized command asks for, clipped to [-1, 1]."""
-    t = float(np.clip(require_finite("throttle", throttle), -1.0, 1.0))
-    s = float(np.clip(require_finite("steer", steer), -1.0, 1.0))
+    t = min(1.0, max(-1.0, require_finite("throttle", throttle)))
+    s = min(1.0, max(-1.0, require_finite("steer", steer)))
     return t * spec.max_speed_mps, s * spec.max_curvature_1pm
 
 
@@ -197,8 +205,8 @@ def command_from_motion(speed_mps: float, curvature_1pm: float, spec: RoverSpec)
     """Normalized (throttle, steer) for a speed and curvature, saturated at the rover's limits."""
     v = require_finite("speed_mps", speed_mps)
     k = require_finite("curvature_1pm", curvature_1pm)
-    throttle = float(np.clip(v / spec.max_speed_mps, -1.0, 1.0))
-    steer = float(np.clip(k * spec.min_turn_radius_m, -1.0, 1.0))
+    throttle = min(1.0, max(-1.0, v / spec.max_speed_mps))
+    steer = min(1.0, max(-1.0, k * spec.min_turn_radius_m))
     return throttle, steer
 
 

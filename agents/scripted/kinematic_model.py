@@ -89,9 +89,9 @@ class KinematicRover:
     def step(self, speed_mps: float, curvature_1pm: float, traction: float = 1.0) -> np.ndarray:
         """Advance one ``dt_s`` toward the commanded speed and curvature; returns the new pose."""
         v_max = self.spec.max_speed_mps
-        v_cmd = float(np.clip(require_finite("speed_mps", speed_mps), -v_max, v_max))
+        v_cmd = min(v_max, max(-v_max, require_finite("speed_mps", speed_mps)))
         k_max = self.spec.max_curvature_1pm
-        k_cmd = float(np.clip(require_finite("curvature_1pm", curvature_1pm), -k_max, k_max))
+        k_cmd = min(k_max, max(-k_max, require_finite("curvature_1pm", curvature_1pm)))
         traction = require_finite("traction", traction)
         if not 0.0 <= traction <= 1.0:
             raise ValueError(f"traction must be in [0, 1], got {traction!r}")

@@ -240,8 +240,11 @@ class HybridAStarPlanner:
         # Half the search's heading resolution is plenty for a heuristic and halves the set-up.
         n_yaw = max(8, cfg.yaw_bins // 2)
         yaws = np.arange(n_yaw) * (2 * math.pi / n_yaw)
-        x, y, yaw = np.meshgrid(axis, axis, yaws, indexing="ij")
-        return dubins_length_m(np.stack([x, y, yaw], axis=-1), cfg.turn_radius_m)
+        # Mirror symmetry: (x, y, yaw) and (x, -y, -yaw) are equally far, so compute y >= 0 only.
+        x, y, yaw = np.meshgrid(axis, axis[n:], yaws, indexing="ij")
+        upper = dubins_length_m(np.stack([x, y, yaw], axis=-1), cfg.turn_radius_m)
+        mirrored = upper[:, :0:-1, (-np.arange(n_yaw)) % n_yaw]
+        return np.concatenate([mirrored, upper], axis=1)
 
     def _dubins_heuristic(self, from_poses: np.ndarray, to_poses: np.ndarray) -> np.ndarray:
         """Table lookup of the obstacle-free Dubins length between poses (broadcast); 0 off the table."""
