@@ -319,19 +319,14 @@ def test_truncation_reason_names_the_unfinished_rescue():
 # -- physics: a hard-coded latch-and-pull frees a high-centred victim ---------------------------------
 
 
-def test_scripted_latch_and_pull_frees_a_high_centered_victim():
-    import rescue_env
+def run_scripted_rescue(env):
+    """Drive the rescue through the env API only; returns what happened along the way."""
     from rescue_env.observation import OBS_INDEX as I
 
-    env = rescue_env.parallel_env(
-        scenario="high_centered", victim="rover_1", terrain="flat", fidelity="fast", max_cycles=900
-    )
     obs, infos = env.reset(seed=0, options={"start": "behind_victim"})
     rescuer, victim = "rover_0", "rover_1"
-    winch_limit = env.config.tow.winch_force_limit_n
-    events: dict[str, list[str]] = {rescuer: [], victim: []}
-    stage, t_mark, x_mark, idle_shift, drag_shift = "drive", 0.0, 0.0, None, None
-    peak = 0.0
+    out = {"events": {rescuer: [], victim: []}, "peak_n": 0.0, "idle_shift": None, "drag_shift": None}
+    stage, t_mark, x_mark = "drive", 0.0, 0.0
 
     def victim_x() -> float:
         return float(env.rovers[1].read_base()[0][0])
@@ -355,12 +350,12 @@ def test_scripted_latch_and_pull_frees_a_high_centered_victim():
                 stage, t_mark, x_mark = "idle", t, victim_x()
         if stage == "idle":  # latched but nobody pulls: the victim stays on the ridge
             if t - t_mark >= 1.0:
-                idle_shift = victim_x() - x_mark
+                out["idle_shift"] = victim_x() - x_mark
                 stage, t_mark, x_mark = "drag", t, victim_x()
         if stage in ("drag", "drive_out"):  # drive away and retract the winch
             a_r[0], a_r[2] = 1.0, 1.0
         if stage == "drag" and t - t_mark >= 2.0:  # the victim's wheels idle: only the line moves it
-            drag_shift = victim_x() - x_mark
+            out["drag_shift"] = victim_x() - x_mark
             stage = "drive_out"
         if stage == "drive_out":  # now it backs out under its own wheels, behind the rescuer
             a_v[0] = -1.0
@@ -371,18 +366,49 @@ def test_scripted_latch_and_pull_frees_a_high_centered_victim():
             if infos[victim]["phase"] == "resumed":
                 stage = "resumed"
         obs, rewards, terms, truncs, infos = env.step({rescuer: a_r, victim: a_v})
-        peak = max(peak, infos[rescuer]["tow_force_n"])
-        for agent in events:
-            events[agent] += infos[agent]["events"] if agent in infos else []
+        out["peak_n"] = max(out["peak_n"], infos[rescuer]["tow_force_n"])
+        for agent in out["events"]:
+            out["events"][agent] += infos[agent]["events"]
+    out.update(stage=stage, infos=infos, terminated=all(terms.values()), victim_x=victim_x())
+    return out
 
-    assert stage == "resumed", f"rescue stopped at stage {stage!r}"
+
+def test_scripted_latch_and_pull_frees_a_high_centered_victim():
+    import rescue_env
+
+    env = rescue_env.parallel_env(
+        scenario="high_centered", victim="rover_1", terrain="flat", fidelity="fast", max_cycles=900
+    )
+    out = run_scripted_rescue(env)
+    events = out["events"]
+    assert out["stage"] == "resumed", f"rescue stopped at stage {out['stage']!r}"
     for event in ("sos_sent", "latched", "towing", "freed", "released", "resumed"):
-        assert event in events[victim], event
-    assert "sos_received" in events[rescuer]
-    assert abs(idle_shift) < 0.02
-    assert drag_shift < -0.1, f"the line moved the victim only {drag_shift:.3f} m"
-    assert 0.0 < peak <= winch_limit + 1e-6
-    assert not infos[victim]["entrapped_truth"]
-    hazard_x = env.layout.hazard.position_m[0]
-    assert victim_x() < hazard_x - 0.5  # off the ridge, behind it
+        assert event in events["rover_1"], event
+    assert "sos_received" in events["rover_0"]
+    assert abs(out["idle_shift"]) < 0.02
+    assert out["drag_shift"] < -0.1, f"the line moved the victim only {out['drag_shift']:.3f} m"
+    assert 0.0 < out["peak_n"] <= env.config.tow.winch_force_limit_n + 1e-6
+    assert not out["infos"]["rover_1"]["entrapped_truth"]
+    assert out["victim_x"] < env.layout.hazard.position_m[0] - 0.5  # off the ridge, behind it
+    env.close()
+
+
+def test_a_line_too_weak_ends_the_mission_as_a_failure():
+    import rescue_env
+    from rescue_env.tow import TowConfig
+
+    env = rescue_env.parallel_env(
+        scenario="high_centered",
+        victim="rover_1",
+        terrain="flat",
+        fidelity="fast",
+        max_cycles=900,
+        tow=TowConfig(breaking_force_n=8.0, spare_lines=0),
+    )
+    out = run_scripted_rescue(env)
+    assert out["terminated"] and out["stage"] in ("drag", "drive_out")
+    assert "line_broken" in out["events"]["rover_0"] and "failed" in out["events"]["rover_1"]
+    reason = out["infos"]["rover_1"]["failure_reason"]
+    assert reason.startswith("line_broken") and "rover_1" in reason
+    assert out["infos"]["rover_1"]["phase"] == "failed"
     env.close()
