@@ -9,7 +9,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 import rescue_env
 from rescue_env.mission_env import RoverRescueEnv, display_available
-from rescue_env.render import RenderConfig, project
+from rescue_env.render import MissionRenderer, RenderConfig, project
 
 FAST = dict(scenario="flat", fidelity="fast", settle_s=0.1, max_cycles=20)
 
@@ -89,3 +89,17 @@ def test_tow_line_is_drawn_between_the_projected_tow_points():
     lo, hi = uv.min(axis=0) - 3, uv.max(axis=0) + 3
     assert (xs >= lo[0]).all() and (xs <= hi[0]).all() and (ys >= lo[1]).all() and (ys <= hi[1]).all()
     env.close()
+
+
+def test_chase_camera_follows_a_rover():
+    cfg = RenderConfig(96, 72, camera="chase", chase_agent="rover_1", overlay=False)
+    env = rescue_env.parallel_env(render_mode="rgb_array", render_config=cfg, **FAST)
+    env.reset(seed=0)
+    view, proj = MissionRenderer(cfg).camera(env)
+    uv, front = project(env.rovers[1].read_base()[0][None], view, proj, 96, 72)
+    assert front.all() and np.allclose(uv[0], [48, 36], atol=1.0)  # the chased rover is the image centre
+    frame = env.render()
+    assert frame.shape == (72, 96, 3) and frame.std() > 5
+    env.close()
+    with pytest.raises(ValueError, match="camera"):
+        RenderConfig(camera="drone")
