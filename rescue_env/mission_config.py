@@ -84,8 +84,8 @@ class MissionConfig:
         tow: claw, winch and line.
         detector: ``"hmm"`` (the Naive Bayes detector with an HMM transition,
             default), ``"paper"`` (the literal recursion with the authors'
-            probability clamp) or ``"authors"`` (the authors' re-tuned model
-            with the clamp).
+            probability clamp) or ``"authors"`` (the authors' ROS node:
+            smoothed velocities, re-tuned model, clamped recursion).
         detector_model: model preset name for ``hmm`` / ``paper`` (see
             ``detector.get_model``).
         alarm_threshold, alarm_hold_s, alarm_release_hold_s: the

@@ -117,7 +117,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from detector import criteria as _criteria
 from detector.alarm import EntrapmentAlarm
-from detector.model import AUTHORS_MODEL
+from detector.baselines import AuthorsClampedDetector
 from detector.naive_bayes import NaiveBayesEntrapmentDetector
 from rescue_env.comms import Channel
 from rescue_env.mission import (
@@ -763,20 +763,23 @@ class RoverRescueEnv(ParallelEnv):
 
 
 def make_detector(cfg: MissionConfig):
-    """The onboard detector named by ``cfg.detector``, batched over the rovers."""
+    """The onboard detector named by ``cfg.detector``, batched over the rovers.
+
+    ``hmm``: the Naive Bayes detector with a sticky two-state transition;
+    ``paper``: the paper's recursion with the authors' clamp (the literal rule
+    saturates in double precision, REFERENCE.md §1); ``authors``: the authors'
+    ROS node (smoothed velocities, re-tuned model, clamped recursion).
+    """
     interval = 1.0 / cfg.sensor_rate
     if cfg.detector == "hmm":
         return NaiveBayesEntrapmentDetector(
             model=cfg.detector_model, recursion="hmm", update_interval_s=interval
         )
     if cfg.detector == "paper":
-        # The literal recursion saturates in double precision (REFERENCE.md §1): keep the authors' clamp.
         return NaiveBayesEntrapmentDetector(
             model=cfg.detector_model, recursion="paper", probability_floor=1e-4, update_interval_s=interval
         )
-    return NaiveBayesEntrapmentDetector(
-        model=AUTHORS_MODEL, recursion="paper", probability_floor=1e-4, update_interval_s=interval
-    )
+    return AuthorsClampedDetector(update_interval_s=interval)
 
 
 def make_hazard(placement: HazardPlacement):

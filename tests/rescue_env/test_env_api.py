@@ -220,3 +220,15 @@ def test_height_patch_sees_obstacles_in_the_own_frame():
     assert turned[6, 3] == pytest.approx(0.3) and turned[3, 0] == pytest.approx(0.05)
     both = patch.sample_many(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2]]))
     np.testing.assert_allclose(both, [grid.ravel(), turned.ravel()])
+
+
+@pytest.mark.parametrize("detector", ["hmm", "paper", "authors"])
+def test_every_detector_choice_runs(detector):
+    env = rescue_env.parallel_env(detector=detector, max_cycles=3, **FAST)
+    obs, infos = env.reset(seed=0)
+    for _ in range(3):
+        obs, _, _, _, infos = env.step(zero_actions(env))
+    assert all(0.0 <= infos[a]["p_entrapped"] <= 1.0 for a in infos)
+    env.close()
+    with pytest.raises(ValueError, match="detector"):
+        MissionConfig(detector="oracle")
