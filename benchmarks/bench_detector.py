@@ -9,7 +9,17 @@ interleaved, and the best of several repeats is kept (the machine is shared).
 Targets: single update <= 20 us; >= 10 M rover-updates/s at batch 100k and
 within 1.5x of the minimal expression.
 
-    python benchmarks/bench_detector.py
+A second table says how well each detector works on synthetic episodes (the
+paper-like experiment on flat and rocky noise, plus an hour of normal driving
+of each, and an hour of driving through heavy slip), judged by
+:func:`detector.evaluate`: detection delay of the SOS
+(alarm hold 0.5 s included), misses within 5 s, false alarms per hour of
+nominal driving, release delay after extrication, AUC and Brier score. A
+last table shows what a noisier velocity reference does to the paper's model
+and that a model fitted on such data (``detector.fit``) recovers.
+
+    python benchmarks/bench_detector.py            # both tables
+    python benchmarks/bench_detector.py --no-quality
 """
 
 from __future__ import annotations
@@ -22,7 +32,25 @@ import timeit
 
 import numpy as np
 
-from detector import PAPER_MODEL, EntrapmentAlarm, NaiveBayesEntrapmentDetector
+from detector import (
+    PAPER_MODEL,
+    ROCKY_NOISE,
+    AuthorsClampedDetector,
+    CusumDetector,
+    EntrapmentAlarm,
+    EntrapmentModel,
+    Episode,
+    NaiveBayesEntrapmentDetector,
+    Segment,
+    SlipRatioDetector,
+    TraceNoise,
+    divergence_features,
+    driving_trace,
+    evaluate,
+    fit_labelled,
+    paper_like_trace,
+    synthetic_trace,
+)
 
 
 class Minimal:
@@ -76,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=float, default=1.5, help="seconds of timing per function and size")
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--no-quality", action="store_true", help="skip the detection-quality table")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(0)
     print(
@@ -137,7 +166,98 @@ def main(argv: list[str] | None = None) -> int:
     x2 = _inputs(rng, 2)
     t = _best_of({"tick": lambda: alarm.update(env_detector.update(*x2))}, args.budget, args.repeats)
     print(f"\nenvironment tick, 2 rovers, detector + alarm: {t['tick'] * 1e6:.1f} us")
+    if not args.no_quality:
+        quality()
     return 0
+
+
+def _slippery(rng: np.random.Generator) -> dict:
+    """3 minutes of driving with a 2 s heavy slip every 20 s: wheels at 0.6 m/s, body at 0.15."""
+    segments = [Segment(1800, 0.25, 0.25), Segment(200, 0.6, 0.15)] * 9
+    return synthetic_trace(rng, segments)
+
+
+def _table(title: str, detectors: dict, episodes: list[Episode]) -> None:
+    print(f"\n{title}")
+    header = f"  {'detector':<14}{'missed':>7}{'SOS med':>9}{'p95':>7}{'max':>7}{'FA/h':>7}"
+    print(header + f"{'release':>9}{'unrel.':>7}{'P<thr':>7}{'AUC':>7}{'Brier':>7}")
+
+    def f(x: float, width: int = 7, digits: int = 2) -> str:
+        return f"{x:{width}.{digits}f}" if math.isfinite(x) else f"{'-':>{width}}"
+
+    for name, detector in detectors.items():
+        r = evaluate(detector, episodes)
+        d, rel, srel = r.detection_delay_s, r.release_delay_s, r.score_release_delay_s
+        print(
+            f"  {name:<14}{r.n_missed:>4}/{r.n_events:<2}{f(d.median, 9)}{f(d.p95)}{f(d.max)}"
+            f"{f(r.false_alarms_per_hour, 7, 1)}{f(rel.median, 9)}{r.n_unreleased:>7}{f(srel.median)}"
+            f"{f(r.auc, 7, 3)}{f(r.brier, 7, 4)}"
+        )
+    print(f"  ({r.n_events} entrapments, {r.nominal_hours:.2f} h of nominal time judged)")
+
+
+def _fitted_model(rng: np.random.Generator, noise: TraceNoise) -> EntrapmentModel:
+    """A model fitted on criterion-labelled training traces (separate seeds from the test episodes)."""
+    q, speed, label = [], [], []
+    for _ in range(10):
+        trace = paper_like_trace(rng, noise=noise)
+        qq, ss = divergence_features(
+            *(trace[k] for k in ("v_assumed", "w_assumed", "v_measured", "w_measured"))
+        )
+        q.append(qq)
+        speed.append(ss)
+        label.append(trace["entrapped_truth"].astype(np.int8))
+    label = np.concatenate(label)
+    return fit_labelled(np.concatenate(q), np.concatenate(speed), diverged=label, moving=1 - label).model
+
+
+def quality() -> None:
+    """Detection quality of every detector on the same synthetic episodes (see the module docstring)."""
+    rng = np.random.default_rng(2024)
+    episodes = [Episode.from_trace(paper_like_trace(rng), name=f"flat {i}") for i in range(20)]
+    episodes += [
+        Episode.from_trace(paper_like_trace(rng, noise=ROCKY_NOISE), name=f"rocky {i}") for i in range(20)
+    ]
+    # One rover-hour of each: 20 rovers x 3 minutes.
+    episodes += [Episode.from_trace(driving_trace(rng, 18_000), name=f"drive {i}") for i in range(20)]
+    episodes += [
+        Episode.from_trace(driving_trace(rng, 18_000, noise=ROCKY_NOISE), name=f"rough {i}")
+        for i in range(20)
+    ]
+    episodes += [Episode.from_trace(_slippery(rng), name=f"slip {i}") for i in range(20)]
+    detectors = {
+        "literal rule": NaiveBayesEntrapmentDetector(recursion="paper", probability_floor=0.0),
+        "clamped rule": NaiveBayesEntrapmentDetector(recursion="paper"),
+        "authors' node": AuthorsClampedDetector(),
+        "MER slip 40%": SlipRatioDetector(),
+        "CUSUM on Q": CusumDetector(),
+        "HMM": NaiveBayesEntrapmentDetector(),
+    }
+    _table(
+        "detection quality (synthetic): 40 paper-like entrapments (20 flat, 20 rocky), 1 h flat +\n"
+        "1 h rocky driving, 1 h driving with a 2 s heavy slip every 20 s; paper model unless noted;\n"
+        "SOS delay includes the alarm's 0.5 s hold; release = alarm down after extrication;\n"
+        "P<thr = P(entrapped) back below 0.5",
+        detectors,
+        episodes,
+    )
+    # Sensitivity: a velocity reference 3x noisier than the paper's tracker (visual-odometry grade).
+    noisy = TraceNoise(tracker_velocity_std_mps=0.02, tracker_angular_std_radps=0.03)
+    test = [Episode.from_trace(paper_like_trace(rng, noise=noisy), name=f"noisy {i}") for i in range(20)]
+    test += [
+        Episode.from_trace(driving_trace(rng, 18_000, noise=noisy), name=f"noisy drive {i}")
+        for i in range(20)
+    ]
+    _table(
+        "sensitivity: velocity reference noise 0.02 m/s per axis (3x the paper's tracker),\n"
+        "20 entrapments + 1 h of driving",
+        {
+            "HMM, paper": NaiveBayesEntrapmentDetector(),
+            "HMM, fitted": NaiveBayesEntrapmentDetector(_fitted_model(rng, noisy)),
+            "MER slip 40%": SlipRatioDetector(),
+        },
+        test,
+    )
 
 
 if __name__ == "__main__":

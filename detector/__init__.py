@@ -39,6 +39,7 @@ from detector.naive_bayes import (
 )
 from detector.protocol import Estimate, StreamingDetector
 from detector.synthetic import (
+    ROCKY_NOISE,
     TRACE_KEYS,
     Segment,
     TraceNoise,
@@ -56,6 +57,7 @@ __all__ = [
     "NOT_ENTRAPPED",
     "PAPER_MIN_DIVERGED_Q",
     "PAPER_MODEL",
+    "ROCKY_NOISE",
     "TRACE_KEYS",
     "UNDEFINED",
     "AuthorsClampedDetector",

@@ -94,6 +94,16 @@ class TraceNoise:
             raise ValueError(f"TraceNoise.slip_mean must be at most 1, got {self.slip_mean!r}")
 
 
+#: Rough terrain: more wheel ripple, slip and body vibration (the sensors are unchanged).
+ROCKY_NOISE = TraceNoise(
+    wheel_ripple_std_mps=0.03,
+    slip_mean=0.08,
+    slip_std=0.06,
+    vibration_std_mps=0.04,
+    vibration_angular_std_radps=0.15,
+)
+
+
 @dataclass(frozen=True)
 class Segment:
     """A stretch of ``steps`` samples with constant speed targets (m/s)."""

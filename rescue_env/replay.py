@@ -27,6 +27,7 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -73,10 +74,9 @@ def sim_source(seed: int) -> Mapping[str, np.ndarray]:
     return recorder(seed)
 
 
-TRACE_SOURCES: Mapping[str, Callable[[int], Mapping[str, np.ndarray]]] = {
-    "synthetic": synthetic_source,
-    "sim": sim_source,
-}
+TRACE_SOURCES: Mapping[str, Callable[[int], Mapping[str, np.ndarray]]] = MappingProxyType(
+    {"synthetic": synthetic_source, "sim": sim_source}
+)
 
 
 def default_source() -> str:
@@ -121,7 +121,6 @@ class DetectorRun:
             "detection_step": self.detection_step,
             "sos_step": self.sos_step,
             "release_step": self.release_step,
-            "max_p_entrapped_while_entrapped": None,
             "saturation_step": self.saturation,
         }
 
@@ -141,13 +140,10 @@ class ReplayResult:
     def summary(self) -> dict:
         """JSON-ready steps per detector."""
         out = {"onset_step": self.onset_step, "end_step": self.end_step, "detectors": {}}
+        inside = slice(self.onset_step, self.end_step)
         for name, run in self.runs.items():
-            row = run.summary()
-            inside = slice(self.onset_step, self.end_step)
-            row["max_p_entrapped_while_entrapped"] = (
-                float(run.p_entrapped[inside].max()) if self.onset_step is not None else None
-            )
-            out["detectors"][name] = row
+            peak = float(run.p_entrapped[inside].max()) if self.onset_step is not None else None
+            out["detectors"][name] = {**run.summary(), "max_p_entrapped_while_entrapped": peak}
         return out
 
     def table(self) -> str:

@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import TWISTS, first, stack_traces, stream, truth_onset_and_end
+from stream_helpers import TWISTS, first, stack_traces, stream, truth_onset_and_end
 
 from detector import (
     AUTHORS_WEIGHT,
     PAPER_MODEL,
+    ROCKY_NOISE,
     EntrapmentAlarm,
     EntrapmentModel,
     Gaussian,
@@ -227,19 +228,7 @@ def test_paper_recursion_has_no_transitions():
     np.testing.assert_array_equal(matrices, np.stack([np.eye(2), np.eye(2)]))
 
 
-def _rocky() -> TraceNoise:
-    return TraceNoise(
-        tracker_velocity_std_mps=0.02,
-        tracker_angular_std_radps=0.03,
-        wheel_ripple_std_mps=0.03,
-        slip_mean=0.08,
-        slip_std=0.06,
-        vibration_std_mps=0.04,
-        vibration_angular_std_radps=0.15,
-    )
-
-
-@pytest.mark.parametrize("noise", [TraceNoise(), _rocky()], ids=["flat", "rocky"])
+@pytest.mark.parametrize("noise", [TraceNoise(), ROCKY_NOISE], ids=["flat", "rocky"])
 def test_hmm_raises_no_alarm_in_an_hour_of_normal_driving(noise):
     # 20 rovers x 3 minutes = 1 rover-hour, one batched update per tick.
     rng = np.random.default_rng(11)
@@ -253,7 +242,7 @@ def test_hmm_raises_no_alarm_in_an_hour_of_normal_driving(noise):
 @pytest.mark.slow
 def test_hmm_raises_no_alarm_in_ten_hours_of_rocky_driving():
     rng = np.random.default_rng(12)
-    batch = stack_traces([driving_trace(rng, 36_000, noise=_rocky()) for _ in range(100)])
+    batch = stack_traces([driving_trace(rng, 36_000, noise=ROCKY_NOISE) for _ in range(100)])
     out = stream(NaiveBayesEntrapmentDetector(), batch, EntrapmentAlarm())
     assert not out["raised"].any()
 

@@ -1,4 +1,4 @@
-"""Helpers for the detector tests: stream a trace through a detector and an alarm."""
+"""Helpers for the detector tests (imported by name; not a conftest, so it cannot clash with others)."""
 
 from __future__ import annotations
 
