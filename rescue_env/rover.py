@@ -76,8 +76,13 @@ class RoverConfig:
         steer_torque_limit_nm, steer_rate_limit_radps: steering servo limits.
         wheel_friction, body_friction: Coulomb coefficients of the tyres and the
             chassis; PyBullet multiplies them with the other surface's.
-        wheel_shape: "cylinder" (default) or "sphere" (cheaper contacts, for the
-            fast preset).
+        wheel_shape: "cylinder" (default) or "sphere". A cylinder becomes
+            PyBullet's convex-hull approximation of it (no implicit-cylinder
+            flag): its flat facets act like tread lugs, so a wheel spinning
+            under load kicks the body (the jiggle of a rover stuck on its
+            wheels) and a high-centred rover creeps below 0.01 m/s, as
+            REFERENCE.md §4 measured. Spheres are smooth and about 3x cheaper
+            (the fast preset), but spin without kicking.
         tow_point_front_m, tow_point_rear_m: claw/winch attachment points in the
             body frame.
         color_rgba: chassis colour for rendering.
@@ -401,7 +406,8 @@ class Rover:
         path = sim.file_path("rover.urdf", rover_urdf(self.config))
         x, y, z = _position(position_m)
         yaw = _finite(yaw_rad, "yaw_rad")
-        flags = c.URDF_USE_INERTIA_FROM_FILE | c.URDF_USE_IMPLICIT_CYLINDER
+        # Deliberately without URDF_USE_IMPLICIT_CYLINDER: see RoverConfig.wheel_shape.
+        flags = c.URDF_USE_INERTIA_FROM_FILE
         self.body_id = c.loadURDF(
             path, basePosition=self._spawn_xyz(x, y, z), baseOrientation=_yaw_quat(yaw), flags=flags
         )

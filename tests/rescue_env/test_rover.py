@@ -205,7 +205,20 @@ def test_contacts_between_two_rovers_are_reported(sim, drive):
     drive(sim, a, 1.0, 0.0, 3.0)
     assert a.is_touching(b.body_id)
     assert a.contact_force_n(b.body_id) > 0.0
-    assert b.body_id in a.chassis_contacts()
+
+
+def test_chassis_contacts_report_what_rests_on_the_body(flat_rover):
+    sim, rover = flat_rover.sim, flat_rover
+    assert rover.chassis_contacts() == {}  # only the wheels touch the ground
+    c = sim.client
+    box = c.createMultiBody(
+        2.0, c.createCollisionShape(c.GEOM_BOX, halfExtents=(0.05, 0.05, 0.05)), basePosition=(0, 0, 0.5)
+    )
+    sim.step(200)
+    contacts = rover.chassis_contacts()
+    assert set(contacts) == {box}
+    assert contacts[box] == pytest.approx(2.0 * 9.81, rel=0.05)
+    assert rover.belly_load_fraction() == 0.0  # on the deck, pressing down, not carrying the rover
 
 
 PROFILE = [(1.0, 0.0), (0.8, 1.0), (-0.5, -0.7), (1.0, 0.3)]
@@ -237,3 +250,15 @@ def test_same_commands_give_bit_identical_trajectories_across_interleaved_sims(d
     sb.close()
     assert traj_a == lone_traj
     assert traj_b == lone_traj
+
+
+def test_snapshot_restore_and_recommand_replays_bit_identically(flat_rover, drive):
+    sim, rover = flat_rover.sim, flat_rover
+    drive(sim, rover, 0.7, 0.5, 1.0)
+    snap = sim.save_snapshot()
+    drive(sim, rover, -0.4, -1.0, 1.0)
+    first = _state(rover)
+    sim.restore_snapshot(snap)
+    rover.command(0.7, 0.5)  # motor targets are not part of a snapshot
+    drive(sim, rover, -0.4, -1.0, 1.0)
+    assert _state(rover) == first

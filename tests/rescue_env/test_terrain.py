@@ -1,0 +1,164 @@
+"""Ground: configuration checks, the numpy description matches the physics, rocky is drivable but bumpy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rescue_env.rover import Rover
+from rescue_env.sim import Sim
+from rescue_env.terrain import TerrainConfig, build_terrain, smooth_field, smooth_noise
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"kind": "lava"}, "kind"),
+        ({"friction": -0.5}, "friction"),
+        ({"friction": math.nan}, "friction"),
+        ({"cell_m": 0.0}, "cell_m"),
+        ({"size_m": (0.1, 10.0)}, "size_m"),
+        ({"center_m": (math.inf, 0.0)}, "center_m"),
+        ({"rock_radius_m": (0.2, 0.1)}, "rock_radius_m"),
+        ({"rock_protrusion_m": (0.0, 0.02)}, "rock_protrusion_m"),
+        ({"boulder_count": -1}, "boulder_count"),
+        ({"keep_clear": ((0.0, 0.0, -1.0),)}, "keep_clear"),
+        ({"clear_segments": ((0.0, 0.0, 1.0, 1.0),)}, "clear_segments"),
+        ({"undulation_length_m": math.nan}, "undulation_length_m"),
+    ],
+)
+def test_bad_config_is_rejected_naming_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        TerrainConfig(**kwargs)
+
+
+def test_flat_ground_is_zero_everywhere(sim):
+    terrain = build_terrain(sim, TerrainConfig(kind="flat"))
+    assert sim.body("terrain") == terrain.body_id
+    h = terrain.height_at(np.array([[0.0, 5.0], [-300.0, 1e4]]), 2.0)
+    assert h.shape == (2, 2) and not np.any(h)
+    with pytest.raises(ValueError, match="finite"):
+        terrain.height_at(math.nan, 0.0)
+
+
+@pytest.fixture(scope="module")
+def rocky():
+    sim = Sim()
+    config = TerrainConfig(
+        kind="rocky", keep_clear=((0.0, 0.0, 1.0),), boulder_count=6, clear_segments=((-5, 2, 5, 2, 0.6),)
+    )
+    terrain = build_terrain(sim, config, seed=7)
+    yield sim, terrain
+    sim.close()
+
+
+def test_height_at_matches_the_physics_heightfield(rocky):
+    sim, terrain = rocky
+    rng = np.random.default_rng(0)
+    xs, ys = rng.uniform(-5.5, 5.5, 200), rng.uniform(-5.5, 5.5, 200)
+    hits = sim.client.rayTestBatch(
+        [(x, y, 2.0) for x, y in zip(xs, ys, strict=True)],
+        [(x, y, -2.0) for x, y in zip(xs, ys, strict=True)],
+    )
+    on_ground = [(h[3][2], x, y) for h, x, y in zip(hits, xs, ys, strict=True) if h[0] == terrain.body_id]
+    assert len(on_ground) > 150  # the rest hit rocks
+    z, x, y = (np.array(v) for v in zip(*on_ground, strict=True))
+    # Bilinear against Bullet's two triangles per cell: within a millimetre or two.
+    np.testing.assert_allclose(terrain.height_at(x, y), z, atol=2.5e-3)
+    # Grid vertices are exact.
+    i, j = 37, 81
+    gx, gy = terrain.origin_m[0] + i * terrain.cell_m, terrain.origin_m[1] + j * terrain.cell_m
+    assert terrain.height_at(gx, gy) == pytest.approx(terrain.heights_m[i, j], abs=1e-12)
+
+
+def test_rocky_relief_has_the_configured_scale(rocky):
+    _, terrain = rocky
+    cfg = terrain.config
+    assert terrain.heights_m.shape == cfg.grid_shape
+    assert terrain.cell_m == cfg.cell_m
+    expected = math.hypot(cfg.undulation_std_m, cfg.roughness_std_m)
+    assert float(terrain.heights_m.std()) == pytest.approx(expected, rel=0.05)
+    x0, x1, y0, y1 = terrain.extent_m
+    assert (x1 - x0, y1 - y0) == pytest.approx(cfg.size_m)
+    with pytest.raises(ValueError):
+        terrain.heights_m[0, 0] = 1.0  # read-only
+
+
+def test_rocks_sit_where_the_obstacle_list_says(rocky):
+    sim, terrain = rocky
+    rocks = [o for o in terrain.obstacles if o.kind == "rock"]
+    boulders = [o for o in terrain.obstacles if o.kind == "boulder"]
+    assert len(rocks) > 30 and 0 < len(boulders) <= 6
+    lo, hi = terrain.config.rock_protrusion_m
+    for rock in rocks[:20]:
+        x, y = rock.center_m
+        hit = sim.client.rayTest((x, y, 2.0), (x, y, -2.0))[0]
+        assert hit[0] == rock.body_id
+        top = hit[3][2] - terrain.height_at(x, y)
+        assert lo * 0.5 <= top <= hi + 0.01
+        assert not rock.blocking
+    assert all(o.blocking for o in boulders)
+    for o in terrain.obstacles:
+        assert math.hypot(*o.center_m) >= 1.0  # keep_clear honoured
+    for b in boulders:
+        assert abs(b.center_m[1] - 2.0) >= 0.6  # off the clear segment
+    assert all(sim.bodies[name] for name in sim.bodies if name.startswith(("rock_", "boulder_")))
+
+
+def test_same_seed_same_ground_other_seed_other_ground():
+    def describe(seed: int):
+        with Sim() as sim:
+            t = build_terrain(sim, TerrainConfig(kind="rocky", size_m=(4.0, 4.0)), seed=seed)
+            return t.heights_m.copy(), [(o.center_m, o.radius_m, o.height_m) for o in t.obstacles]
+
+    h0, o0 = describe(3)
+    h1, o1 = describe(3)
+    h2, o2 = describe(4)
+    np.testing.assert_array_equal(h0, h1)
+    assert o0 == o1
+    assert not np.array_equal(h0, h2)
+
+
+def test_smoothing_helpers_are_well_behaved():
+    rng = np.random.default_rng(1)
+    field = smooth_noise(rng, (64, 48), 0.1, 0.5, 0.02)
+    assert field.shape == (64, 48)
+    assert float(field.std()) == pytest.approx(0.02)
+    # Smoother than its own differences at the cell scale would be for white noise.
+    assert float(np.abs(np.diff(field, axis=0)).mean()) < 0.2 * 0.02
+    step = np.zeros((40, 10))
+    step[20:] = 1.0
+    blurred = smooth_field(step, 0.05, 0.1)
+    assert blurred[0, 0] == pytest.approx(0.0, abs=1e-4) and blurred[-1, 0] == pytest.approx(1.0, abs=1e-4)
+    assert 0.3 < blurred[20, 5] < 0.7
+
+
+def _drive_straight(sim: Sim, terrain, seconds: float) -> tuple[float, float, float]:
+    rover = Rover(sim, "rover_0", position_m=(-4.0, 0.0, terrain.max_height_near(-4.0, 0.0, 0.5)))
+    rover.command(rover.config.nominal_throttle, 0.0)
+    rates, belly = [], []
+    for _ in range(round(seconds * 100)):
+        sim.step(2)
+        rates.append(rover.read_base()[3])
+        belly.append(rover.belly_load_fraction())
+    travelled = rover.read_base()[0][0] + 4.0
+    return travelled, float(np.std(np.array(rates)[:, :2])), max(belly)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rocky_ground_is_drivable_but_shakes_the_body(seed):
+    seconds = 8.0
+    with Sim() as sim:
+        terrain = build_terrain(sim, TerrainConfig(kind="rocky", keep_clear=((-4.0, 0.0, 0.6),)), seed=seed)
+        travelled, roll_pitch_std, belly = _drive_straight(sim, terrain, seconds)
+    with Sim() as sim:
+        flat_travelled, flat_std, _ = _drive_straight(
+            sim, build_terrain(sim, TerrainConfig(kind="flat")), seconds
+        )
+    nominal = 0.25 * seconds
+    assert travelled > 0.85 * nominal  # not stuck, not even slowed much
+    assert flat_travelled > 0.9 * nominal
+    assert belly < 0.3  # never rests on its belly
+    assert roll_pitch_std > 3 * flat_std  # the rocks and bumps do reach the sensors
