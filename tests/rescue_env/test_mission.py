@@ -366,6 +366,8 @@ def run_scripted_rescue(env):
             if infos[victim]["phase"] == "resumed":
                 stage = "resumed"
         obs, rewards, terms, truncs, infos = env.step({rescuer: a_r, victim: a_v})
+        for agent, o in obs.items():  # docking, towing and tension readings stay inside the space
+            assert env.observation_space(agent).contains(o), (agent, infos[agent]["phase"])
         out["peak_n"] = max(out["peak_n"], infos[rescuer]["tow_force_n"])
         for agent in out["events"]:
             out["events"][agent] += infos[agent]["events"]
