@@ -118,7 +118,7 @@ def entrapment_truth(
     L = th.angular_scale_m
     still = twist_norm(vg, wg, L) < th.eps0_mps
     driven = twist_norm(va - vg, wa - wg, L) > th.eps_ag_mps
-    return (still & driven).astype(np.int8)
+    return np.asarray(still & driven).astype(np.int8)
 
 
 def entrapment_measured(
@@ -144,6 +144,5 @@ def entrapment_measured(
     L = th.angular_scale_m
     still = twist_norm(vm, wm, L) < th.eps0_mps
     driven = twist_norm(va - vm, wa - wm, L) > th.eps_ag_mps
-    label = (still & driven).astype(np.int8)
-    label[twist_norm(vm - vg, wm - wg, L) >= th.eps_mg_mps] = UNDEFINED
-    return label
+    off = twist_norm(vm - vg, wm - wg, L) >= th.eps_mg_mps
+    return np.where(off, UNDEFINED, np.asarray(still & driven).astype(np.int8)).astype(np.int8)

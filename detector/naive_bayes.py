@@ -121,7 +121,11 @@ class NaiveBayesEntrapmentDetector:
         diverge_rate_per_s, reconverge_rate_per_s: HMM switching rates
             consistent -> diverged and diverged -> consistent.
         stop_rate_per_s, start_rate_per_s: HMM switching rates moving ->
-            stopped and stopped -> moving.
+            stopped and stopped -> moving. The defaults (0.05 and 0.5 per
+            second) say a priori that divergences and stops begin about once
+            per 20 s and last about 2 s; what matters more is the floor they
+            put under each posterior (5e-4 per step at 100 Hz), which keeps a
+            few strong samples enough to flip it after any time of driving.
         batch_shape: fix the batch shape now instead of at the first update.
 
     Attributes:

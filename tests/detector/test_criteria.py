@@ -55,6 +55,13 @@ def test_measured_criterion_is_undefined_where_the_measurement_is_off():
     assert (tight == UNDEFINED).all()
 
 
+def test_single_samples_give_zero_dimensional_labels():
+    truth = entrapment_truth([0.25, 0, 0], Z, Z, Z)
+    measured = entrapment_measured([0.25, 0, 0], Z, [0.3, 0, 0], Z, Z, Z)
+    assert truth.shape == () and truth.dtype == np.int8 and truth == ENTRAPPED
+    assert measured.shape == () and measured.dtype == np.int8 and measured == UNDEFINED
+
+
 def test_default_thresholds_suit_an_autokrawler():
     assert 0.03 <= DEFAULT_THRESHOLDS.eps0_mps <= 0.05
     assert DEFAULT_THRESHOLDS.eps_ag_mps == pytest.approx(0.1)
