@@ -164,13 +164,13 @@ class NaiveBayesEntrapmentDetector:
         if self.probability_floor >= 0.5:
             raise ValueError(f"probability_floor must be below 0.5, got {probability_floor!r}")
         self.update_interval_s = positive_float("update_interval_s", update_interval_s)
-        rates = {
+        rate_arguments = {
             "diverge_rate_per_s": diverge_rate_per_s,
             "reconverge_rate_per_s": reconverge_rate_per_s,
             "stop_rate_per_s": stop_rate_per_s,
             "start_rate_per_s": start_rate_per_s,
         }
-        for name, value in rates.items():
+        for name, value in rate_arguments.items():
             setattr(self, name, non_negative_float(name, value))
         dt = self.update_interval_s
         # Per-step switching probabilities into the "alarm" state (diverged,
@@ -257,13 +257,17 @@ class NaiveBayesEntrapmentDetector:
         """
         arrays = twist_arrays(TWIST_NAMES, (v_assumed, w_assumed, v_measured, w_measured))
         batch = arrays[0].shape[:-1]
-        if self._batch_shape is None:
+        first = self._batch_shape is None
+        if first:
             self._allocate(batch)
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
-        if self._n == 1:
-            return self._update_one(arrays)
-        return self._update_batch(arrays)
+        try:
+            return self._update_one(arrays) if self._n == 1 else self._update_batch(arrays)
+        except ValueError:
+            if first:  # a rejected first update must not fix the batch shape either
+                self.reset()
+            raise
 
     def _update_batch(self, arrays: list[np.ndarray]) -> StatusEstimate:
         n = self._n

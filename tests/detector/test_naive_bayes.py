@@ -293,6 +293,17 @@ def test_non_finite_input_names_the_argument_and_leaves_state_unchanged(n, argum
     np.testing.assert_array_equal(detector.update(*good).p_entrapped, twin.update(*good).p_entrapped)
 
 
+@pytest.mark.parametrize("n", [None, 3])
+def test_a_rejected_first_update_leaves_no_state(n):
+    detector = NaiveBayesEntrapmentDetector()
+    bad = _inputs(n)
+    bad[2] = bad[2] * np.nan
+    with pytest.raises(ValueError, match="v_measured"):
+        detector.update(*bad)
+    assert detector.batch_shape is None
+    assert detector.update(*_inputs(2)).p_entrapped.shape == (2,)
+
+
 def test_overflowing_squares_are_reported_not_silently_accepted():
     huge = [a * 1e200 for a in _inputs(3)]
     with pytest.raises(ValueError, match="too large"):
