@@ -331,7 +331,8 @@ def run_scripted_rescue(env):
     def victim_x() -> float:
         return float(env.rovers[1].read_base()[0][0])
 
-    while env.agents and stage != "resumed":
+    t_resumed = 0.0
+    while env.agents:
         o = obs[rescuer]
         a_r, a_v = np.zeros(3, np.float32), np.zeros(3, np.float32)
         t = infos[rescuer]["t_s"]
@@ -364,14 +365,22 @@ def run_scripted_rescue(env):
         if stage == "release":
             a_r[2] = -1.0
             if infos[victim]["phase"] == "resumed":
-                stage = "resumed"
+                stage, t_resumed = "resumed", t
+                out["victim_x_at_release"] = victim_x()
+        if stage == "resumed":  # back on the routes: clear the hazard first, then head for the waypoints
+            for agent, a in ((rescuer, a_r), (victim, a_v)):
+                heading = np.arctan2(obs[agent][I["waypoint_dy_m"]], obs[agent][I["waypoint_dx_m"]])
+                a[:] = (0.8, float(np.clip(2.0 * heading, -1.0, 1.0)), 0.0)
+            if t - t_resumed < 6.0:
+                a_r[:2], a_v[:2] = (0.8, 0.0), (-0.8, 0.0)
         obs, rewards, terms, truncs, infos = env.step({rescuer: a_r, victim: a_v})
         for agent, o in obs.items():  # docking, towing and tension readings stay inside the space
             assert env.observation_space(agent).contains(o), (agent, infos[agent]["phase"])
         out["peak_n"] = max(out["peak_n"], infos[rescuer]["tow_force_n"])
         for agent in out["events"]:
             out["events"][agent] += infos[agent]["events"]
-    out.update(stage=stage, infos=infos, terminated=all(terms.values()), victim_x=victim_x())
+        out["last_rewards"] = rewards
+    out.update(stage=stage, infos=infos, terminated=all(terms.values()))
     return out
 
 
@@ -384,14 +393,18 @@ def test_scripted_latch_and_pull_frees_a_high_centered_victim():
     out = run_scripted_rescue(env)
     events = out["events"]
     assert out["stage"] == "resumed", f"rescue stopped at stage {out['stage']!r}"
-    for event in ("sos_sent", "latched", "towing", "freed", "released", "resumed"):
+    assert out["victim_x_at_release"] < env.layout.hazard.position_m[0] - 0.5  # off the ridge, behind it
+    for event in ("sos_sent", "latched", "towing", "freed", "released", "resumed", "done"):
         assert event in events["rover_1"], event
     assert "sos_received" in events["rover_0"]
     assert abs(out["idle_shift"]) < 0.02
     assert out["drag_shift"] < -0.1, f"the line moved the victim only {out['drag_shift']:.3f} m"
     assert 0.0 < out["peak_n"] <= env.config.tow.winch_force_limit_n + 1e-6
     assert not out["infos"]["rover_1"]["entrapped_truth"]
-    assert out["victim_x"] < env.layout.hazard.position_m[0] - 0.5  # off the ridge, behind it
+    # Both made route progress after the release: success, and every agent terminates.
+    assert out["terminated"] and out["infos"]["rover_1"]["failure_reason"] is None
+    assert out["infos"]["rover_0"]["phase"] == "done"
+    assert min(out["last_rewards"].values()) >= env.config.rewards.success_bonus - 1.0
     env.close()
 
 
