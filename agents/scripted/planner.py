@@ -4,18 +4,23 @@ The search runs over continuous reference poses binned into (x, y, yaw) cells.
 Each expansion drives short motion primitives (arcs at a few curvatures up to
 ``1 / turn_radius_m``, forward and optionally reverse at a penalty), so every
 path it returns is a chain of constant-curvature arcs: curvature-feasible by
-construction, with no smoothing step that could break the limit. A Dubins shot
-to the goal is tried regularly; the first collision-free one ends the search
-with the goal pose (position and heading) met exactly.
+construction, with no smoothing step that could break the limit. Single-gear
+Dubins shots (forward, and reverse when allowed) to the other end are tried
+regularly; the first collision-free one ends the search with the goal pose
+(position and heading) met exactly. Two trees grow in turn, from the start and
+from the goal, so a hemmed-in end does not make the search flood the open one.
 
-The heuristic is the obstacle-aware 2-D distance to the goal (a wavefront on a
-coarser copy of the grid). It also detects an enclosed goal before any search:
-if the rover's centre cannot reach it even holonomically, no path exists.
+The heuristic is the larger of the obstacle-aware 2-D distance (a wavefront on
+a coarser copy of the grid) and the obstacle-free Dubins length (a table around
+the goal; the reverse length times ``reverse_cost_factor`` when reversing is
+allowed). The wavefront also detects an enclosed goal before any search: if the
+rover's centre cannot reach it even holonomically, no path exists.
 
 The rover's body is covered by ``n_footprint_circles`` equal circles along its
-axis; obstacles are inflated by that circle radius plus a safety margin, so a
-pose is free when the circle centres lie in free cells. Cells near obstacles
-cost extra so paths keep some clearance for tracking error.
+axis; obstacles are inflated by that circle radius (a little more than the
+half-width) plus a safety margin, so a pose is free when the circle centres lie
+in free cells. Cells near obstacles cost extra so paths keep some clearance for
+tracking error. Anything off the grid counts as blocked.
 """
 
 from __future__ import annotations
@@ -88,16 +93,19 @@ class PlannerConfig:
     """Cost of going from straight to full lock between primitives: discourages weaving."""
     heuristic_weight: float = 1.5
     """Weighted A* (>1 trades optimality for speed; 1 = plain A*)."""
-    heuristic_cell_m: float = 0.25
+    heuristic_cell_m: float = 0.3
     dubins_table_extent_m: float = 6.0
     """Half-width of the goal-centred table of obstacle-free Dubins distances that makes the
     heuristic heading-aware near the goal (beyond it the 2-D distance dominates anyway)."""
+    bidirectional: bool = True
+    """Grow a second tree backward from the goal (see :meth:`HybridAStarPlanner.search`)."""
     analytic_every: int = 4
     """Try the Dubins shot to the goal every this many expansions (and at the start)."""
     goal_tolerance_m: float = 0.15
     goal_tolerance_rad: float = math.radians(8.0)
     path_spacing_m: float = 0.1
-    max_expansions: int = 40_000
+    max_expansions: int = 10_000
+    """Budget over both trees; at roughly 0.2 ms an expansion a failed search ends in ~2 s."""
 
     def __post_init__(self) -> None:
         positive = (
@@ -330,7 +338,9 @@ class HybridAStarPlanner:
             raise NoPathError(f"start pose {start_p.round(3).tolist()} collides with an (inflated) obstacle")
         if not self.is_pose_free(goal_p):
             raise NoPathError(f"goal pose {goal_p.round(3).tolist()} collides with an (inflated) obstacle")
-        trees = [_Tree(self, start_p, goal_p, backward=False), _Tree(self, goal_p, start_p, backward=True)]
+        trees = [_Tree(self, start_p, goal_p, backward=False)]
+        if cfg.bidirectional:
+            trees.append(_Tree(self, goal_p, start_p, backward=True))
         if not trees[0].reachable:
             raise NoPathError("goal is unreachable from start: obstacles enclose it (no free 2-D corridor)")
         expansions = 0
@@ -403,9 +413,12 @@ class _Tree:
         self.local_end = prims["end"]  # (P, 3)
         self.probe = planner.circle_offsets_m[planner._probe_index]
 
-        target_probe = target[:2] + self.probe * np.array([math.cos(target[2]), math.sin(target[2])])
-        self.field, self.coarse = planner._distance_field(target_probe)
-        self.reachable = math.isfinite(float(self._heuristic(root[None, :])[0]))
+        self._target_probe = target[:2] + self.probe * np.array([math.cos(target[2]), math.sin(target[2])])
+        self._field: np.ndarray | None = None
+        # 2-D reachability is symmetric, so only the forward tree needs to test it (and build
+        # its wavefront now); the backward tree builds its own on its first expansion, which
+        # never comes when the forward tree's first Dubins shot already connects.
+        self.reachable = backward or math.isfinite(float(self._heuristic(root[None, :])[0]))
 
         ox, oy = planner.grid.origin_m
         self.key_origin = (ox, oy)
@@ -432,15 +445,18 @@ class _Tree:
 
     def _heuristic(self, poses: np.ndarray) -> np.ndarray:
         planner = self.planner
+        if self._field is None:
+            self._field, self.coarse = planner._distance_field(self._target_probe)
+        field = self._field
         ox, oy = planner.grid.origin_m
-        fy, fx = self.field.shape
+        fy, fx = field.shape
         px = poses[:, 0] + self.probe * np.cos(poses[:, 2])
         py = poses[:, 1] + self.probe * np.sin(poses[:, 2])
         ix = np.floor((px - ox) / self.coarse).astype(np.intp)
         iy = np.floor((py - oy) / self.coarse).astype(np.intp)
         inside = (ix >= 0) & (ix < fx) & (iy >= 0) & (iy < fy)
         out = np.full(len(poses), np.inf)
-        out[inside] = self.field[iy[inside], ix[inside]]
+        out[inside] = field[iy[inside], ix[inside]]
         if self.backward:
             dub = planner._dubins_heuristic(self.target[None, :], poses)
         else:
@@ -462,7 +478,8 @@ class _Tree:
         pose = self.node_pose[node]
         if not self.backward and _within(pose, self.target, cfg.goal_tolerance_m, cfg.goal_tolerance_rad):
             return self._segments(node, [])
-        if self.expansions % cfg.analytic_every == 0:
+        # The backward root's shot (start to goal) is the forward root's: skip the repeat.
+        if self.expansions % cfg.analytic_every == 0 and (self.expansions or not self.backward):
             if self.backward:
                 shot = self.planner.dubins_shot(self.target, pose)
             else:
