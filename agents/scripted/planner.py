@@ -38,7 +38,7 @@ from agents.scripted.costmap import (
     distance_to_blocked_m,
 )
 from agents.scripted.dubins import dubins_length_m, dubins_paths
-from agents.scripted.geometry import RoverSpec, as_pose, integrate_arc
+from agents.scripted.geometry import RoverSpec, as_pose, integrate_arc, require_finite
 from agents.scripted.path import Path
 
 __all__ = [
@@ -316,11 +316,27 @@ class HybridAStarPlanner:
 
     # -- search ---------------------------------------------------------------------
 
-    def plan(self, start: object, goal: object) -> Path:
-        """A path from ``start`` to ``goal`` (rear-axle reference poses), or :class:`NoPathError`."""
-        return self.search(start, goal).path
+    def plan(
+        self,
+        start: object,
+        goal: object,
+        tolerance_m: float | None = None,
+        tolerance_rad: float | None = None,
+    ) -> Path:
+        """A path from ``start`` to ``goal`` (rear-axle reference poses), or :class:`NoPathError`.
 
-    def search(self, start: object, goal: object) -> SearchResult:
+        The path ends exactly on ``goal`` when a Dubins shot connects, otherwise
+        within ``tolerance_m`` and ``tolerance_rad`` of it (defaults: the config's).
+        """
+        return self.search(start, goal, tolerance_m, tolerance_rad).path
+
+    def search(
+        self,
+        start: object,
+        goal: object,
+        tolerance_m: float | None = None,
+        tolerance_rad: float | None = None,
+    ) -> SearchResult:
         """:meth:`plan` with the search's statistics.
 
         Two trees grow in turn, one forward from the start toward the goal and one
@@ -334,13 +350,21 @@ class HybridAStarPlanner:
         start_p = as_pose(start, "start")
         goal_p = as_pose(goal, "goal")
         cfg = self.config
+        tol_m = cfg.goal_tolerance_m if tolerance_m is None else require_finite("tolerance_m", tolerance_m)
+        tol_rad = (
+            cfg.goal_tolerance_rad
+            if tolerance_rad is None
+            else require_finite("tolerance_rad", tolerance_rad)
+        )
+        if tol_m <= 0 or tol_rad <= 0:
+            raise ValueError(f"tolerance_m and tolerance_rad must be positive, got {tol_m!r} and {tol_rad!r}")
         if not self.is_pose_free(start_p):
             raise NoPathError(f"start pose {start_p.round(3).tolist()} collides with an (inflated) obstacle")
         if not self.is_pose_free(goal_p):
             raise NoPathError(f"goal pose {goal_p.round(3).tolist()} collides with an (inflated) obstacle")
-        trees = [_Tree(self, start_p, goal_p, backward=False)]
+        trees = [_Tree(self, start_p, goal_p, backward=False, tolerance=(tol_m, tol_rad))]
         if cfg.bidirectional:
-            trees.append(_Tree(self, goal_p, start_p, backward=True))
+            trees.append(_Tree(self, goal_p, start_p, backward=True, tolerance=(tol_m, tol_rad)))
         if not trees[0].reachable:
             raise NoPathError("goal is unreachable from start: obstacles enclose it (no free 2-D corridor)")
         expansions = 0
@@ -397,8 +421,16 @@ class _Tree:
     its heuristic is the Dubins length from the target to the node.
     """
 
-    def __init__(self, planner: HybridAStarPlanner, root: np.ndarray, target: np.ndarray, backward: bool):
+    def __init__(
+        self,
+        planner: HybridAStarPlanner,
+        root: np.ndarray,
+        target: np.ndarray,
+        backward: bool,
+        tolerance: tuple[float, float],
+    ):
         self.planner = planner
+        self.tolerance = tolerance
         self.cfg = cfg = planner.config
         self.root, self.target, self.backward = root, target, backward
         self.exhausted = False
@@ -476,7 +508,7 @@ class _Tree:
             return None
         self.closed.add(key)
         pose = self.node_pose[node]
-        if not self.backward and _within(pose, self.target, cfg.goal_tolerance_m, cfg.goal_tolerance_rad):
+        if not self.backward and _within(pose, self.target, *self.tolerance):
             return self._segments(node, [])
         # The backward root's shot (start to goal) is the forward root's: skip the repeat.
         if self.expansions % cfg.analytic_every == 0 and (self.expansions or not self.backward):

@@ -251,6 +251,8 @@ def test_planner_rejects_colliding_start_or_goal_and_bad_poses():
         planner.plan([np.nan, 0.0, 0.0], [3.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="goal"):
         planner.plan([-3.0, 0.0, 0.0], [3.0, 0.0])
+    with pytest.raises(ValueError, match="tolerance"):
+        planner.plan([-3.0, 0.0, 0.0], [3.0, 0.0, 0.0], tolerance_m=-0.1)
 
 
 def test_planner_config_validation():
