@@ -217,7 +217,7 @@ class NaiveBayesEntrapmentDetector:
         self._single_shape = (5, *batch_shape)
         self._p = _readonly(np.repeat(self._prior, n, axis=1))
         # Scratch buffers owned by this instance (never shared, never returned).
-        self._diff = np.empty((2, n, 3))
+        self._diff = np.empty((3, n, 3))
         self._sq = np.empty((3, n))
         self._work = np.empty((2, n))
         self._work2 = np.empty((2, n))
@@ -273,22 +273,28 @@ class NaiveBayesEntrapmentDetector:
         n = self._n
         va, wa, vm, wm = (a.reshape(n, 3) for a in arrays)
         diff, sq, work, work2 = self._diff, self._sq, self._work, self._work2
-        np.subtract(va, vm, out=diff[0])
-        np.subtract(wa, wm, out=diff[1])
-        np.einsum("kni,kni->kn", diff, diff, out=sq[:2])  # e_v^2, e_w^2
-        np.einsum("ni,ni->n", vm, vm, out=sq[2])  # |v_m|^2
-        # Q^2 goes into sq[1], so sq[1:] holds the squared features [Q^2, |v_m|^2].
-        if self._r01 != 0.0:
-            np.multiply(sq[0], sq[1], out=work[0])
-            np.sqrt(work[0], out=work[0])
-            np.multiply(work[0], 2.0 * self._r01, out=work[0])
-        np.multiply(sq[1], self._r11, out=sq[1])
-        if self._r00 != 1.0:
-            np.multiply(sq[0], self._r00, out=sq[0])
-        np.add(sq[1], sq[0], out=sq[1])
-        if self._r01 != 0.0:
-            np.add(sq[1], work[0], out=sq[1])
-            np.maximum(sq[1], 0.0, out=sq[1])  # rounding can push a PSD form just below 0
+        # Bad inputs (NaN, inf, huge values) are reported below by name; their
+        # RuntimeWarnings on the way would only be noise.
+        with np.errstate(over="ignore", invalid="ignore"):
+            np.subtract(va, vm, out=diff[0])
+            np.subtract(wa, wm, out=diff[1])
+            np.multiply(diff[:2], diff[:2], out=diff[:2])
+            np.multiply(vm, vm, out=diff[2])
+            # Rows e_v^2, e_w^2, |v_m|^2, summed x + y + z in the scalar path's order.
+            np.add(diff[..., 0], diff[..., 1], out=sq)
+            np.add(sq, diff[..., 2], out=sq)
+            # Q^2 goes into sq[1], so sq[1:] holds the squared features [Q^2, |v_m|^2].
+            if self._r01 != 0.0:
+                np.multiply(sq[0], sq[1], out=work[0])
+                np.sqrt(work[0], out=work[0])
+                np.multiply(work[0], 2.0 * self._r01, out=work[0])
+            np.multiply(sq[1], self._r11, out=sq[1])
+            if self._r00 != 1.0:
+                np.multiply(sq[0], self._r00, out=sq[0])
+            np.add(sq[1], sq[0], out=sq[1])
+            if self._r01 != 0.0:
+                np.add(sq[1], work[0], out=sq[1])
+                np.maximum(sq[1], 0.0, out=sq[1])  # rounding can push a PSD form just below 0
         f2 = sq[1:]
         # NaN/inf in any argument propagates into these sums; one reduction
         # checks all four inputs, the slow search only runs on failure.
