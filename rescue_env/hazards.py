@@ -3,18 +3,21 @@
 * ``HighCenteringRidge``: a rounded rock ridge across the route, a little
   taller than the rover's ground clearance. The front wheels climb it, then the
   belly lands on the crest and takes most of the weight, so the wheels keep
-  turning with almost no load and the body stays put (REFERENCE.md §4: with
+  turning with little load and the body stays put (REFERENCE.md §4: with
   0.05 m clearance a ridge of half-base 0.12 m and height 0.06-0.10 m
-  high-centred 18 of 18 runs, the belly carrying 87-99% of the weight).
+  high-centred 18 of 18 runs, the belly carrying 87-99% of the weight; with
+  this rover's geometry the belly carries 70-80% and the rear wheels the rest,
+  and the body creeps at 0.003-0.007 m/s).
 * ``SandTrap``: a cove of loose sand, modelled as a low-friction surface: a
   funnel-shaped channel that narrows to a little more than the rover's width
   and ends in a back wall. Tyre-on-sand traction (0.35) is below the tangent
   of the walls' slope, so the rover drives in but cannot climb out. It stays
   on its wheels, which spin under full load: their faceted treads kick the
-  body, which rocks and shuffles against the walls (about 0.01-0.03 m/s,
-  several times the creep of a high-centred rover) with no net progress:
-  stuck and jiggling. A straight back wall keeps the shuffle small; a round
-  end let the rover slide round it at up to 0.09 m/s, which reads as moving.
+  body, which rocks and shuffles against the walls (mean planar speed about
+  0.01-0.02 m/s, twice the high-centred creep, and more rocking) with no net
+  progress: stuck and jiggling. A straight back wall keeps the shuffle small
+  (a round end let the rover slide round it at up to 0.09 m/s, which reads
+  as moving), and a traction of 0.4 let one rover in eight climb out.
 
 Each hazard is a frozen dataclass: ``build(sim, terrain)`` creates its static
 body, registers it and records an ``Obstacle`` (footprint for maps) on the
@@ -36,8 +39,7 @@ import numpy as np
 from rescue_env.sim import Sim
 from rescue_env.terrain import Obstacle, Terrain, rectangle_footprint, smooth_field
 
-# Rovers meet a hazard with some lateral offset and heading error; this much
-# ridge length on each side of the route keeps the whole rover on the ridge.
+# Points along the ridge's crest line at which the ground height is sampled.
 _GROUND_SAMPLES = 9
 
 
@@ -67,6 +69,16 @@ def _quat_yaw(yaw: float, roll: float = 0.0) -> tuple[float, float, float, float
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
     return (sr * cy, sr * sy, cr * sy, cr * cy)
+
+
+def _to_local(hazard: HighCenteringRidge | SandTrap, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+    """World points into the hazard frame: u along ``yaw_rad``, v to its left."""
+    x = np.asarray(x_m, dtype=float) - hazard.position_m[0]
+    y = np.asarray(y_m, dtype=float) - hazard.position_m[1]
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("height_above_ground_m: x_m and y_m must be finite")
+    c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
+    return c * x + s * y, -s * x + c * y
 
 
 @dataclass(frozen=True)
@@ -114,6 +126,16 @@ class HighCenteringRidge:
 
     def footprint_m(self) -> tuple[tuple[float, float], ...]:
         return rectangle_footprint(self.position_m, 2 * self.half_base_m, self.length_m, self.yaw_rad)
+
+    def height_above_ground_m(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
+        """Height of the ridge's surface above the ground at world points (0 off the ridge).
+
+        For maps and height patches, which must not call PyBullet.
+        """
+        u, v = _to_local(self, x_m, y_m)
+        r = self.radius_m
+        arc = np.sqrt(np.maximum(r * r - u * u, 0.0)) - (r - self.height_m)
+        return np.where(np.abs(v) <= self.length_m / 2, np.maximum(arc, 0.0), 0.0)
 
     def ground_z(self, terrain: Terrain) -> float:
         """Ground height the ridge stands on: the highest point under its crest line.
@@ -268,6 +290,17 @@ class SandTrap:
         d = np.maximum(np.abs(v) - half, u)
         rise = np.clip(d / self.wall_run_m, 0.0, 1.0)
         return self.floor_height_m + (self.wall_height_m - self.floor_height_m) * rise
+
+    def height_above_ground_m(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
+        """Height of the sand's surface above the ground at world points (0 off the trap).
+
+        The unrounded profile of ``local_profile_m``; for maps and height
+        patches, which must not call PyBullet.
+        """
+        u, v = _to_local(self, x_m, y_m)
+        u0, u1, vh = self._extent_local
+        inside = (u >= u0) & (u <= u1) & (np.abs(v) <= vh)
+        return np.where(inside, self.local_profile_m(u, v), 0.0)
 
     def build(self, sim: Sim, terrain: Terrain, name: str = "hazard") -> Obstacle:
         """Create the trap in ``sim``, register it as ``name`` and record it on ``terrain``."""

@@ -419,8 +419,8 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
         aspect = float(rng.uniform(0.7, 1.0))
         yaw = float(rng.uniform(-math.pi, math.pi))
         template = templates[int(rng.integers(ROCK_TEMPLATES))]
-        # Half the rock is buried: the hull's half-height is at least the
-        # protrusion, so the rock reaches into the ground wherever it stands.
+        # More than half of each rock is buried (its half-height is at least
+        # the protrusion), so it reaches into the ground even on a slope.
         half_h = max(protrusion, 0.6 * r) if blocking else max(protrusion * 1.5, 0.5 * r)
         scale = [r, r * aspect, half_h]
         ground = float(terrain.height_at(x, y))

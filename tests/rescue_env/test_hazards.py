@@ -290,3 +290,30 @@ def test_hazard_geometry_matches_its_description():
         hit = ray((-3.3, 0.0, 1.0), (-3.3, 0.0, -1.0))[0]
         assert hit[0] == ob_trap.body_id
         assert sim.client.getDynamicsInfo(ob_trap.body_id, -1)[1] == pytest.approx(trap.friction)
+
+
+@pytest.mark.parametrize(
+    "hazard",
+    [HighCenteringRidge(position_m=(0.5, -1.0), yaw_rad=0.4), SandTrap(position_m=(-2.0, 1.0), yaw_rad=-0.3)],
+    ids=["ridge", "sand_trap"],
+)
+def test_height_above_ground_matches_the_built_surface(hazard):
+    # The numpy description a height patch uses agrees with what the rover touches.
+    with Sim() as sim:
+        terrain = build_terrain(sim, TerrainConfig(kind="flat"))
+        ob = hazard.build(sim, terrain)
+        rng = np.random.default_rng(5)
+        pts = np.array(ob.footprint_m)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        xs, ys = rng.uniform(lo[0], hi[0], 300), rng.uniform(lo[1], hi[1], 300)
+        hits = sim.client.rayTestBatch(
+            [(x, y, 1.0) for x, y in zip(xs, ys, strict=True)],
+            [(x, y, -0.1) for x, y in zip(xs, ys, strict=True)],
+        )
+        physical = np.array([h[3][2] if h[0] == ob.body_id else 0.0 for h in hits])
+        described = hazard.height_above_ground_m(xs, ys)
+        # The trap's built surface is the profile rounded by a 0.06 m blur: compare away from wall edges.
+        err = np.abs(physical - described)
+        assert np.median(err) < 0.005
+        assert np.mean(err < 0.03) > 0.9
+        assert hazard.height_above_ground_m(1e3, 1e3) == 0.0
