@@ -25,8 +25,6 @@ from typing import Literal
 import numpy as np
 
 from rescue_env.kinematics import (
-    STEER_NAMES,
-    WHEEL_NAMES,
     AckermannGeometry,
     ackermann_steer_angles,
     ackermann_wheel_speeds,
@@ -413,16 +411,14 @@ class Rover:
         )
         sim.register(name, self.body_id)
         joints = {}
-        links = {}
         for j in range(c.getNumJoints(self.body_id)):
             info = c.getJointInfo(self.body_id, j)
             joints[info[1].decode()] = j
-            links[info[12].decode()] = j
+        # The package-wide order (rescue_env.kinematics.WHEEL_NAMES, STEER_NAMES).
         self.wheel_joints = tuple(joints[f"wheel_{s}"] for s in ("fl", "fr", "rl", "rr"))
         self.steer_joints = tuple(joints[f"steer_{s}"] for s in ("fl", "fr"))
         self._all_joints = list(self.wheel_joints + self.steer_joints)
         self.wheel_links = self.wheel_joints  # a joint's child link has the joint's index
-        assert len(WHEEL_NAMES) == 4 and len(STEER_NAMES) == 2
         for link in self.wheel_links:
             c.changeDynamics(
                 self.body_id,
