@@ -9,7 +9,9 @@ own log) is streamed through
 - the authors' node (their re-tuned model, decaying-window smoothing, clamp),
 - the HMM detector (the default),
 
-all but the authors' node on the paper's fitted model. Each detector's
+all but the authors' node on the paper's fitted model (plus an HMM per extra
+preset in ``detector.MODELS``). The true entrapment is the first event of
+``entrapped_truth`` (gaps under ``MERGE_GAP_S`` merged). Each detector's
 detection step (first step at or after the true onset with P(entrapped) above
 the threshold), SOS step (its alarm's rising edge) and release step (first
 step at or after the true end with P(entrapped) back below) are printed, with
@@ -32,6 +34,7 @@ from types import MappingProxyType
 import numpy as np
 
 from detector import (
+    MODELS,
     PAPER_MODEL,
     AuthorsClampedDetector,
     EntrapmentAlarm,
@@ -39,12 +42,17 @@ from detector import (
     NaiveBayesEntrapmentDetector,
     paper_like_trace,
 )
+from detector.evaluate import events
 
 #: Module and function a PyBullet recorder provides to serve ``--source sim``:
 #: ``record_paper_trace(seed: int) -> Mapping[str, np.ndarray]`` with the log schema.
 SIM_RECORDER = ("rescue_env.recording", "record_paper_trace")
 
 THRESHOLD = 0.5
+
+#: Gaps shorter than this in the true label do not end the entrapment (a stuck
+#: rover jiggles across eps0); the same rule as :func:`detector.evaluate.events`.
+MERGE_GAP_S = 1.0
 
 
 class TraceSourceUnavailable(RuntimeError):
@@ -85,7 +93,18 @@ def default_source() -> str:
 
 
 def replay_detectors(interval_s: float) -> dict[str, object]:
-    """The detectors the replay compares, fresh, at the trace's sample interval."""
+    """The detectors the replay compares, fresh, at the trace's sample interval.
+
+    Every preset in :data:`detector.MODELS` besides the paper's and the
+    authors' (e.g. one fitted on simulator data) adds an HMM row of its own.
+    """
+    fitted = {
+        f"HMM, {name} model": NaiveBayesEntrapmentDetector(
+            model, recursion="hmm", update_interval_s=interval_s
+        )
+        for name, model in MODELS.items()
+        if name not in ("paper", "authors")
+    }
     return {
         "literal rule": NaiveBayesEntrapmentDetector(
             PAPER_MODEL, recursion="paper", probability_floor=0.0, update_interval_s=interval_s
@@ -95,6 +114,7 @@ def replay_detectors(interval_s: float) -> dict[str, object]:
         ),
         "authors' node": AuthorsClampedDetector(update_interval_s=interval_s),
         "HMM": NaiveBayesEntrapmentDetector(PAPER_MODEL, recursion="hmm", update_interval_s=interval_s),
+        **fitted,
     }
 
 
@@ -176,8 +196,10 @@ def run_replay(trace: Mapping[str, np.ndarray], threshold: float = THRESHOLD) ->
     episode = Episode.from_trace(trace, name="replay")
     dt = episode.interval_s
     truth = episode.label == 1
-    onset = _first(truth)
-    end = None if onset is None else _first(~truth, onset)
+    first_event = next(iter(events(episode.label, episode.t_s, MERGE_GAP_S)), None)
+    onset, end = (None, None) if first_event is None else first_event
+    if end is not None and end >= truth.size:
+        end = None  # still entrapped when the trace ends
     twists = (episode.v_assumed, episode.w_assumed, episode.v_measured, episode.w_measured)
     n = episode.t_s.size
     runs: dict[str, DetectorRun] = {}

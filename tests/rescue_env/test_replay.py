@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+from types import MappingProxyType
 
 import numpy as np
 import pytest
 
 import rescue_env.replay as replay_module
-from detector import paper_like_trace
+from detector import MODELS, PAPER_MODEL, paper_like_trace
 from rescue_env.cli import main
 from rescue_env.plots import plot_detector_trace
 from rescue_env.replay import load_trace, run_replay
@@ -84,3 +85,16 @@ def test_plot_rejects_mismatched_series(tmp_path):
             entrapped_truth=np.zeros(10, dtype=bool),
             path=tmp_path / "f.png",
         )
+
+
+def test_a_jiggling_truth_is_one_entrapment_and_extra_presets_get_their_own_row(monkeypatch):
+    trace = paper_like_trace(np.random.default_rng(6))
+    truth = trace["entrapped_truth"].copy()
+    onset = int(np.flatnonzero(truth)[0])
+    truth[onset + 50 : onset + 60] = False  # a 0.1 s flicker across eps0
+    trace = {**trace, "entrapped_truth": truth}
+    monkeypatch.setattr(replay_module, "MODELS", MappingProxyType({**MODELS, "sim": PAPER_MODEL}))
+    result = run_replay(trace)
+    assert result.onset_step == onset and result.end_step > onset + 300
+    assert "HMM, sim model" in result.runs
+    np.testing.assert_array_equal(result.runs["HMM, sim model"].p_entrapped, result.runs["HMM"].p_entrapped)
