@@ -20,8 +20,10 @@ and drives the instance.
   (600 steps of flat driving at 100 Hz, then strictly high-centered); the rover
   drives straight at the nominal speed until it sits on its belly.
 * ``jiggling``: flat ground and a :class:`~rescue_env.hazards.SandTrap` ahead;
-  the rover drives straight in and its spinning wheels rock the body against
-  the trap's walls without progress.
+  the rover drives straight in, reaches the back wall after about 11 s and
+  stays there: its spinning wheels rock and shuffle the body without progress
+  (bouncing hard enough to read as moving for the first few seconds, then
+  mostly below the criterion's eps0).
 
 Seeds. ``SeedSequence(seed)`` is split into independent streams
 (:func:`seed_streams`): placement and profile, terrain, and sensor noise (used
@@ -372,7 +374,7 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
             _draw_high_centered,
         ),
         "jiggling": Scenario(
-            "jiggling", "drives into a sand trap and jiggles in place, wheels spinning", 20.0, _draw_jiggling
+            "jiggling", "drives into a sand trap and jiggles in place, wheels spinning", 25.0, _draw_jiggling
         ),
     }
 )
