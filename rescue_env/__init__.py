@@ -18,11 +18,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium
 import pettingzoo
 
 __version__ = "0.1.0"
 
 MISSION_ENV_ID = "RoverRescue/Mission-v0"
+#: The rescuer's single-agent view, see :mod:`rescue_env.approach`.
+APPROACH_ENV_ID = "RoverRescue/Approach-v0"
 
 
 def parallel_env(render_mode: str | None = None, **config: Any):
@@ -45,6 +48,8 @@ def _register() -> None:
         pettingzoo.register("parallel", MISSION_ENV_ID, entry_point="rescue_env.mission_env:parallel_env")
     if MISSION_ENV_ID not in pettingzoo.aec_registry:
         pettingzoo.register("aec", MISSION_ENV_ID, entry_point="rescue_env.mission_env:env")
+    if APPROACH_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=APPROACH_ENV_ID, entry_point="rescue_env.approach:ApproachEnv")
 
 
 _register()
