@@ -14,6 +14,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from detector import sim_model
 from detector.distributions import Density, Gaussian, HalfGaussian, density_from_dict
 
 Weight = tuple[tuple[float, float], tuple[float, float]]
@@ -129,8 +130,19 @@ AUTHORS_MODEL = EntrapmentModel(
     weight=AUTHORS_WEIGHT,
 )
 
+#: Fitted on the simulator's recordings of the four scenarios (values and provenance: detector/sim_model.py).
+SIM_MODEL = EntrapmentModel(
+    diverged=sim_model.DIVERGED,
+    consistent=sim_model.CONSISTENT,
+    moving=sim_model.MOVING,
+    stopped=sim_model.STOPPED,
+    weight=AUTHORS_WEIGHT,
+)
+
 #: Named presets. Read-only: presets are code, not runtime state.
-MODELS: Mapping[str, EntrapmentModel] = MappingProxyType({"paper": PAPER_MODEL, "authors": AUTHORS_MODEL})
+MODELS: Mapping[str, EntrapmentModel] = MappingProxyType(
+    {"paper": PAPER_MODEL, "authors": AUTHORS_MODEL, "sim": SIM_MODEL}
+)
 
 
 def get_model(name: str | EntrapmentModel) -> EntrapmentModel:
