@@ -20,6 +20,12 @@ Against the paper's AutoKrawler model (variances):
   narrow peak at the commanded 0.25 m/s.
 * ``|v_m| | stopped`` is wider (0.0005 against 0.00014): it includes the
   shuffling of a rover stuck in the sand trap.
+
+On the held-out seeds this model flags all 8 entrapments (about 0.5 s after
+the onset on the ridge, i.e. the alarm's 0.5 s hold; 3-4 s in the sand trap,
+where the rover bounces off the back wall at ~0.1 m/s for a few seconds after
+the criterion first holds) with no false alarm in 5.1 minutes of nominal
+driving; the paper's and the authors' models flag none.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from __future__ import annotations
 from detector.distributions import Gaussian, HalfGaussian
 
 # rover-rescue detect fit   (seeds 0-3 per scenario; held out 1000-1003)
-DIVERGED = Gaussian(0.23688816546746888, 0.003825525241565641)
-CONSISTENT = HalfGaussian(0.000857449661447262)
-MOVING = Gaussian(0.23837719732089332, 0.002235471397499307)
-STOPPED = HalfGaussian(0.0005345463499741024)
+DIVERGED = Gaussian(0.2408254739884879, 0.0029562501082636247)
+CONSISTENT = HalfGaussian(0.0008422975149069915)
+MOVING = Gaussian(0.23681685989919787, 0.002605927648903383)
+STOPPED = HalfGaussian(0.0005196355996173784)

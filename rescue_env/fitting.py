@@ -69,6 +69,8 @@ __all__ = [
 
 #: Held-out seeds start here, far from any training seed.
 EVAL_SEED_START = 1000
+#: Scenarios with an entrapment, whose detection delays are also reported apart.
+HAZARD_SCENARIOS = ("high_centered", "jiggling")
 #: Row of the evaluation whose model is being judged for the detector's default.
 DEFAULT_RECURSION = "hmm"
 
@@ -181,6 +183,7 @@ class FitResult:
     duration_s: float | None
     fit: FitReport
     evaluation: dict[str, EvaluationReport]
+    by_scenario: dict[str, dict[str, EvaluationReport]]
     best: str
     recordings: dict[str, list[dict[str, Any]]]
 
@@ -195,6 +198,10 @@ class FitResult:
                 "paper_model": PAPER_MODEL.to_dict(),
                 "authors_model": AUTHORS_MODEL.to_dict(),
                 "evaluation": {name: report.to_dict() for name, report in self.evaluation.items()},
+                "evaluation_by_scenario": {
+                    scenario: {name: report.to_dict() for name, report in reports.items()}
+                    for scenario, reports in self.by_scenario.items()
+                },
                 "best_model": self.best,
                 "recordings": self.recordings,
             }
@@ -231,12 +238,21 @@ def run_fit(
     eval_logs = record_scenarios(held_out, duration_s, config, progress=progress)
     interval = 1.0 / eval_logs[0].metadata.sensor_rate_hz
     evaluation = evaluate_logs(eval_logs, candidate_detectors(report.model, interval))
+    by_scenario = {
+        name: evaluate_logs(
+            [log for log in eval_logs if log.metadata.scenario == name],
+            candidate_detectors(report.model, interval),
+        )
+        for name in HAZARD_SCENARIOS
+    }
     recordings: dict[str, list[dict[str, Any]]] = {}
     for log in train_logs + eval_logs:
         recordings.setdefault(log.metadata.scenario, []).append(
             {"seed": log.metadata.seed, **log_summary(log)}
         )
-    return FitResult(train, held_out, duration_s, report, evaluation, best_model(evaluation), recordings)
+    return FitResult(
+        train, held_out, duration_s, report, evaluation, by_scenario, best_model(evaluation), recordings
+    )
 
 
 def _density_text(density: Any) -> str:
@@ -289,6 +305,34 @@ def evaluation_table(evaluation: Mapping[str, EvaluationReport]) -> str:
     return "\n".join(lines)
 
 
+def scenario_table(recordings: Mapping[str, Sequence[Mapping[str, Any]]]) -> str:
+    """Per scenario: recordings entrapped at their end (criterion on most of the last 2 s), and never."""
+    lines = [
+        f"{'scenario':<15}{'recordings':>11}{'entrapped at end':>18}{'never entrapped':>17}{'onset s':>9}"
+    ]
+    for name, rows in recordings.items():
+        stuck = sum(r["tail_entrapped_fraction"] >= 0.5 for r in rows)
+        never = sum(r["entrapped_fraction"] == 0.0 for r in rows)
+        onsets = [r["first_entrapped_s"] for r in rows if r["first_entrapped_s"] is not None]
+        onset = f"{np.median(onsets):.1f}" if onsets else "-"
+        lines.append(f"{name:<15}{len(rows):>11}{stuck:>18}{never:>17}{onset:>9}")
+    return "\n".join(lines)
+
+
+def delay_table(by_scenario: Mapping[str, Mapping[str, EvaluationReport]]) -> str:
+    """Detected events and median detection delay (s) per hazard scenario and detector."""
+    names = list(next(iter(by_scenario.values())))
+    lines = [f"{'detector':<17}" + "".join(f"{scenario:>24}" for scenario in by_scenario)]
+    for name in names:
+        cells = []
+        for reports in by_scenario.values():
+            r = reports[name]
+            delay = r.detection_delay_s.median
+            cells.append(f"{r.n_detected}/{r.n_events}, " + ("-" if math.isnan(delay) else f"{delay:.2f} s"))
+        lines.append(f"{name:<17}" + "".join(f"{c:>24}" for c in cells))
+    return "\n".join(lines)
+
+
 def preset_literal(model: EntrapmentModel) -> str:
     """Python lines for :mod:`detector.sim_model` holding ``model``'s densities."""
     d, c, m, s = model.diverged, model.consistent, model.moving, model.stopped
@@ -312,10 +356,16 @@ def cli_fit(args: argparse.Namespace) -> int:
         print(json.dumps(data, sort_keys=True))
         return 0
     e = result.eval_seeds
-    print(f"fitted on seeds {list(result.train_seeds)} of {', '.join(SCENARIO_NAMES)}")
+    print(
+        f"recorded seeds {list(result.train_seeds)} (fit) and {e[0]}..{e[-1]} (held out) of every scenario:"
+    )
+    print(scenario_table(result.recordings))
+    print(f"\nfitted on seeds {list(result.train_seeds)} of {', '.join(SCENARIO_NAMES)}")
     print(model_table(result.fit))
     print(f"\nheld-out seeds {e[0]}..{e[-1]} of every scenario (delays in s, false alarms per nominal hour):")
     print(evaluation_table(result.evaluation))
+    print("\ndetected and median delay by hazard scenario:")
+    print(delay_table(result.by_scenario))
     print(f"\nbest in the default ({DEFAULT_RECURSION}) filter: {result.best} model")
     print("\npreset literal for detector/sim_model.py:")
     print(preset_literal(result.fit.model))

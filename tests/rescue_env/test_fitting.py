@@ -174,9 +174,12 @@ def test_cli_fit_prints_the_models_side_by_side_and_writes_json(tmp_path, monkey
     for name in ("paper hmm", "authors hmm", "sim hmm", "authors' node"):
         assert name in printed
     assert "DIVERGED = Gaussian(" in printed
+    assert "by hazard scenario" in printed and "entrapped at end" in printed
     data = json.loads((out / "fit_result.json").read_text())
     assert data["best_model"] == "sim" and data["eval_seeds"] == [fitting.EVAL_SEED_START]
     assert set(data["evaluation"]) == set(candidate_detectors(SIM_MODEL))
+    assert set(data["evaluation_by_scenario"]) == {"high_centered", "jiggling"}
+    assert data["evaluation_by_scenario"]["high_centered"]["sim hmm"]["n_missed"] == 0
 
     assert main(["detect", "fit", "--seeds", "1", "--eval-seeds", "1", "--out", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == data

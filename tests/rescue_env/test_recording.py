@@ -326,3 +326,31 @@ def test_bad_use_of_a_simulation_is_rejected():
         assert (log.throttle[-1], log.steer[-1]) == (1.0, -1.0)
     with ScenarioSimulation(2, FAST) as pair, pytest.raises(ValueError, match="one rover"):
         record("flat", 0, 1.0, simulation=pair)
+
+
+# --------------------------------------------------------------------------- many seeds (slow)
+
+MANY_SEEDS = tuple(range(100, 120))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["high_centered", "jiggling"])
+def test_hazards_entrap_by_the_criterion_in_at_least_95_percent_of_seeds(name):
+    failures = []
+    for seed in MANY_SEEDS:
+        log = record(name, seed)  # the scenario's default duration
+        end = tail(log)
+        if not (
+            log.entrapped_truth[end].mean() > 0.6
+            and log.wheel_speed[end].mean() == pytest.approx(NOMINAL_WHEEL_RADPS, rel=0.1)
+            and np.linalg.norm(log.position[end][-1] - log.position[end][0]) < 0.05
+        ):
+            failures.append(seed)
+    assert len(failures) <= 0.05 * len(MANY_SEEDS), failures
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["flat", "rocky"])
+def test_driving_is_never_entrapped_over_many_seeds(name):
+    entrapped = [seed for seed in MANY_SEEDS[:8] if record(name, seed).entrapped_truth.any()]
+    assert not entrapped
