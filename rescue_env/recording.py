@@ -18,8 +18,9 @@ Resets. The world is rebuilt only when the ground or the hazard changes
 the build is restored. Either way every rover is then placed with
 :meth:`~rescue_env.rover.Rover.reset_pose` (a body spawned by ``loadURDF`` and
 one moved by ``resetBasePositionAndOrientation`` differ in the last bits) and
-settles for ``settle_s`` with its motors holding still, and the clock restarts
-at zero: the same seed gives a bit-identical log whatever ran before.
+settles, motors holding still, until it rests (at most ``settle_s``); when the
+same starts come back the settled state is restored instead. The clock then
+restarts at zero: the same seed gives a bit-identical log whatever ran before.
 
 Labels. ``entrapped_truth`` is the paper's formal criterion on ground truth
 (:func:`detector.criteria.entrapment_truth`: true speed below ``eps0`` while
@@ -272,10 +273,10 @@ class ScenarioSimulation:
     def reset(self, instance: ScenarioInstance) -> None:
         """Start ``instance``: build or restore its world, place and settle the rovers, reset the sensors.
 
-        The settled world is kept as a snapshot: a reset to the same world and
-        start poses (e.g. another seed of a scenario whose ground and starts
-        are pinned) restores it instead of settling again. Every episode starts
-        from a restored snapshot, so the first and later ones are alike.
+        When the same world and start poses come back (the same instance
+        again, or seeds whose ground and starts coincide), the settled state is
+        snapshotted and later resets restore it instead of settling again. The
+        log is bit-identical on every path (tests hold them equal).
         """
         if not isinstance(instance, ScenarioInstance):
             raise ValueError(f"instance must be a ScenarioInstance, got {instance!r}")
@@ -293,8 +294,8 @@ class ScenarioSimulation:
             for rover, ((x, y), yaw) in zip(self.rovers, starts, strict=True):
                 rover.reset_pose((x, y, terrain.max_height_near(x, y, 0.5)), yaw)
             self._settle()
-            # Saving costs about as much as settling on rocky ground (~10 ms), so the settled
-            # state is kept only once the same starts come back.
+            # saveState costs about as much as the settling on rocky ground (~10 ms), so
+            # the settled state is kept only once the same starts come back.
             if start_key == self._last_start_key:
                 if self._settled_snapshot is not None:
                     sim.remove_snapshot(self._settled_snapshot)
