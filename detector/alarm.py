@@ -13,6 +13,7 @@ reproducible and independent of floating-point time accumulation.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,14 @@ def _ticks(duration_s: float, interval_s: float) -> int:
     the first update starts the clock, so a zero duration needs one update."""
     # The small tolerance keeps e.g. 0.5 s / 0.01 s = 50.000000000000007 at 50.
     return 1 + max(0, math.ceil(duration_s / interval_s - 1e-9))
+
+
+class AlarmTrace(NamedTuple):
+    """The alarm over a window of ``T`` updates: (T, ...) bool arrays, entry ``k`` after update ``k``."""
+
+    raised: np.ndarray
+    rising_edge: np.ndarray  # the updates at which an SOS goes out
+    falling_edge: np.ndarray
 
 
 class EntrapmentAlarm:
@@ -100,15 +109,8 @@ class EntrapmentAlarm:
         except IndexError as error:
             raise ValueError(f"rovers={rovers!r} does not index batch shape {self._shape}: {error}") from None
 
-    def update(self, estimate: object, moving: object = None) -> np.ndarray:
-        """Advance one update; returns the raised state per rover (a fresh bool array).
-
-        Args:
-            estimate: a detector estimate with ``score`` and ``moving`` arrays,
-                or an array of scores (then ``moving`` is required).
-            moving: per-rover "seen moving or slipping" flags; overrides the
-                estimate's.
-        """
+    def _inputs(self, estimate: object, moving: object) -> tuple[np.ndarray, np.ndarray]:
+        """Scores and moving flags as arrays of one shape, checked."""
         if hasattr(estimate, "score"):
             score = estimate.score
             if moving is None:
@@ -125,11 +127,25 @@ class EntrapmentAlarm:
             raise ValueError(f"moving has shape {moving.shape}, but score has shape {score.shape}")
         if np.isnan(score).any():
             raise ValueError("score must not contain NaN")
-        if self._shape is None:
-            self._allocate(score.shape)
-        else:
-            check_batch_shape(self._shape, score.shape, type(self).__name__)
+        return score, moving
 
+    def _check_shape(self, shape: tuple[int, ...]) -> None:
+        if self._shape is None:
+            self._allocate(shape)
+        else:
+            check_batch_shape(self._shape, shape, type(self).__name__)
+
+    def update(self, estimate: object, moving: object = None) -> np.ndarray:
+        """Advance one update; returns the raised state per rover (a fresh bool array).
+
+        Args:
+            estimate: a detector estimate with ``score`` and ``moving`` arrays,
+                or an array of scores (then ``moving`` is required).
+            moving: per-rover "seen moving or slipping" flags; overrides the
+                estimate's.
+        """
+        score, moving = self._inputs(estimate, moving)
+        self._check_shape(score.shape)
         above = score > self.threshold
         self._above = np.where(above, self._above + 1, 0)
         self._moving = np.where(moving, self._moving + 1, 0)
@@ -142,3 +158,55 @@ class EntrapmentAlarm:
         self._rising = rise
         self._falling = release
         return self._raised.copy()
+
+    def update_window(self, estimate: object, moving: object = None) -> AlarmTrace:
+        """Advance ``T`` updates at once, exactly as ``T`` calls of :meth:`update` would.
+
+        Args:
+            estimate: a detector estimate whose ``score`` and ``moving`` arrays
+                have a leading time axis (e.g. from
+                ``NaiveBayesEntrapmentDetector.update_window``), or a (T, ...)
+                array of scores (then ``moving`` is required).
+            moving: (T, ...) "seen moving or slipping" flags; overrides the estimate's.
+
+        Returns:
+            The :class:`AlarmTrace` of the window. Afterwards ``raised``,
+            ``rising_edge`` and ``falling_edge`` describe its last update.
+        """
+        score, moving = self._inputs(estimate, moving)
+        if score.ndim < 1 or score.shape[0] < 1:
+            raise ValueError(f"score must have shape (T, ...) with T >= 1 updates, got shape {score.shape}")
+        self._check_shape(score.shape[1:])
+        # No loop over the window: run lengths come from the index of the last
+        # break, and the latch from the last set or reset event.
+        steps = score.shape[0]
+        index = np.arange(steps).reshape((steps,) + (1,) * (score.ndim - 1))
+        above = score > self.threshold
+        above_run = _run_lengths(above, index, self._above)
+        moving_run = _run_lengths(moving, index, self._moving)
+        # Set and reset are exclusive (setting needs the score above the threshold, resetting
+        # needs it below), so the latch holds the value of its most recent event, and the two
+        # "last event" indices are equal only where neither has happened yet (both -1).
+        last_set = _last_index(above_run >= self.hold_ticks, index)
+        last_reset = _last_index((moving_run >= self.release_ticks) & ~above, index)
+        raised = np.where(last_set == last_reset, self._raised, last_set > last_reset)
+        before = np.concatenate([self._raised[None], raised[:-1]])
+        rising = raised & ~before
+        falling = before & ~raised
+        self._above, self._moving = above_run[-1].copy(), moving_run[-1].copy()
+        self._raised, self._rising, self._falling = raised[-1].copy(), rising[-1].copy(), falling[-1].copy()
+        for array in (raised, rising, falling):
+            array.flags.writeable = False
+        return AlarmTrace(raised, rising, falling)
+
+
+def _last_index(flags: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(T, ...) index of the latest true flag up to each step, -1 before the first."""
+    return np.maximum.accumulate(np.where(flags, index, -1), axis=0)
+
+
+def _run_lengths(flags: np.ndarray, index: np.ndarray, carried: np.ndarray) -> np.ndarray:
+    """(T, ...) counts of consecutive true flags ending at each step, continuing ``carried`` counts."""
+    # The last false step so far; before any, a virtual one ``carried + 1`` steps before the window.
+    last_break = np.maximum.accumulate(np.where(flags, -1 - carried, index), axis=0)
+    return index - last_break

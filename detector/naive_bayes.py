@@ -51,6 +51,9 @@ LLR_LIMIT = 700.0
 
 Recursion = Literal["hmm", "paper"]
 
+#: Up to this many rovers a window's recursion runs on Python floats, beyond it on arrays.
+_FLOAT_RECURSION_MAX_BATCH = 16
+
 
 class RoverStatus(IntEnum):
     """The paper's four statuses, in the order of ``status_probabilities``."""
@@ -269,10 +272,84 @@ class NaiveBayesEntrapmentDetector:
                 self.reset()
             raise
 
-    def _update_batch(self, arrays: list[np.ndarray]) -> StatusEstimate:
+    def update_window(
+        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+    ) -> StatusEstimate:
+        """Fold in ``T`` consecutive samples per rover at once, as ``T`` calls of :meth:`update` would.
+
+        The features and likelihood ratios of the whole window are computed in
+        one vectorised pass and only the two-state recursion steps through the
+        samples, so a window costs little more than one update. The results
+        agree with ``T`` single updates to rounding (bit for bit against the
+        batched path; the one-rover path of :meth:`update` uses Python floats).
+
+        Args:
+            v_assumed, w_assumed, v_measured, w_measured: (T, ..., 3) arrays,
+                sample ``k`` of the window at index ``k``; the middle axes are
+                the batch of rovers, as in :meth:`update`.
+
+        Returns:
+            A :class:`StatusEstimate` whose arrays have the leading time axis
+            ``T``: entry ``k`` is the estimate after sample ``k``.
+
+        Raises:
+            ValueError: as :meth:`update`, or an empty window. The state is then unchanged.
+        """
+        arrays = twist_arrays(TWIST_NAMES, (v_assumed, w_assumed, v_measured, w_measured))
+        shape = arrays[0].shape
+        if len(shape) < 2 or shape[0] < 1:
+            raise ValueError(
+                f"{TWIST_NAMES[0]} must have shape (T, ..., 3) with T >= 1 samples, got shape {shape}"
+            )
+        steps, batch = shape[0], shape[1:-1]
+        first = self._batch_shape is None
+        if first:
+            self._allocate(batch)
+        else:
+            check_batch_shape(self._batch_shape, batch, type(self).__name__)
         n = self._n
-        va, wa, vm, wm = (a.reshape(n, 3) for a in arrays)
-        diff, sq, work, work2 = self._diff, self._sq, self._work, self._work2
+        try:
+            m = steps * n
+            scratch = (np.empty((3, m, 3)), np.empty((3, m)), np.empty((2, m)))
+            f, ratio = self._likelihood_ratios(arrays, m, scratch)
+        except ValueError:
+            if first:
+                self.reset()
+            raise
+        if n <= _FLOAT_RECURSION_MAX_BATCH:
+            posterior = self._recurse_floats(ratio.reshape(2, steps, n).tolist())
+        else:
+            # (T, 2, n): one contiguous (2, n) block per step.
+            ratio = np.ascontiguousarray(ratio.reshape(2, steps, n).transpose(1, 0, 2))
+            posterior = np.empty((steps, 2, n))
+            p = self._p
+            for k in range(steps):
+                self._correct(ratio[k], p, self._work2, posterior[k])
+                p = posterior[k]
+        self._p = _readonly(posterior[-1].copy())
+        p_entrapped = np.multiply(posterior[:, 0], posterior[:, 1])
+        _readonly(f)
+        _readonly(posterior)
+        out_shape = (steps, *self._batch_shape)
+        return StatusEstimate(
+            q=f[0].reshape(out_shape),
+            speed_mps=f[1].reshape(out_shape),
+            p_diverged=posterior[:, 0].reshape(out_shape),
+            p_stationary=posterior[:, 1].reshape(out_shape),
+            p_entrapped=_readonly(p_entrapped).reshape(out_shape),
+        )
+
+    def _likelihood_ratios(
+        self, arrays: list[np.ndarray], m: int, scratch: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Features ``[Q, |v_m|]`` (2, m), fresh, and alarm-state likelihood ratios (2, m), in ``scratch``.
+
+        ``m`` samples (rovers, or rovers times steps) side by side; ``scratch``
+        holds (3, m, 3), (3, m) and (2, m) buffers. Raises the ValueError naming
+        a non-finite argument before any state is touched.
+        """
+        va, wa, vm, wm = (a.reshape(m, 3) for a in arrays)
+        diff, sq, work = scratch
         # Bad inputs (NaN, inf, huge values) are reported below by name; their
         # RuntimeWarnings on the way would only be noise.
         with np.errstate(over="ignore", invalid="ignore"):
@@ -308,22 +385,59 @@ class NaiveBayesEntrapmentDetector:
         np.add(llr, b, out=llr)
         np.multiply(llr, f, out=llr)
         np.add(llr, c, out=llr)
-        np.clip(llr, -LLR_LIMIT, LLR_LIMIT, out=llr)
+        # minimum/maximum rather than clip: the same result without clip's Python-level dispatch.
+        np.minimum(llr, LLR_LIMIT, out=llr)
+        np.maximum(llr, -LLR_LIMIT, out=llr)
         np.exp(llr, out=llr)  # likelihood ratio of the alarm state
+        return f, llr
 
+    def _recurse_floats(self, ratios: list[list[list[float]]]) -> np.ndarray:
+        """The recursion of :meth:`_correct` over a window on Python floats: (T, 2, n) posteriors.
+
+        ``ratios[row][k][i]`` is rover ``i``'s likelihood ratio at step ``k`` for filter ``row``
+        (D, M). For a few rovers the per-step array calls would cost more than the arithmetic;
+        the operations are the same, in the same order, so the results are bit-identical.
+        """
+        hmm = self.recursion == "hmm"
+        floor = self.probability_floor if self.recursion == "paper" else 0.0
+        ceiling = 1.0 - floor
+        rows = []
+        for row, (p, ratio) in enumerate(zip(self._p.tolist(), ratios, strict=True)):
+            keep, enter = self._keep_f[row], self._enter_f[row]
+            steps = []
+            for r in ratio:
+                if hmm:
+                    p = [x * keep + enter for x in p]
+                p = [r_i * x / ((1.0 - x) + r_i * x) for r_i, x in zip(r, p, strict=True)]
+                if floor > 0.0:
+                    p = [min(max(x, floor), ceiling) for x in p]
+                steps.append(p)
+            rows.append(steps)
+        return np.array(rows).transpose(1, 0, 2)
+
+    def _correct(self, ratio: np.ndarray, p: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
+        """One Bayes step of both filters: posterior (2, n) into ``out`` from ``p`` and the ratios.
+
+        ``ratio`` is overwritten; ``work`` is a (2, n) scratch buffer that must not alias ``p``.
+        """
         if self.recursion == "hmm":
-            prior = work2
-            np.multiply(self._p, self._keep, out=prior)
+            prior = work
+            np.multiply(p, self._keep, out=prior)
             np.add(prior, self._enter, out=prior)
         else:
-            prior = self._p
-        np.multiply(llr, prior, out=llr)  # numerator of Bayes' rule
-        np.subtract(1.0, prior, out=work2)
-        np.add(work2, llr, out=work2)  # denominator
-        posterior = np.divide(llr, work2)
+            prior = p
+        np.multiply(ratio, prior, out=ratio)  # numerator of Bayes' rule
+        np.subtract(1.0, prior, out=work)
+        np.add(work, ratio, out=work)  # denominator
+        np.divide(ratio, work, out=out)
         floor = self.probability_floor
         if self.recursion == "paper" and floor > 0.0:
-            np.clip(posterior, floor, 1.0 - floor, out=posterior)
+            np.clip(out, floor, 1.0 - floor, out=out)
+
+    def _update_batch(self, arrays: list[np.ndarray]) -> StatusEstimate:
+        f, ratio = self._likelihood_ratios(arrays, self._n, (self._diff, self._sq, self._work))
+        posterior = np.empty((2, self._n))  # fresh: returned, and kept as the state
+        self._correct(ratio, self._p, self._work2, posterior)
         p_entrapped = np.multiply(posterior[0], posterior[1])
         self._p = _readonly(posterior)
         _readonly(f)

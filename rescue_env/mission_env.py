@@ -105,6 +105,7 @@ on its lane, facing away from it, ready to back in and dock).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import sys
@@ -137,7 +138,6 @@ from rescue_env.observation import (
     HeightPatch,
     obs_bounds,
     obs_layout,
-    rotate_into,
 )
 from rescue_env.render import MissionRenderer, RenderConfig
 from rescue_env.rover import Rover
@@ -464,56 +464,99 @@ class RoverRescueEnv(ParallelEnv):
         return commands
 
     def _read_state(self, velocities: bool = True) -> None:
-        pose, velocity = self._sim.get_base_pose, self._sim.get_base_velocity
+        """The rovers' current joint and base state into the (N, ...) state buffers."""
+        joints, base = self._raw_state()
+        self._wheel_angle[:] = joints[:, :4]
+        self._steer_angle[:] = joints[:, 4:]
+        self._position[:] = base[:, :3]
+        self._quaternion[:] = base[:, 3:]
+        if velocities:
+            self._read_velocities()
+
+    def _raw_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 6) joint angles (wheels FL FR RL RR, then steering FL FR) and (N, 7) base poses."""
+        joint_rows: list = []
+        base_rows: list = []
+        self._record_state(self._state_reads(), joint_rows, base_rows)
+        return self._stack_state(joint_rows, base_rows, 1)
+
+    def _state_reads(self) -> list[tuple[int, list[int]]]:
+        """Per rover, the body and the joints to read: what ``Rover.read_joints`` and ``read_base`` read."""
+        return [(r.body_id, list(r.wheel_joints + r.steer_joints)) for r in self._rovers]
+
+    def _record_state(self, reads: list[tuple[int, list[int]]], joint_rows: list, base_rows: list) -> None:
+        # Only raw PyBullet tuples here: this runs at every sensor tick, between physics steps,
+        # and the conversion to arrays happens once per control step.
+        joint_states, base_pose = self._sim.get_joint_states, self._sim.get_base_pose
+        for body, joints in reads:
+            joint_rows.append(joint_states(body, joints))
+            position, orientation = base_pose(body)
+            base_rows.append(position + orientation)
+
+    def _stack_state(self, joint_rows: list, base_rows: list, ticks: int) -> tuple[np.ndarray, np.ndarray]:
+        """Recorded ticks as (T, N, 6) joint angles and (T, N, 7) base poses (squeezed for one tick)."""
+        n = self._n
+        joints = np.array([[state[0] for state in row] for row in joint_rows]).reshape(ticks, n, 6)
+        base = np.array(base_rows).reshape(ticks, n, 7)
+        return (joints[0], base[0]) if ticks == 1 else (joints, base)
+
+    def _read_velocities(self) -> None:
+        velocity = self._sim.get_base_velocity
         for i, rover in enumerate(self._rovers):
-            angle, _, steer = rover.read_joints()
-            self._wheel_angle[i] = angle
-            self._steer_angle[i] = steer
-            pos, quat = pose(rover.body_id)
-            self._position[i] = pos
-            self._quaternion[i] = quat
-            if velocities:
-                lin, ang = velocity(rover.body_id)
-                self._lin_vel[i] = lin
-                self._ang_vel[i] = ang
+            lin, ang = velocity(rover.body_id)
+            self._lin_vel[i] = lin
+            self._ang_vel[i] = ang
 
     def _advance(self) -> MissionInputs:
         """Physics substeps with sensor, detector and alarm ticks; returns the mission's inputs.
 
         The encoders, reference sensor, detector and alarm run at every sensor
-        tick. Ground truth (the formal criterion and the freed test's "moving
-        under its own wheels") is only read at the end of the control step: it
-        feeds the mission's phases, infos and rewards, which live at the control
-        rate, and skipping it inside the step keeps the env close to the
-        physics floor.
+        tick, in tick order, with the sensor-rate semantics of their per-tick
+        methods (the SOS goes out at the tick the alarm rises). Only the raw
+        joint and base state is read between the physics substeps; the sensor
+        models, the detector and the alarm then process the control step's
+        ticks as one window each (``measure_window`` / ``update_window``),
+        which gives the same readings as tick-by-tick calls at a fraction of
+        the Python cost. Nothing inside the step depends on their outputs:
+        the policy acts at the control rate and the tow line on physics.
+
+        Ground truth (the formal criterion and the freed test's "moving under
+        its own wheels") is only read at the end of the control step: it feeds
+        the mission's phases, infos and rewards, which live at the control rate.
         """
         sim = self._sim
         cfg = self.config
-        rose = np.zeros(self._n, dtype=bool)
         rigs = [(r, rig) for r, rig in self._rigs.items() if rig.line.latched]
         peak = dict.fromkeys(self._rigs, 0.0)
-        sensor_dt = 1.0 / cfg.sensor_rate
         dt_physics = self._dt_physics
-        last = self._ticks - 1
-        for tick in range(self._ticks):
+        ticks, tick_substeps = self._ticks, self._tick_substeps
+        reads = self._state_reads()
+        joint_rows: list = []
+        base_rows: list = []
+        for _ in range(ticks):
             if rigs:
-                for _ in range(self._tick_substeps):
+                for _ in range(tick_substeps):
                     for r, rig in rigs:
                         force = rig.apply(dt_physics)
                         if force > peak[r]:
                             peak[r] = force
                     sim.step(1)
             else:
-                sim.step(self._tick_substeps)
-            t = self._t_s + (tick + 1) * sensor_dt
-            self._read_state(velocities=tick == last)
-            enc = self._encoders.measure(t, self._wheel_angle, self._steer_angle)
-            ref = self._reference.measure(t, self._position, self._quaternion)
-            estimate = self._detector.update(
-                enc.v_body_mps, enc.w_body_radps, ref.v_body_mps, ref.w_body_radps
-            )
-            self._alarm.update(estimate)
-            rose |= self._alarm.rising_edge
+                sim.step(tick_substeps)
+            self._record_state(reads, joint_rows, base_rows)
+        joints, base = self._stack_state(joint_rows, base_rows, ticks)
+        # The same tick times as stepping one tick at a time: t0 + (k + 1) / rate.
+        times = self._t_s + np.arange(1, ticks + 1) * (1.0 / cfg.sensor_rate)
+        enc = self._encoders.measure_window(times, joints[..., :4], joints[..., 4:])
+        ref = self._reference.measure_window(times, base[..., :3], base[..., 3:])
+        estimate, trace = self._detect_window(enc, ref)
+        rose = trace.rising_edge.any(axis=0)
+        self._wheel_angle[:] = joints[-1, :, :4]
+        self._steer_angle[:] = joints[-1, :, 4:]
+        self._position[:] = base[-1, :, :3]
+        self._quaternion[:] = base[-1, :, 3:]
+        self._read_velocities()
+        enc, ref = _last_tick(enc), _last_tick(ref)
         tru = self._truth.measure(self._position, self._quaternion, self._lin_vel, self._ang_vel)
         criterion = _criteria.entrapment_truth(
             enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps
@@ -524,7 +567,7 @@ class RoverRescueEnv(ParallelEnv):
         free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules, commanded)
         self._t_s = round(self._t_s + self._dt_control, 9)
         self._enc, self._ref, self._tru, self._estimate = enc, ref, tru, estimate
-        self._alarm_state = self._alarm.raised
+        self._alarm_state = trace.raised[-1].copy()
         self._p = np.stack([estimate.p_diverged, estimate.p_stationary, estimate.p_entrapped], axis=1)
         self._criterion = crit
         self._peak_force = peak
@@ -552,6 +595,21 @@ class RoverRescueEnv(ParallelEnv):
             tow=tow,
         )
 
+    def _detect_window(self, enc, ref):
+        """The detector and alarm over one control step's ticks: the last tick's estimate and the trace.
+
+        Detectors without a window method (e.g. the authors' node baseline) are stepped tick by tick.
+        """
+        detector, alarm = self._detector, self._alarm
+        twists = (enc.v_body_mps, enc.w_body_radps, ref.v_body_mps, ref.w_body_radps)
+        if hasattr(detector, "update_window"):
+            window = detector.update_window(*twists)
+            return _last_tick(window), alarm.update_window(window)
+        estimates = [detector.update(*(x[k] for x in twists)) for k in range(twists[0].shape[0])]
+        score = np.stack([e.score for e in estimates])
+        moving = np.stack([e.moving for e in estimates])
+        return estimates[-1], alarm.update_window(score, moving)
+
     def _collisions(self) -> np.ndarray:
         """Chassis or wheel contact with another rover, or a chassis hitting (not resting on) an obstacle."""
         sim = self._sim
@@ -572,44 +630,43 @@ class RoverRescueEnv(ParallelEnv):
     # -- observations and infos -------------------------------------------------------------------
 
     def _observations(self) -> dict[str, np.ndarray]:
+        # Built row by row in Python floats, then one array: for a few rovers, per-component array
+        # assignments would cost more than the values themselves.
         cfg = self.config
         m = self._mission
-        size = len(self._obs_low)
-        obs = np.zeros((self._n, size), dtype=np.float64)
         idx = OBS_INDEX
+        patch = self._layout_slices["height_patch"]
         enc, ref = self._enc, self._ref
-        obs[:, idx["odom_vx_mps"]] = enc.v_body_mps[:, 0]
-        obs[:, idx["odom_vy_mps"]] = enc.v_body_mps[:, 1]
-        obs[:, idx["odom_wz_radps"]] = enc.w_body_radps[:, 2]
-        obs[:, idx["meas_vx_mps"]] = ref.v_body_mps[:, 0]
-        obs[:, idx["meas_vy_mps"]] = ref.v_body_mps[:, 1]
-        obs[:, idx["meas_wz_radps"]] = ref.w_body_radps[:, 2]
-        est = np.asarray(ref.pose_xyyaw, dtype=float)
-        obs[:, idx["x_m"]] = est[:, 0]
-        obs[:, idx["y_m"]] = est[:, 1]
-        obs[:, idx["cos_yaw"]] = np.cos(est[:, 2])
-        obs[:, idx["sin_yaw"]] = np.sin(est[:, 2])
-        obs[:, idx["p_diverged"]] = self._p[:, 0]
-        obs[:, idx["p_stationary"]] = self._p[:, 1]
-        obs[:, idx["p_entrapped"]] = self._p[:, 2]
-        obs[:, idx["alarm"]] = self._alarm_state
-        role0 = idx["role_explorer"]
-        phase0 = idx["phase_explore"]
+        odom_v, odom_w = enc.v_body_mps.tolist(), enc.w_body_radps.tolist()
+        meas_v, meas_w = ref.v_body_mps.tolist(), ref.w_body_radps.tolist()
+        estimated = np.asarray(ref.pose_xyyaw, dtype=float).tolist()
         true_pose = np.asarray(self._tru.pose_xyyaw, dtype=float)
+        poses = true_pose.tolist()
+        posteriors = self._p.tolist()
+        alarms = self._alarm_state.tolist()
+        role0, phase0 = idx["role_explorer"], idx["phase_explore"]
         tow_x = {"front": self._rover_cfg.tow_point_front_m[0], "rear": self._rover_cfg.tow_point_rear_m[0]}
         geometry: dict[int, tuple[float, float]] = {}
+        rows = []
         for i in range(self._n):
-            row = obs[i]
+            row = [0.0] * patch.start
+            row[idx["odom_vx_mps"]], row[idx["odom_vy_mps"]] = odom_v[i][0], odom_v[i][1]
+            row[idx["odom_wz_radps"]] = odom_w[i][2]
+            row[idx["meas_vx_mps"]], row[idx["meas_vy_mps"]] = meas_v[i][0], meas_v[i][1]
+            row[idx["meas_wz_radps"]] = meas_w[i][2]
+            x, y, yaw = estimated[i]
+            row[idx["x_m"]], row[idx["y_m"]] = x, y
+            row[idx["cos_yaw"]], row[idx["sin_yaw"]] = math.cos(yaw), math.sin(yaw)
+            row[idx["p_diverged"]], row[idx["p_stationary"]], row[idx["p_entrapped"]] = posteriors[i]
+            row[idx["alarm"]] = float(alarms[i])
             row[role0 + ROLE_INDEX[m.role[i]]] = 1.0
             row[phase0 + PHASE_INDEX[m.phase[i]]] = 1.0
-            x, y, yaw = est[i]
             peer = m.peer_of(i)
             heard = m.heard[i].get(peer) if peer is not None else None
             if heard is not None:
                 sent_t, pose = heard
-                dx, dy = rotate_into(yaw, pose[0] - x, pose[1] - y)
-                row[idx["peer_dx_m"]] = dx
-                row[idx["peer_dy_m"]] = dy
+                dx, dy = _rotate_into(yaw, pose[0] - x, pose[1] - y)
+                row[idx["peer_dx_m"]], row[idx["peer_dy_m"]] = dx, dy
                 row[idx["peer_cos_dyaw"]] = math.cos(pose[2] - yaw)
                 row[idx["peer_sin_dyaw"]] = math.sin(pose[2] - yaw)
                 row[idx["peer_age_s"]] = self._t_s - sent_t
@@ -637,20 +694,23 @@ class RoverRescueEnv(ParallelEnv):
             if other is not None:
                 own_pt = tow_point_xy(true_pose[i], tow_x[own_side])
                 other_pt = tow_point_xy(true_pose[other], tow_x[other_side])
-                d = other_pt - own_pt
+                d = (other_pt - own_pt).tolist()
                 if math.hypot(d[0], d[1]) <= cfg.docking_sensor_range_m:
                     noise = self._docking_rng.normal(0.0, DOCKING_SENSOR_NOISE_M, 2)
-                    dx, dy = rotate_into(true_pose[i, 2], d[0], d[1])
+                    dx, dy = _rotate_into(poses[i][2], d[0], d[1])
                     row[idx["target_dx_m"]] = dx + noise[0]
                     row[idx["target_dy_m"]] = dy + noise[1]
                     row[idx["target_valid"]] = 1.0
-            goal = m.waypoint(i)
-            dx, dy = rotate_into(yaw, goal[0] - x, goal[1] - y)
-            row[idx["waypoint_dx_m"]] = dx
-            row[idx["waypoint_dy_m"]] = dy
+            goal = m.waypoint(i).tolist()
+            dx, dy = _rotate_into(yaw, goal[0] - x, goal[1] - y)
+            row[idx["waypoint_dx_m"]], row[idx["waypoint_dy_m"]] = dx, dy
             row[idx["waypoint_distance_m"]] = math.hypot(dx, dy)
-        obs[:, self._layout_slices["height_patch"]] = self._patch.sample_many(true_pose)
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+            rows.append(row)
+        obs = np.empty((self._n, len(self._obs_low)))
+        obs[:, : patch.start] = rows
+        obs[:, patch] = self._patch.sample_many(true_pose)
+        np.minimum(obs, self._obs_high, out=obs)
+        np.maximum(obs, self._obs_low, out=obs)
         obs32 = obs.astype(np.float32)
         return {a: obs32[i].copy() for i, a in enumerate(self.possible_agents) if a in self.agents}
 
@@ -760,6 +820,19 @@ class RoverRescueEnv(ParallelEnv):
         self._episode_ready = False
         self.agents = []
         self._closed = True
+
+
+def _rotate_into(yaw: float, dx: float, dy: float) -> tuple[float, float]:
+    """:func:`rescue_env.observation.rotate_into` for one offset, on Python floats."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _last_tick(window):
+    """The last tick of a window reading or estimate (its arrays' last entry on the time axis)."""
+    if isinstance(window, tuple):  # the sensors' NamedTuples
+        return window._make(x[-1] for x in window)
+    return type(window)(**{f.name: getattr(window, f.name)[-1] for f in dataclasses.fields(window)})
 
 
 def make_detector(cfg: MissionConfig):

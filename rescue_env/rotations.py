@@ -38,10 +38,10 @@ def _bilinear_table(entries: Sequence[Sequence[tuple[float, int, int]]]) -> np.n
     return table
 
 
-def _bilinear(a: np.ndarray, b: np.ndarray, table: np.ndarray) -> np.ndarray:
+def _bilinear(a: np.ndarray, b: np.ndarray, table: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     # einsum rather than a BLAS product: BLAS picks kernels by batch size, and then row i of a batch
     # can differ in the last bit from the same row alone; einsum's loops do not depend on N.
-    return np.einsum("ni,nj,ijk->nk", a, b, table)
+    return np.einsum("ni,nj,ijk->nk", a, b, table, out=out)
 
 
 _X, _Y, _Z, _W = 0, 1, 2, 3
@@ -93,9 +93,12 @@ def rotation_matrices(q: np.ndarray) -> np.ndarray:
     return rotation_matrices_and_norms(q)[0]
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products ``a * b`` (rotate by ``b`` in ``a``'s frame, then by ``a``) of (N, 4) arrays."""
-    return _bilinear(a, b, _PRODUCT_TABLE)
+def quat_multiply(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Hamilton products ``a * b`` (rotate by ``b`` in ``a``'s frame, then by ``a``) of (N, 4) arrays.
+
+    ``out``: an (N, 4) array to write the products into (it must not overlap ``a`` or ``b``).
+    """
+    return _bilinear(a, b, _PRODUCT_TABLE, out)
 
 
 def rotation_vectors(q: np.ndarray) -> np.ndarray:

@@ -20,6 +20,16 @@ next sample is due and otherwise returns its previous reading unchanged (the
 same objects), with the freshness flag down. Readings are read-only arrays and
 are never modified later, so a caller may keep them.
 
+Windows. ``measure_window(t_s, ...)`` takes ``T`` consecutive ticks at once
+(times ``(T,)``, inputs with a leading time axis ``(T, N, ...)``) and returns
+the same reading type with a leading time axis: entry ``k`` is what
+``measure`` would have returned at tick ``k``, and the sensor ends in the same
+state. A caller that steps physics several times per control step records the
+raw state at each tick and converts it in one call; when every tick is a
+sample (the sensor runs at the tick rate, no outages) the work is one
+vectorised pass over the window, otherwise the window is processed tick by
+tick. The two agree to rounding (the tests hold them equal).
+
 Randomness. Every rover has its own ``numpy.random.Generator``: a sensor given
 one generator spawns ``n_rovers`` children from it (``Generator.spawn``), or it
 can be given one generator per rover. Rover ``i``'s noise therefore depends
@@ -140,6 +150,10 @@ class MeasuredVelocitySensor(Protocol):
     ) -> None: ...
 
     def measure(self, t_s: float, position: np.ndarray, quaternion: np.ndarray) -> VelocityMeasurement: ...
+
+    def measure_window(
+        self, t_s: np.ndarray, position: np.ndarray, quaternion: np.ndarray
+    ) -> VelocityMeasurement: ...
 
 
 # --------------------------------------------------------------------------- configurations
@@ -354,6 +368,30 @@ def _check_time(owner: str, t_s: float, last_t_s: float) -> float:
     return t
 
 
+def _check_times(owner: str, t_s: np.ndarray, last_t_s: float) -> list[float]:
+    """A window's tick times as a list of floats: finite, non-decreasing, not before ``last_t_s``."""
+    t = np.asarray(t_s, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"{owner}: t_s must be a 1-d array of at least one tick time, got shape {t.shape}")
+    times = t.tolist()
+    previous = last_t_s
+    for x in times:
+        if not math.isfinite(x):
+            raise ValueError(f"{owner}: t_s must be finite, got {times}")
+        if x < previous:
+            raise ValueError(f"{owner}: t_s must not decrease, got {x!r} after {previous!r}")
+        previous = x
+    return times
+
+
+def _stack(owner: str, readings: Sequence[tuple]) -> tuple:
+    """Readings of consecutive ticks stacked into one reading with a leading time axis."""
+    kind = type(readings[0])
+    fields = [np.stack([np.asarray(r[i]) for r in readings]) for i in range(len(kind._fields))]
+    _readonly(*fields)
+    return kind._make(fields)
+
+
 class _Inputs:
     """A preallocated (N, width) float64 buffer that holds one call's input arrays side by side.
 
@@ -370,6 +408,7 @@ class _Inputs:
         self.slices = tuple(slice(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:], strict=True))
         self.shapes = tuple((n_rovers, width) for width in widths)
         self.buffer = np.zeros((n_rovers, int(starts[-1])))
+        self._windows: dict[int, np.ndarray] = {}
 
     def load(self, *values: np.ndarray) -> np.ndarray:
         """Copy ``values`` in, checking shape and finiteness; a ValueError names the bad field."""
@@ -384,6 +423,31 @@ class _Inputs:
             for name, part in zip(self.names, self.slices, strict=True):
                 if not np.isfinite(buffer[:, part]).all():
                     raise ValueError(f"{self.owner}: {name} must be finite, got {buffer[:, part].tolist()}")
+        return buffer
+
+    def load_window(self, steps: int, *values: np.ndarray) -> np.ndarray:
+        """As :meth:`load` for ``steps`` ticks: (T, N, width) from arrays of shape (T, N, field width).
+
+        The buffer is this object's, reused by the next window of the same length: callers copy
+        what they keep.
+        """
+        buffer = self._windows.get(steps)
+        if buffer is None:
+            buffer = self._windows[steps] = np.zeros((steps, *self.buffer.shape))
+        for name, part, shape, value in zip(self.names, self.slices, self.shapes, values, strict=True):
+            a = np.asarray(value)
+            if a.shape != (steps, *shape):
+                raise ValueError(f"{self.owner}: {name} must have shape {(steps, *shape)}, got {a.shape}")
+            buffer[..., part] = a
+        if not math.isfinite(buffer.sum()):
+            for name, part in zip(self.names, self.slices, strict=True):
+                bad = ~np.isfinite(buffer[..., part])
+                if bad.any():
+                    tick = int(np.argwhere(bad)[0][0])
+                    raise ValueError(
+                        f"{self.owner}: {name} must be finite, got {buffer[tick, :, part].tolist()} "
+                        f"at tick {tick}"
+                    )
         return buffer
 
 
@@ -434,6 +498,15 @@ class _SampleClock:
 
     def advance(self, t_s: float) -> None:
         self.next_index = math.floor(t_s * self.rate_hz + _CLOCK_TOLERANCE_TICKS) + 1
+
+    def all_due(self, times: Sequence[float]) -> bool:
+        """Whether every one of these ticks would take a sample (the clock is not moved)."""
+        rate, tolerance, next_index = self.rate_hz, _CLOCK_TOLERANCE_TICKS, self.next_index
+        for t in times:
+            if t * rate < next_index - tolerance:
+                return False
+            next_index = math.floor(t * rate + tolerance) + 1
+        return True
 
 
 class _Outages:
@@ -586,6 +659,52 @@ class Encoders:
         self._last = EncoderReading(ticks, speed, steer, v, w, True)
         return self._last
 
+    def measure_window(
+        self, t_s: np.ndarray, wheel_angle_rad: np.ndarray, steer_angle_rad: np.ndarray
+    ) -> EncoderReading:
+        """:meth:`measure` at ``T`` consecutive ticks in one call (see "Windows" in the module docstring).
+
+        Args:
+            t_s: (T,) tick times (s), non-decreasing.
+            wheel_angle_rad: (T, N, 4) cumulative true wheel angles at each tick.
+            steer_angle_rad: (T, N, 2) true steering angles at each tick.
+
+        Returns:
+            An :class:`EncoderReading` whose arrays have the leading time axis
+            ``T``; its ``fresh`` is then a (T,) bool array.
+        """
+        times = _check_times("Encoders", t_s, self._last_t)
+        steps = len(times)
+        x = self._inputs.load_window(steps, wheel_angle_rad, steer_angle_rad)
+        if self._angle0 is None or not self._clock.all_due(times):
+            readings = [self.measure(times[k], x[k, :, :4], x[k, :, 4:]) for k in range(steps)]
+            return _stack("Encoders", readings)
+        self._clock.advance(times[-1])
+        if self._noisy:
+            # Rover i's stream gives its T samples in tick order, as T calls of measure() would.
+            noise = np.empty((self._n, steps, 6))
+            _draw_normals(self._rngs, noise)
+            noise *= self._noise_scale
+            x += noise.transpose(1, 0, 2)
+        steer = x[..., 4:].copy()
+        # Row 0 holds the last sample's counts: each sample differences against the row before it.
+        counts = np.empty((steps + 1, self._n, 4))
+        np.subtract(x[..., :4], self._angle0, out=counts[1:])
+        counts[1:] *= self._inv_tick
+        np.floor(counts[1:], out=counts[1:])
+        counts[0] = self._last.ticks
+        ticks = counts.astype(np.int64)
+        tick_rad = self.config.tick_rad
+        scale = [tick_rad / (b - a) for a, b in zip([self._last_t, *times[:-1]], times, strict=True)]
+        speed = (ticks[1:] - ticks[:-1]) * np.array(scale)[:, None, None]
+        ticks = ticks[1:]
+        v, w = forward_kinematics(speed, steer, self.geometry)
+        fresh = np.ones(steps, dtype=bool)
+        _readonly(ticks, speed, steer, v, w, fresh)
+        self._last_t = times[-1]
+        self._last = EncoderReading(ticks[-1], speed[-1], steer[-1], v[-1], w[-1], True)
+        return EncoderReading(ticks, speed, steer, v, w, fresh)
+
 
 # --------------------------------------------------------------------------- ground truth
 
@@ -685,6 +804,7 @@ class Tracker:
         self._not_fresh = np.zeros(self._n, dtype=bool)
         self._all_valid = np.ones(self._n, dtype=bool)
         _readonly(self._not_fresh, self._all_valid)
+        self._windows: dict[int, dict[str, np.ndarray]] = {}
         self.reset()
 
     @property
@@ -811,6 +931,100 @@ class Tracker:
         valid.setflags(write=False)
         self._last = VelocityMeasurement(body[:, 0], body[:, 1], pose, valid, valid)
         return self._last
+
+    def measure_window(
+        self, t_s: np.ndarray, position: np.ndarray, quaternion: np.ndarray
+    ) -> VelocityMeasurement:
+        """:meth:`measure` at ``T`` consecutive ticks in one call (see "Windows" in the module docstring).
+
+        Args:
+            t_s: (T,) tick times (s), non-decreasing.
+            position: (T, N, 3) true world positions of the body origin (m).
+            quaternion: (T, N, 4) true world orientations (x, y, z, w).
+
+        Returns:
+            A :class:`VelocityMeasurement` whose arrays have the leading time axis ``T``.
+        """
+        times = _check_times("Tracker", t_s, self._last_t)
+        steps, n = len(times), self._n
+        x = self._inputs.load_window(steps, position, quaternion)
+        if (
+            not self._initialised
+            or self._outages.enabled
+            or not isinstance(self._sample_t, float)
+            or not self._clock.all_due(times)
+        ):
+            readings = [self.measure(times[k], x[k, :, :3], x[k, :, 3:]) for k in range(steps)]
+            return _stack("Tracker", readings)
+        m = steps * n
+        flat = x.reshape(m, 7)
+        _check_unit("Tracker", "quaternion", np.einsum("ij,ij->i", flat[:, 3:], flat[:, 3:]))
+        self._clock.advance(times[-1])
+        w = self._window(steps)
+        # The same draws, in the same order per rover, as T calls of _sample_pose.
+        noise = w["noise"]
+        _draw_normals(self._rngs, noise)
+        noise *= self._noise_scale
+        noise = noise.transpose(1, 0, 2)
+        # Row 0 of these buffers holds the last sample, rows 1..T this window's: each sample
+        # differences against the row before it.
+        p_rows, q_rows = w["p"], w["q"]
+        p_rows[0] = self._position
+        q_rows[0] = self._quaternion
+        np.add(x[..., :3], noise[..., :3], out=p_rows[1:])
+        dq = w["dq"]
+        dq[..., :3] = noise[..., 3:]
+        q = q_rows[1:].reshape(m, 4)
+        quat_multiply(flat[:, 3:], dq.reshape(m, 4), out=q)
+        matrices = rotation_matrices(q)
+        pose = np.empty((steps, n, 3))
+        pose[..., :2] = p_rows[1:, :, :2]
+        pose[..., 2] = yaw_from_matrices(matrices).reshape(steps, n)
+        inverse = q_rows[:-1] * CONJUGATE
+        raw = np.empty((steps, n, 2, 3))
+        np.subtract(p_rows[1:], p_rows[:-1], out=raw[:, :, 0])
+        raw[:, :, 1] = rotation_vectors(quat_multiply(q, inverse.reshape(m, 4))).reshape(steps, n, 3)
+        inv_dt = [1.0 / (b - a) for a, b in zip([self._sample_t, *times[:-1]], times, strict=True)]
+        raw *= np.array(inv_dt)[:, None, None, None]
+        if self._tau > 0.0:
+            # The low-pass is the only recursion: the same three operations per tick as measure().
+            # (A closed form y = L x + d y_0 would need L rebuilt for every window: float tick
+            # times make the periods differ in their last bits.)
+            tau = self._tau
+            previous = self._velocity_world
+            for k in range(steps):
+                row = raw[k]
+                row -= previous
+                row *= 1.0 / (1.0 + tau * inv_dt[k])
+                row += previous
+                previous = row
+        body = (raw.reshape(m, 2, 3) @ matrices).reshape(steps, n, 2, 3)
+        self._position, self._quaternion = p_rows[-1].copy(), q_rows[-1].copy()
+        self._velocity_world = raw[-1].copy()
+        self._sample_t = self._last_t = times[-1]
+        _readonly(body, pose)
+        v, w_body = body[:, :, 0], body[:, :, 1]
+        valid = w["valid"]
+        self._last = VelocityMeasurement(v[-1], w_body[-1], pose[-1], self._all_valid, self._all_valid)
+        return VelocityMeasurement(v, w_body, pose, valid, valid)
+
+    def _window(self, steps: int) -> dict[str, np.ndarray]:
+        """Scratch buffers for windows of ``steps`` ticks (never returned), and the all-valid flags."""
+        buffers = self._windows.get(steps)
+        if buffers is None:
+            n = self._n
+            dq = np.zeros((steps, n, 4))
+            dq[..., 3] = 1.0  # rotation noise q * (theta / 2, 1), as in _sample_pose
+            valid = np.ones((steps, n), dtype=bool)
+            _readonly(valid)
+            buffers = self._windows[steps] = {
+                "noise": np.empty((n, steps, 6)),
+                "p": np.empty((steps + 1, n, 3)),
+                "q": np.empty((steps + 1, n, 4)),
+                "dq": dq,
+                "valid": valid,
+            }
+        return buffers
 
 
 # --------------------------------------------------------------------------- visual odometry
@@ -979,6 +1193,21 @@ class VisualOdometry:
         self._last = VelocityMeasurement(v, w, pose, valid, valid)
         return self._last
 
+    def measure_window(
+        self, t_s: np.ndarray, position: np.ndarray, quaternion: np.ndarray
+    ) -> VelocityMeasurement:
+        """:meth:`measure` at ``T`` consecutive ticks, with a leading time axis on inputs and outputs.
+
+        Frames are rarer than ticks (VO runs slower than the other sensors), so
+        the window is processed tick by tick.
+        """
+        times = _check_times("VisualOdometry", t_s, self._last_t)
+        steps = len(times)
+        x = self._inputs.load_window(steps, position, quaternion)
+        return _stack(
+            "VisualOdometry", [self.measure(times[k], x[k, :, :3], x[k, :, 3:]) for k in range(steps)]
+        )
+
 
 # --------------------------------------------------------------------------- mixing per rover
 
@@ -1060,6 +1289,29 @@ class PerRoverVelocitySensor:
             pose[index] = m.pose_xyyaw
             valid[index] = m.valid
             fresh[index] = m.fresh
+        _readonly(v, w, pose, valid, fresh)
+        return VelocityMeasurement(v, w, pose, valid, fresh)
+
+    def measure_window(
+        self, t_s: np.ndarray, position: np.ndarray, quaternion: np.ndarray
+    ) -> VelocityMeasurement:
+        """:meth:`measure` at ``T`` consecutive ticks: every member runs its own window on its rows."""
+        # Each member checks the times against its own clock.
+        t = np.array(_check_times("PerRoverVelocitySensor", t_s, -math.inf))
+        steps, n = t.shape[0], self._n
+        x = self._inputs.load_window(steps, position, quaternion)
+        v = np.empty((steps, n, 3))
+        w = np.empty((steps, n, 3))
+        pose = np.empty((steps, n, 3))
+        valid = np.empty((steps, n), dtype=bool)
+        fresh = np.empty((steps, n), dtype=bool)
+        for sensor, index in self._members:
+            m = sensor.measure_window(t, x[:, index, :3], x[:, index, 3:])
+            v[:, index] = m.v_body_mps
+            w[:, index] = m.w_body_radps
+            pose[:, index] = m.pose_xyyaw
+            valid[:, index] = m.valid
+            fresh[:, index] = m.fresh
         _readonly(v, w, pose, valid, fresh)
         return VelocityMeasurement(v, w, pose, valid, fresh)
 
