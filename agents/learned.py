@@ -13,6 +13,14 @@ evaluator and Mission-v0 users can swap one for the other::
     rescuer = LearnedRescuer.load("learned")  # the shipped PPO policy
     action = rescuer(obs["rover_0"])           # float32 (3,): throttle, steer, tow
 
+    # or as the rescuer behaviour of the scripted team in Mission-v0:
+    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory("learned"))
+
+The policy was trained for the approach only (an Approach-v0 episode ends when
+the claw latches): in the full mission the scripted team runs it as its
+rescuer behaviour until the latch and then tows and releases with the scripted
+rescuer (:class:`agents.scripted.team.ScriptedTeam`, ``rescuer_factory``).
+
 The shipped policy lives in ``agents/policies/`` (package data):
 ``approach_ppo.zip``, ``approach_ppo_vecnormalize.pkl`` and
 ``approach_ppo.json`` (how it was trained, with the command that reproduces it).
@@ -22,6 +30,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 from pathlib import Path
 from typing import Any
 
@@ -39,9 +48,15 @@ ALGORITHMS = ("ppo", "sac")
 
 
 def stats_path_for(model_path: str | Path) -> Path:
-    """Where the VecNormalize statistics of the model at ``model_path`` (``NAME.zip``) live."""
+    """Where the VecNormalize statistics of the model at ``model_path`` (``NAME.zip``) live:
+    ``NAME_vecnormalize.pkl``, or for an SB3 checkpoint ``P_<N>_steps.zip`` its
+    ``P_vecnormalize_<N>_steps.pkl``."""
     model_path = Path(model_path)
-    return model_path.with_name(model_path.stem + VECNORMALIZE_SUFFIX)
+    default = model_path.with_name(model_path.stem + VECNORMALIZE_SUFFIX)
+    checkpoint = re.fullmatch(r"(.+)_(\d+)_steps", model_path.stem)
+    if checkpoint is not None and not default.is_file():
+        return model_path.with_name(f"{checkpoint[1]}_vecnormalize_{checkpoint[2]}_steps.pkl")
+    return default
 
 
 def resolve_policy_path(policy: str | Path) -> Path:
@@ -150,6 +165,20 @@ class LearnedRescuer:
             raise ValueError(f"observation must have shape ({OBS_SIZE},), got {obs.shape}")
         return self.act_batch(obs[None])[0]
 
+    #: ``agents.scripted.team.RolePolicy``'s name for the same call.
+    act = __call__
+
+
+def learned_rescuer_factory(policy: str | Path = "learned", deterministic: bool = True):
+    """``agent -> LearnedRescuer`` for ``ScriptedTeam(..., rescuer_factory=...)``: the model is loaded
+    once and shared (a feed-forward policy keeps no per-rover state)."""
+    rescuer = LearnedRescuer.load(policy, deterministic=deterministic)
+
+    def factory(agent: str) -> LearnedRescuer:
+        return rescuer
+
+    return factory
+
 
 def _check_observations(observation: Any) -> np.ndarray:
     try:
@@ -190,6 +219,7 @@ __all__ = [
     "POLICY_DIR",
     "SHIPPED_POLICY",
     "LearnedRescuer",
+    "learned_rescuer_factory",
     "load_normalizer",
     "resolve_policy_path",
     "shipped_metadata",

@@ -22,9 +22,12 @@ Everything lands in ``--out``:
 Training curriculum (documented, not hidden): training episodes start the
 rescuer 1 m behind the victim with probability
 :data:`TRAIN_NEAR_START_PROBABILITY` (the ``near_start_probability`` of
-:class:`rescue_env.approach.ApproachConfig`), so early training sees latches;
-every evaluation (during training and ``rover-rescue evaluate``) uses the task
-itself (probability 0).
+:class:`rescue_env.approach.ApproachConfig`), so early training sees latches,
+and they are cut at :data:`TRAIN_MAX_STEPS` (60 s) instead of the task's 120 s,
+so early aimless episodes cost less; every evaluation (during training and
+``rover-rescue evaluate``) starts as the task does (probability 0). The
+periodic evaluation keeps the 60 s cut (it only ranks models);
+``rover-rescue evaluate`` uses the task's limit.
 
 Seeds: training workers are seeded ``seed + rank``; the periodic evaluation
 replays the same :data:`TRAIN_EVAL_SEED_BASE` + k seeds every time, and
@@ -57,7 +60,9 @@ import numpy as np
 from rescue_env import APPROACH_ENV_ID
 
 #: Chance that a training episode starts the rescuer 1 m behind the victim (curriculum).
-TRAIN_NEAR_START_PROBABILITY = 0.3
+TRAIN_NEAR_START_PROBABILITY = 0.4
+#: Time limit (control steps) of training episodes and of the periodic evaluation.
+TRAIN_MAX_STEPS = 600
 #: First seed of the held-out episodes the periodic evaluation replays.
 TRAIN_EVAL_SEED_BASE = 500_000
 #: Default first seed of ``rover-rescue evaluate`` (matches rescue_env.cli's default).
@@ -84,6 +89,7 @@ class TrainConfig:
         learning_rate, gamma: shared by both algorithms.
         n_steps, batch_size, n_epochs, gae_lambda, ent_coef, clip_range: PPO.
         buffer_size, learning_starts: SAC.
+        max_steps: time limit of training episodes (see the module docstring).
         env_overrides: further :class:`rescue_env.approach.ApproachConfig` fields.
         progress_bar: show SB3's progress bar (needs tqdm and rich).
     """
@@ -97,6 +103,7 @@ class TrainConfig:
     eval_episodes: int = 10
     checkpoint_freq: int = 50_000
     near_start_probability: float = TRAIN_NEAR_START_PROBABILITY
+    max_steps: int = TRAIN_MAX_STEPS
     net_arch: tuple[int, ...] = (64, 64)
     learning_rate: float = 3e-4
     gamma: float = 0.99
@@ -115,7 +122,15 @@ class TrainConfig:
         owner = "TrainConfig"
         if self.algo not in ("ppo", "sac"):
             raise ValueError(f"{owner}.algo must be 'ppo' or 'sac', got {self.algo!r}")
-        for name in ("timesteps", "n_envs", "eval_episodes", "n_steps", "batch_size", "n_epochs"):
+        for name in (
+            "timesteps",
+            "n_envs",
+            "eval_episodes",
+            "n_steps",
+            "batch_size",
+            "n_epochs",
+            "max_steps",
+        ):
             _int_at_least(owner, name, getattr(self, name), 1)
         for name in ("seed", "eval_freq", "checkpoint_freq", "buffer_size", "learning_starts"):
             _int_at_least(owner, name, getattr(self, name), 0)
@@ -148,7 +163,8 @@ class TrainConfig:
     def approach_config(self, near_start_probability: float):
         from rescue_env.approach import ApproachConfig
 
-        return ApproachConfig(**{**self.env_overrides, "near_start_probability": near_start_probability})
+        fields = {"max_steps": self.max_steps, **self.env_overrides}
+        return ApproachConfig(**{**fields, "near_start_probability": near_start_probability})
 
 
 def _int_at_least(owner: str, name: str, value: object, low: int) -> None:
@@ -315,6 +331,9 @@ def train(config: TrainConfig) -> dict:
     try:
         model.learn(total_timesteps=config.timesteps, callback=callbacks, progress_bar=config.progress_bar)
         wall = time.perf_counter() - start
+        # Wall time depends on what else the machine runs; CPU time of this process and its workers
+        # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.
+        cpu = _cpu_time_s()
         model.save(str(out / "final_model.zip"))
         train_env.save(str(out / "final_model_vecnormalize.pkl"))
     finally:
@@ -330,6 +349,7 @@ def train(config: TrainConfig) -> dict:
         "seed": config.seed,
         "wall_time_s": round(wall, 1),
         "env_steps_per_s": round(model.num_timesteps / wall, 1),
+        "cpu_time_s": round(cpu, 1),
         "cpu_count": multiprocessing.cpu_count(),
         "best_evaluation": best,
         "eval_seeds": [TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE + config.eval_episodes - 1],
@@ -346,6 +366,20 @@ def train(config: TrainConfig) -> dict:
     (out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_learning_curve(out, out / "learning_curve.png")
     return summary
+
+
+def _cpu_time_s() -> float:
+    """User + system CPU seconds of this process and every live descendant (the env workers)."""
+    import psutil
+
+    me = psutil.Process()
+    total = sum(me.cpu_times()[:2])
+    for child in me.children(recursive=True):
+        try:
+            total += sum(child.cpu_times()[:2])
+        except psutil.Error:
+            pass
+    return float(total)
 
 
 def _command(config: TrainConfig) -> str:
@@ -501,12 +535,38 @@ class EpisodeResult:
     final_claw_distance_m: float
 
 
+class ScriptedRescuer:
+    """The scripted team's rescuer as an approach policy: the baseline every learned one is judged by.
+
+    At each episode start it builds :class:`agents.scripted.team.ScriptedTeam` for the episode's
+    mission env with the env's prior map (what the team gets in Mission-v0) and then maps the
+    rescuer's observation to its action: Hybrid A* to a pre-dock pose, pure pursuit, a slow
+    straight reverse into the capture region, latch (:mod:`agents.scripted.rescuer`).
+    """
+
+    def __init__(self) -> None:
+        self._team = None
+        self._agent: str | None = None
+
+    def reset(self, env) -> None:
+        """``env``: the :class:`rescue_env.approach.ApproachEnv` just reset."""
+        from agents.scripted.team import ScriptedTeam
+
+        mission = env.mission_env
+        self._agent = env.rescuer
+        self._team = ScriptedTeam.for_env(mission)
+        self._team.reset(mission.known_map())
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        if self._team is None:
+            raise RuntimeError("ScriptedRescuer needs reset(env) at the start of each episode")
+        return self._team.act({self._agent: observation})[self._agent]
+
+
 def make_policy(spec: str) -> Any:
     """``learned``, ``scripted`` or a model path -> an object with ``reset(env)`` and ``__call__(obs)``."""
     if spec == "scripted":
-        from agents.scripted.rescuer import ScriptedApproachRescuer
-
-        return ScriptedApproachRescuer()
+        return ScriptedRescuer()
     from agents.learned import LearnedRescuer
 
     return LearnedRescuer.load(spec)
@@ -663,6 +723,7 @@ def cli_evaluate(args: argparse.Namespace) -> int:
 
 __all__: list[str] = [
     "EpisodeResult",
+    "ScriptedRescuer",
     "TrainConfig",
     "cli_evaluate",
     "cli_train",

@@ -5,11 +5,13 @@
 One episode is the rescuer's part of a rescue mission (:mod:`rescue_env.mission_env`),
 from the moment it receives the SOS to the moment its claw latches on the
 victim's tow point. Everything before that runs through the mission's own
-machinery at every reset, with real physics and the real detector: the victim
-drives at full throttle along its lane onto the hazard and gets stuck through
-contacts and friction; its onboard detector raises the alarm; the SOS crosses
-the lossy, delayed radio channel; the nearest free rover receives it and
-becomes the rescuer. That rover is the agent. Every other rover is scripted.
+machinery at every reset, with real physics and the real detector: the victim,
+driven by the scripted team (:class:`agents.scripted.team.ScriptedTeam`),
+explores its lane at the nominal speed, drives onto the hazard and gets stuck
+through contacts and friction; its onboard detector raises the alarm; the SOS
+crosses the lossy, delayed radio channel; the nearest free rover receives it
+and becomes the rescuer. That rover is the agent. Every other rover stays
+scripted for the whole episode (the victim stops, rocks briefly, then waits).
 
 ## Action and Observation Spaces
 
@@ -60,9 +62,11 @@ tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
 * an alignment shaping term ``Phi(s') - Phi(s)`` with the potential
   ``Phi = -alignment_weight_m_per_rad * misalignment_rad * exp(-distance_m /
   alignment_range_m)``: the claw must reach the hook within 45 deg of facing
-  it, which the distance term alone does not teach, and near the hook that
-  angle is what decides the latch. Being a potential difference, it changes
-  no optimal policy (Ng et al., 1999);
+  it, which the distance term alone does not teach. Far away (a rescuer
+  usually starts 5 to 7 m off, facing the wrong way) the term still pays for
+  turning round early, and because it grows as the distance shrinks, closing
+  in while misaligned earns less than the distance term alone. Being a
+  potential difference, it changes no optimal policy (Ng et al., 1999);
 * ``success_bonus`` (+10) at the latch and ``-failure_penalty`` (-10) when
   the episode ends in a collision or a flip.
 
@@ -76,7 +80,7 @@ angle (45 deg) (:class:`rescue_env.tow.TowLine`).
 Terminated: success (the line latched, ``info["is_success"]``), or failure:
 the rescuer collided (chassis or wheel contact with the other rover, chassis
 hitting an obstacle) or flipped, or the mission failed. Truncated: after
-``max_steps`` control steps (60 s by default), if the mission hit its
+``max_steps`` control steps (120 s by default), if the mission hit its
 ``max_cycles``, or if the victim freed itself before the latch (nothing left
 to rescue; ``info["victim_self_freed"]``).
 
@@ -126,13 +130,18 @@ APPROACH_HAZARD_JITTER_M = 0.3
 
 
 def approach_mission_config(**overrides: Any) -> MissionConfig:
-    """The mission configuration Approach-v0 runs by default: the ``fast`` fidelity preset, and the
-    hazard 2.5 m (+-0.3 m) ahead of the victim's start so the pre-SOS phase is short.
+    """The mission configuration Approach-v0 runs by default: the ``fast`` fidelity preset, the
+    simulator-fitted detector model (``detector_model="sim"``), and the hazard 2.5 m (+-0.3 m)
+    ahead of the victim's start so the pre-SOS phase is short.
 
     ``max_cycles`` is set by :class:`ApproachConfig` to cover the pre-SOS phase and the approach.
     """
     base = MissionConfig(
         fidelity="fast",
+        # The model fitted on this simulator's rovers: the scripted victim drives at the nominal
+        # 0.25 m/s, where the paper's model (fitted on AutoKrawler data) seldom flags a PyBullet
+        # high-centring, and every Approach-v0 episode needs an SOS to start.
+        detector_model="sim",
         layout=LayoutConfig(
             hazard_distance_m=APPROACH_HAZARD_DISTANCE_M, hazard_distance_jitter_m=APPROACH_HAZARD_JITTER_M
         ),
@@ -158,7 +167,8 @@ class ApproachConfig:
             ``max_steps``; its ``scenario`` and ``terrain`` are set per episode.
         hazard_kinds: hazard kinds drawn from the seed (subset of ``high_centered``, ``jiggling``).
         terrains: terrain kinds drawn from the seed (subset of ``flat``, ``rocky``).
-        max_steps: control steps after the SOS before truncation (600 = 60 s at 10 Hz).
+        max_steps: control steps after the SOS before truncation (1200 = 120 s at 10 Hz: the
+            scripted rescuer needs up to about 80 s to back into a sand trap).
         sos_timeout_s: simulated time the pre-SOS phase may take before the start is redrawn.
         max_redraws: how many failed pre-SOS phases in a row are redrawn before reset raises.
         near_start_probability: chance that the rescuer starts 1 m behind the victim instead
@@ -175,7 +185,7 @@ class ApproachConfig:
     mission: MissionConfig | None = None
     hazard_kinds: tuple[str, ...] = HAZARD_KINDS
     terrains: tuple[str, ...] = TERRAINS
-    max_steps: int = 600
+    max_steps: int = 1200
     sos_timeout_s: float = 40.0
     max_redraws: int = 8
     near_start_probability: float = 0.0
@@ -183,8 +193,8 @@ class ApproachConfig:
     start_drive_segment_s: tuple[float, float] = (1.0, 3.0)
     success_bonus: float = 10.0
     failure_penalty: float = 10.0
-    alignment_weight_m_per_rad: float = 0.5
-    alignment_range_m: float = 1.5
+    alignment_weight_m_per_rad: float = 1.0
+    alignment_range_m: float = 3.0
     _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -226,6 +236,21 @@ class ApproachConfig:
             mission = replace(mission, max_cycles=needed)
         object.__setattr__(self, "_mission_config", mission)
 
+    @classmethod
+    def quick(cls, **overrides: Any) -> ApproachConfig:
+        """A cheap variant for tests, examples and smoke runs: flat ground, the ridge only, 1.5 m
+        ahead of the victim (the SOS comes after about 5 s simulated instead of 10-15 s), 25 s limit."""
+        mission = approach_mission_config(
+            layout=LayoutConfig(hazard_distance_m=1.5, hazard_distance_jitter_m=0.1)
+        )
+        base = {
+            "mission": mission,
+            "terrains": ("flat",),
+            "hazard_kinds": ("high_centered",),
+            "max_steps": 250,
+        }
+        return cls(**{**base, **overrides})
+
     @property
     def mission_config(self) -> MissionConfig:
         """The mission configuration in force (``mission`` with ``max_cycles`` raised if needed)."""
@@ -240,28 +265,32 @@ class ApproachConfig:
         return replace(self, **overrides)
 
 
-class _StandInTeam:
-    """TEMPORARY stand-in for the scripted team until ``agents.scripted.team`` exists.
+class _HoldStill:
+    """The scripted team's rescuer behaviour for the rover the agent drives: the agent's action
+    replaces it, so the team need not plan for that rover."""
 
-    The victim drives straight at full throttle (what the mission tests do) until its alarm
-    is raised, then waits; any other rover stands still.
-    """
-
-    def __init__(self, agents: tuple[str, ...]) -> None:
-        self.agents = agents
-
-    def reset(self, env) -> None:
+    def reset(self) -> None:
         pass
 
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        return np.zeros(3, dtype=np.float32)
+
+
+class ScriptedDrivers:
+    """Every rover but the agent's, driven by :class:`agents.scripted.team.ScriptedTeam` from its own
+    observation and the env's prior map (the explorer follows its route; the victim stops on its
+    alarm, rocks briefly, then waits for the rescuer)."""
+
+    def __init__(self, env) -> None:
+        from agents.scripted.team import ScriptedTeam
+
+        self.team = ScriptedTeam.for_env(env, rescuer_factory=lambda agent: _HoldStill())
+
+    def reset(self, env) -> None:
+        self.team.reset(env.known_map())
+
     def actions(self, observations: Mapping[str, np.ndarray], infos: Mapping[str, dict]) -> dict:
-        out = {}
-        for agent in observations:
-            a = np.zeros(3, dtype=np.float32)
-            info = infos[agent]
-            if info["role"] == "explorer" and info["phase"] in ("explore", "entrapped") and not info["alarm"]:
-                a[0] = 1.0
-            out[agent] = a
-        return out
+        return {a: np.asarray(v, dtype=np.float32).copy() for a, v in self.team.act(observations).items()}
 
 
 class ApproachEnv(gymnasium.Env):
@@ -283,6 +312,7 @@ class ApproachEnv(gymnasium.Env):
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._missions: dict[str, Any] = {}  # terrain kind -> RoverRescueEnv, built lazily
         self._env = None
+        self._teams: dict[int, ScriptedDrivers] = {}  # per mission env
         self._team = None
         self._rescuer: str | None = None
         self._closed = False
@@ -316,8 +346,11 @@ class ApproachEnv(gymnasium.Env):
             raise RuntimeError("rescuer needs a reset() first")
         return self._rescuer
 
-    def _make_team(self, env):
-        return _StandInTeam(tuple(env.possible_agents))
+    @staticmethod
+    def scripted_team_for(env) -> ScriptedDrivers:
+        """The scripted drivers of the other rovers of mission env ``env``: an object with
+        ``reset(env)`` and ``actions(observations, infos) -> {agent: action}``."""
+        return ScriptedDrivers(env)
 
     # -- reset ------------------------------------------------------------------------------------
 
@@ -373,8 +406,11 @@ class ApproachEnv(gymnasium.Env):
             seed=mission_seed,
             options={"scenario": hazard, "start": "behind_victim" if near else "lanes"},
         )
-        self._team = self._make_team(env)
-        self._team.reset(env)
+        team = self._teams.get(id(env))
+        if team is None:
+            team = self._teams[id(env)] = self.scripted_team_for(env)
+        self._team = team
+        team.reset(env)
         victim = env.layout.victim
         drivers = [a for a in env.possible_agents if a != victim]
         lo, hi = cfg.start_drive_segment_s

@@ -84,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--episodes", type=int, default=50)
     evaluate.add_argument("--seed", type=int, default=1000)
     evaluate.add_argument("--json", action="store_true")
+    evaluate.add_argument("--workers", type=int, default=1, help="processes (seeded episodes: same results)")
     evaluate.set_defaults(func=_lazy("agents.training:cli_evaluate"))
 
     return parser
