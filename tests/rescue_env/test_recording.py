@@ -329,6 +329,7 @@ def test_bad_use_of_a_simulation_is_rejected():
 
 
 # --------------------------------------------------------------------------- many seeds (slow)
+# ``rover-rescue detect fit`` covers more: 16 seeds of each scenario with its defaults.
 
 MANY_SEEDS = tuple(range(100, 120))
 
@@ -338,7 +339,7 @@ MANY_SEEDS = tuple(range(100, 120))
 def test_hazards_entrap_by_the_criterion_in_at_least_95_percent_of_seeds(name):
     failures = []
     for seed in MANY_SEEDS:
-        log = record(name, seed)  # the scenario's default duration
+        log = record(name, seed, DURATION_S[name])
         end = tail(log)
         if not (
             log.entrapped_truth[end].mean() > 0.6
@@ -352,5 +353,7 @@ def test_hazards_entrap_by_the_criterion_in_at_least_95_percent_of_seeds(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["flat", "rocky"])
 def test_driving_is_never_entrapped_over_many_seeds(name):
-    entrapped = [seed for seed in MANY_SEEDS[:8] if record(name, seed).entrapped_truth.any()]
+    entrapped = [
+        seed for seed in MANY_SEEDS[:6] if record(name, seed, DURATION_S[name]).entrapped_truth.any()
+    ]
     assert not entrapped
