@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agents.scripted.geometry import RoverSpec, command_from_motion, world_to_body
-from agents.scripted.planner import NoPathError
+from agents.scripted.path import Path
 from agents.scripted.pure_pursuit import (
     PurePursuitFollower,
     PursuitConfig,
@@ -73,7 +73,12 @@ class ExplorerConfig:
     """Radius of the keep-out disc around the peer when planning the way back."""
     rejoin_tolerance_m: float = 0.35
     rejoin_tolerance_rad: float = math.radians(35.0)
+    rejoin_headings_deg: tuple[float, ...] = (0.0, -45.0, 45.0, -90.0, 90.0)
+    """Headings at the waypoint tried for the way back, relative to the bearing to it."""
     rejoin_pursuit: PursuitConfig = field(default_factory=PursuitConfig)
+    yield_distance_m: float = 1.3
+    """Centre distance below which a peer ahead makes the rover stop and wait (bodies are 0.8 m long)."""
+    yield_max_s: float = 5.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -88,6 +93,8 @@ class ExplorerConfig:
             "peer_keep_out_m",
             "rejoin_tolerance_m",
             "rejoin_tolerance_rad",
+            "yield_distance_m",
+            "yield_max_s",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0:
@@ -114,6 +121,7 @@ class ExplorerPolicy:
         self._recovery.reset()
         self._plan: PurePursuitFollower | None = None
         self._resume: _Resume | None = None
+        self._yield_s = 0.0
         self.events: list[str] = []
 
     @property
@@ -136,6 +144,9 @@ class ExplorerPolicy:
         self.events = []
         ref = view.reference_pose(self.spec)
         self._track_waypoint(view, ref)
+        return self._yield_to_peer(view, self._drive(view, ref, dt_s), dt_s)
+
+    def _drive(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
         if self._resume is not None:
             out = self._resume_step(view, ref, dt_s)
             if out is not None:
@@ -148,6 +159,34 @@ class ExplorerPolicy:
             self._plan = None
             self._anchor = ref[:2].copy()
         return self._leg_step(view, ref, dt_s)
+
+    def _yield_to_peer(self, view: RoverView, out: np.ndarray, dt_s: float) -> np.ndarray:
+        """Stop while the peer's reported centre is close ahead in the direction of travel.
+
+        After a rescue the two rovers start side by side and their ways back may cross. A
+        rover waits at most ``yield_max_s`` per encounter, so two rovers facing each other
+        cannot block each other for ever.
+        """
+        cfg = self.config
+        peer = view.peer_pose
+        if peer is None or abs(float(out[0])) < 1e-3:
+            self._yield_s = 0.0
+            return out
+        lx, ly = world_to_body(view.pose, peer[:2])
+        lx *= 1.0 if out[0] > 0 else -1.0
+        ahead = (
+            lx > 0
+            and math.hypot(lx, ly) < cfg.yield_distance_m
+            and abs(math.atan2(ly, lx)) < math.radians(50)
+        )
+        if not ahead or self._yield_s >= cfg.yield_max_s:
+            if not ahead:
+                self._yield_s = 0.0
+            return out
+        if self._yield_s == 0.0:
+            self.events.append("yield")
+        self._yield_s += dt_s
+        return action(0.0, float(out[1]))
 
     # -- leg following ----------------------------------------------------------------------------
 
@@ -237,51 +276,66 @@ class ExplorerPolicy:
         if self.team_map is None:
             return True
         cfg = self.config
+        offset = self.spec.rear_axle_offset_m
         discs = []
         if view.peer_pose is not None:
             discs.append((float(view.peer_pose[0]), float(view.peer_pose[1]), cfg.peer_keep_out_m))
         planner = self.team_map.planner(discs)
-        goal = self._free_goal(planner, ref, self._waypoint)
-        if goal is None:
+        centre = self._free_goal_centre(planner, ref, self._waypoint)
+        if centre is None:
             self.events.append("rejoin_no_goal")
             return False
-        try:
-            path = self.team_map.plan(ref, goal, discs, cfg.rejoin_tolerance_m, cfg.rejoin_tolerance_rad)
-        except NoPathError:
+        # Any heading at the waypoint will do (the route goes on from there): a few are tried and
+        # the quickest path wins, which avoids the loops a fixed heading forces on a near goal.
+        bearing = math.atan2(centre[1] - ref[1], centre[0] - ref[0])
+        goals = []
+        for turn in np.radians(cfg.rejoin_headings_deg):
+            yaw = bearing + float(turn)
+            pose = np.array([centre[0] - offset * math.cos(yaw), centre[1] - offset * math.sin(yaw), yaw])
+            if planner.is_pose_free(pose):
+                goals.append(pose)
+        paths = self.team_map.plan_each(ref, goals, discs, cfg.rejoin_tolerance_m, cfg.rejoin_tolerance_rad)
+        found = [p for p in paths if isinstance(p, Path)]
+        if not found:
             self.events.append("rejoin_no_path")
             return False
+        path = min(found, key=lambda p: drive_time_s(p, cfg.rejoin_pursuit))
         self._plan = PurePursuitFollower(path, self.spec, cfg.rejoin_pursuit)
         self.events.append("rejoin_planned")
         return True
 
-    def _free_goal(self, planner, ref: np.ndarray, wp: np.ndarray) -> np.ndarray | None:
-        """A free reference pose centred on the waypoint, or on the nearest free point around it.
+    def _free_goal_centre(self, planner, ref: np.ndarray, wp: np.ndarray) -> np.ndarray | None:
+        """The waypoint, or the nearest point around it where the rover fits (facing any way).
 
-        The heading points from the rover to the goal; a waypoint inside a blocked area (a
-        detour that clips a hazard's footprint) is approached as closely as the map allows.
+        A waypoint inside a blocked area (a detour that clips a hazard's footprint) is
+        approached as closely as the map allows.
         """
         offset = self.spec.rear_axle_offset_m
         step = max(0.1, self.team_map.grid.cell_m)
+        headings = np.radians(self.config.rejoin_headings_deg)
         for radius in np.arange(0.0, self.config.goal_search_radius_m + 1e-9, step):
             n = 1 if radius == 0.0 else max(8, int(2 * math.pi * radius / step))
             angles = np.arange(n) * (2 * math.pi / n)
             centres = wp + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-            headings = np.arctan2(centres[:, 1] - ref[1], centres[:, 0] - ref[0])
+            bearing = np.arctan2(centres[:, 1] - ref[1], centres[:, 0] - ref[0])
+            yaw = bearing[:, None] + headings[None, :]
             poses = np.stack(
-                [
-                    centres[:, 0] - offset * np.cos(headings),
-                    centres[:, 1] - offset * np.sin(headings),
-                    headings,
-                ],
-                axis=1,
+                [centres[:, 0:1] - offset * np.cos(yaw), centres[:, 1:2] - offset * np.sin(yaw), yaw], axis=-1
             )
-            free = planner.poses_free(poses)
+            free = planner.poses_free(poses).any(axis=1)
             if free.any():
-                # Of the free points on this ring, the one nearest the rover.
                 k = np.flatnonzero(free)
-                best = k[np.argmin(np.hypot(centres[k, 0] - ref[0], centres[k, 1] - ref[1]))]
-                return poses[best]
+                return centres[k[np.argmin(np.hypot(centres[k, 0] - ref[0], centres[k, 1] - ref[1]))]]
         return None
+
+
+def drive_time_s(path: Path, pursuit: PursuitConfig) -> float:
+    """Time to drive ``path`` at the cruise and reverse speeds of ``pursuit``."""
+    steps = np.diff(path.s_m)
+    forward = path.directions[1:] > 0
+    return float(
+        steps[forward].sum() / pursuit.cruise_speed_mps + steps[~forward].sum() / pursuit.reverse_speed_mps
+    )
 
 
 @dataclass

@@ -279,8 +279,7 @@ class RescuerPolicy:
             self._set("escape")
             self.events.append("escape")
             return
-        error: NoPathError | None = None
-        best: tuple[float, Path, DockingConfig] | None = None
+        candidates = []
         for distance in cfg.pre_dock_distances_m:
             dock_config = replace(self.docking[self.side], pre_dock_distance_m=distance)
             goal = pre_dock_pose(victim, self.spec, dock_config)
@@ -290,13 +289,17 @@ class RescuerPolicy:
                 self._dock_config = dock_config
                 self._start_dock(view, ref)
                 return
-            try:
-                path = self.team_map.plan(ref, goal, [disc])
-            except NoPathError as exc:
-                error = exc
+            candidates.append((goal, dock_config))
+        paths = self.team_map.plan_each(ref, [goal for goal, _ in candidates], [disc])
+        error: NoPathError | None = None
+        best: tuple[float, Path, DockingConfig] | None = None
+        for (_, dock_config), path in zip(candidates, paths, strict=True):
+            if isinstance(path, NoPathError):
+                error = path
                 continue
             # A pre-dock pose further out is easier to reach but leaves a longer slow reverse.
-            duration = self._drive_time_s(path) + distance / dock_config.approach_speed_mps
+            reverse_s = dock_config.pre_dock_distance_m / dock_config.approach_speed_mps
+            duration = self._drive_time_s(path) + reverse_s
             if best is None or duration < best[0]:
                 best = (duration, path, dock_config)
         if best is None:

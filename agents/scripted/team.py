@@ -22,9 +22,11 @@ obstacles, what orbital imagery would give a mission planner) is handed over
 at every reset; it is the only thing besides the observations the team reads.
 Without one the team plans on flat ground around the rovers.
 
-A rescuer behaviour other than the scripted one (a learned policy) plugs in
-through ``rescuer_factory``: a callable ``agent -> RolePolicy`` whose
-``act(observation)`` returns the rover's action while it is a rescuer.
+A rescuer behaviour other than the scripted one (a learned approach policy)
+plugs in through ``rescuer_factory``: a callable ``agent -> RolePolicy`` whose
+``act(observation)`` returns the rover's action while it approaches and docks;
+once the claw latches the scripted rescuer tows and releases (the approach
+task, :mod:`rescue_env.approach`, ends at the latch).
 """
 
 from __future__ import annotations
@@ -120,7 +122,9 @@ class RoverController:
             out = self.victim.act(view, dt_s)
             self.events += self.victim.events
         elif view.role == "rescuer":
-            if self.custom_rescuer is not None and view.phase != "freed":
+            # A custom rescuer (an approach policy) drives until the claw latches; the scripted
+            # rescuer then tows and releases, as the approach task ends at the latch.
+            if self.custom_rescuer is not None and view.phase == "approaching" and not view.tow_latched:
                 out = np.asarray(self.custom_rescuer.act(observation), dtype=np.float32)
             else:
                 out = self.rescuer.act(view, dt_s)

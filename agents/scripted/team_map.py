@@ -154,12 +154,39 @@ class TeamMap:
         shot can be the only one that clears a nearby obstacle: a long blind reverse at reverse
         speed where a forward path a little longer exists. Forward paths are tried first.
         """
-        try:
-            return self.planner(discs, allow_reverse=False).plan(start, goal, tolerance_m, tolerance_rad)
-        except NoPathError:
-            if not self.planner_config.allow_reverse:
-                raise
-            return self.planner(discs).plan(start, goal, tolerance_m, tolerance_rad)
+        path = self.plan_each(start, [goal], discs, tolerance_m, tolerance_rad)[0]
+        if isinstance(path, NoPathError):
+            raise path
+        return path
+
+    def plan_each(
+        self,
+        start: np.ndarray,
+        goals: Sequence[np.ndarray],
+        discs: Sequence[tuple[float, float, float]] = (),
+        tolerance_m: float | None = None,
+        tolerance_rad: float | None = None,
+    ) -> list[Path | NoPathError]:
+        """:meth:`plan` to each of several goals on the same map (the planners are built once);
+        a goal without a path gets its :class:`NoPathError`."""
+        forward = self.planner(discs, allow_reverse=False)
+        both = None
+        out: list[Path | NoPathError] = []
+        for goal in goals:
+            try:
+                out.append(forward.plan(start, goal, tolerance_m, tolerance_rad))
+                continue
+            except NoPathError as error:
+                if not self.planner_config.allow_reverse:
+                    out.append(error)
+                    continue
+            if both is None:
+                both = self.planner(discs)
+            try:
+                out.append(both.plan(start, goal, tolerance_m, tolerance_rad))
+            except NoPathError as error:
+                out.append(error)
+        return out
 
     def blocked_at(self, xy: np.ndarray) -> bool:
         """Whether the (un-inflated) cell under a world point is blocked or off the map."""
