@@ -27,6 +27,10 @@ def _ticks(duration_s: float, interval_s: float) -> int:
     return 1 + max(0, math.ceil(duration_s / interval_s - 1e-9))
 
 
+#: Up to this many rovers a window is stepped through on Python scalars, beyond it vectorised.
+_FLOAT_LOOP_MAX_BATCH = 16
+
+
 class AlarmTrace(NamedTuple):
     """The alarm over a window of ``T`` updates: (T, ...) bool arrays, entry ``k`` after update ``k``."""
 
@@ -177,6 +181,8 @@ class EntrapmentAlarm:
         if score.ndim < 1 or score.shape[0] < 1:
             raise ValueError(f"score must have shape (T, ...) with T >= 1 updates, got shape {score.shape}")
         self._check_shape(score.shape[1:])
+        if score[0].size <= _FLOAT_LOOP_MAX_BATCH:
+            return self._window_loop(score, moving)
         # No loop over the window: run lengths come from the index of the last
         # break, and the latch from the last set or reset event.
         steps = score.shape[0]
@@ -198,6 +204,32 @@ class EntrapmentAlarm:
         for array in (raised, rising, falling):
             array.flags.writeable = False
         return AlarmTrace(raised, rising, falling)
+
+    def _window_loop(self, score: np.ndarray, moving: np.ndarray) -> AlarmTrace:
+        """:meth:`update`'s rule stepped through the window on Python scalars (for a few rovers)."""
+        shape, steps = self._shape, score.shape[0]
+        threshold, hold, release_after = self.threshold, self.hold_ticks, self.release_ticks
+        above_count = self._above.ravel().tolist()
+        moving_count = self._moving.ravel().tolist()
+        raised = self._raised.ravel().tolist()
+        flags = []  # per step and rover: raised, rising, falling
+        rows = zip(score.reshape(steps, -1).tolist(), moving.reshape(steps, -1).tolist(), strict=True)
+        for scores, movings in rows:
+            for i, (value, seen_moving) in enumerate(zip(scores, movings, strict=True)):
+                above = value > threshold
+                above_count[i] = above_count[i] + 1 if above else 0
+                moving_count[i] = moving_count[i] + 1 if seen_moving else 0
+                was = raised[i]
+                rise = not was and above_count[i] >= hold
+                release = was and moving_count[i] >= release_after and not above
+                raised[i] = (was or rise) and not release
+                flags.append((raised[i], rise, release))
+        trace = np.array(flags, dtype=bool).reshape(steps, *shape, 3)
+        self._above = np.array(above_count, dtype=np.int64).reshape(shape)
+        self._moving = np.array(moving_count, dtype=np.int64).reshape(shape)
+        self._raised, self._rising, self._falling = (trace[-1, ..., j].copy() for j in range(3))
+        trace.flags.writeable = False
+        return AlarmTrace(trace[..., 0], trace[..., 1], trace[..., 2])
 
 
 def _last_index(flags: np.ndarray, index: np.ndarray) -> np.ndarray:

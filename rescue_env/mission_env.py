@@ -119,7 +119,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from detector import criteria as _criteria
 from detector.alarm import EntrapmentAlarm
 from detector.baselines import AuthorsClampedDetector
-from detector.naive_bayes import NaiveBayesEntrapmentDetector
+from detector.naive_bayes import NaiveBayesEntrapmentDetector, StatusEstimate
 from rescue_env.comms import Channel
 from rescue_env.mission import (
     PHASE_INDEX,
@@ -545,8 +545,9 @@ class RoverRescueEnv(ParallelEnv):
                 sim.step(tick_substeps)
             self._record_state(reads, joint_rows, base_rows)
         joints, base = self._stack_state(joint_rows, base_rows, ticks)
-        # The same tick times as stepping one tick at a time: t0 + (k + 1) / rate.
-        times = self._t_s + np.arange(1, ticks + 1) * (1.0 / cfg.sensor_rate)
+        # Tick k ends after (k + 1) * tick_substeps physics steps. (The period comes from the physics
+        # step rather than cfg.sensor_rate, a property that rebuilds the fidelity preset.)
+        times = self._t_s + np.arange(1, ticks + 1) * (tick_substeps * dt_physics)
         enc = self._encoders.measure_window(times, joints[..., :4], joints[..., 4:])
         ref = self._reference.measure_window(times, base[..., :3], base[..., 3:])
         estimate, trace = self._detect_window(enc, ref)
@@ -568,7 +569,9 @@ class RoverRescueEnv(ParallelEnv):
         self._t_s = round(self._t_s + self._dt_control, 9)
         self._enc, self._ref, self._tru, self._estimate = enc, ref, tru, estimate
         self._alarm_state = trace.raised[-1].copy()
-        self._p = np.stack([estimate.p_diverged, estimate.p_stationary, estimate.p_entrapped], axis=1)
+        self._p = np.stack(
+            [estimate.p_diverged[-1], estimate.p_stationary[-1], estimate.p_entrapped[-1]], axis=1
+        )
         self._criterion = crit
         self._peak_force = peak
         collided = self._collisions()
@@ -596,7 +599,7 @@ class RoverRescueEnv(ParallelEnv):
         )
 
     def _detect_window(self, enc, ref):
-        """The detector and alarm over one control step's ticks: the last tick's estimate and the trace.
+        """The detector and alarm over one control step's ticks: the estimates (T, N) and the alarm trace.
 
         Detectors without a window method (e.g. the authors' node baseline) are stepped tick by tick.
         """
@@ -604,11 +607,15 @@ class RoverRescueEnv(ParallelEnv):
         twists = (enc.v_body_mps, enc.w_body_radps, ref.v_body_mps, ref.w_body_radps)
         if hasattr(detector, "update_window"):
             window = detector.update_window(*twists)
-            return _last_tick(window), alarm.update_window(window)
+            return window, alarm.update_window(window)
         estimates = [detector.update(*(x[k] for x in twists)) for k in range(twists[0].shape[0])]
-        score = np.stack([e.score for e in estimates])
-        moving = np.stack([e.moving for e in estimates])
-        return estimates[-1], alarm.update_window(score, moving)
+        window = StatusEstimate(
+            **{
+                f.name: np.stack([getattr(e, f.name) for e in estimates])
+                for f in dataclasses.fields(StatusEstimate)
+            }
+        )
+        return window, alarm.update_window(window)
 
     def _collisions(self) -> np.ndarray:
         """Chassis or wheel contact with another rover, or a chassis hitting (not resting on) an obstacle."""
@@ -828,11 +835,9 @@ def _rotate_into(yaw: float, dx: float, dy: float) -> tuple[float, float]:
     return c * dx + s * dy, -s * dx + c * dy
 
 
-def _last_tick(window):
-    """The last tick of a window reading or estimate (its arrays' last entry on the time axis)."""
-    if isinstance(window, tuple):  # the sensors' NamedTuples
-        return window._make(x[-1] for x in window)
-    return type(window)(**{f.name: getattr(window, f.name)[-1] for f in dataclasses.fields(window)})
+def _last_tick(window: tuple) -> tuple:
+    """The last tick of a sensor's window reading (its arrays' last entry on the time axis)."""
+    return window._make(x[-1] for x in window)
 
 
 def make_detector(cfg: MissionConfig):

@@ -578,6 +578,7 @@ class Encoders:
             [config.wheel_angle_noise_std_rad] * 4 + [config.steer_noise_std_rad] * 2
         )
         self._noise = np.zeros((self._n, 6))
+        self._all_fresh: dict[int, np.ndarray] = {}  # read-only "every tick fresh" flags per window length
         self.reset()
 
     @property
@@ -699,8 +700,11 @@ class Encoders:
         speed = (ticks[1:] - ticks[:-1]) * np.array(scale)[:, None, None]
         ticks = ticks[1:]
         v, w = forward_kinematics(speed, steer, self.geometry)
-        fresh = np.ones(steps, dtype=bool)
-        _readonly(ticks, speed, steer, v, w, fresh)
+        _readonly(ticks, speed, steer, v, w)
+        fresh = self._all_fresh.get(steps)
+        if fresh is None:
+            fresh = self._all_fresh[steps] = np.ones(steps, dtype=bool)
+            _readonly(fresh)
         self._last_t = times[-1]
         self._last = EncoderReading(ticks[-1], speed[-1], steer[-1], v[-1], w[-1], True)
         return EncoderReading(ticks, speed, steer, v, w, fresh)
