@@ -2,15 +2,17 @@
 
 Scene: the ``rocky`` scenario with 2 rovers, physics 200 Hz, sensors 100 Hz,
 control 10 Hz; every sensor tick reads both rovers' joints and base state and
-runs the encoders, the tracker and ground truth for both, and appends the
-sample to the log recorder (:class:`rescue_env.recording.ScenarioSimulation`).
+converts them with the encoders, the tracker and ground truth of both (one
+windowed call per sensor and control step), and keeps the samples for the
+logs (:class:`rescue_env.recording.ScenarioSimulation`).
 
 * step: one control step of the simulator, against the floor: the same
   world driven by the same commands with plain ``stepSimulation`` calls for
   the same 20 physics steps. The two alternate step by step in one process
   so machine load hits both alike; the ratio is the median of the per-pair
   ratios. Target: step <= 1.3x floor. A breakdown gives the median cost of
-  each part of a sensor tick, measured between physics steps.
+  each part of a control step (physics, state reads at every tick, each
+  sensor's windowed conversion, the log), measured in place.
 * real-time factor: simulated time per wall-clock time of the full step.
 * resets that keep the ground (target <= 10 ms): to the same start poses (the
   settled snapshot is restored) and to new start poses on the same ground
@@ -20,7 +22,7 @@ sample to the log recorder (:class:`rescue_env.recording.ScenarioSimulation`).
 * RSS growth over 500 resets to new start poses on the same ground, each
   followed by one control step (target < 10 MB).
 
-    .venv/bin/python benchmarks/bench_sim.py [--pairs 200] [--ticks 1000] [--repeats 30] [--resets 500]
+    .venv/bin/python benchmarks/bench_sim.py [--pairs 200] [--profile-steps 100] [--repeats 30] [--resets 500]
 """
 
 from __future__ import annotations
@@ -29,7 +31,6 @@ import argparse
 import statistics
 import time
 
-import numpy as np
 import psutil
 
 from rescue_env.recording import RecordingConfig, ScenarioSimulation
@@ -75,38 +76,43 @@ def step_vs_floor(pairs: int) -> dict[str, float]:
     }
 
 
-def tick_breakdown(ticks: int) -> dict[str, float]:
-    """Where a sensor tick's time goes, measured between physics steps (caches as cold as in use)."""
+def step_breakdown(steps: int) -> dict[str, float]:
+    """Where a control step's time goes: each part wrapped in a timer, the step run as in use."""
     with ScenarioSimulation(N_ROVERS, RecordingConfig()) as world:
         instance = make_scenario("rocky", 0, duration_s=600.0, terrain_seed=TERRAIN_SEED)
         world.reset(instance)
         world.step()
-        encoders, reference, truth = world.sensors
-        recorder = world.recorder
-        substeps = world.sim.physics.substeps_per(world.config.sensor_rate_hz)
-        throttle, steer = (np.zeros(N_ROVERS) for _ in range(2))
-        labels = np.zeros(N_ROVERS, dtype=bool)
+        encoders, reference, _ = world.sensors
+        spent: dict[str, float] = {}
         clock = time.perf_counter
-        parts = {k: [] for k in ("physics", "read_state", "encoders", "tracker", "ground truth", "recorder")}
-        t = world.time_s
-        for _ in range(ticks):
-            t += 1.0 / world.config.sensor_rate_hz
+
+        def timed(owner: object, attribute: str, label: str) -> None:
+            inner = getattr(owner, attribute)
+
+            def wrapper(*args, **kwargs):
+                t0 = clock()
+                try:
+                    return inner(*args, **kwargs)
+                finally:
+                    spent[label] = spent.get(label, 0.0) + clock() - t0
+
+            setattr(owner, attribute, wrapper)  # an instance attribute shadows the method
+
+        # The parts of ScenarioSimulation.step (private names: this is its profile).
+        timed(world.sim, "step", "physics")
+        timed(world, "_read_into", "state reads")
+        timed(encoders, "measure_window", "encoders")
+        timed(reference, "measure_window", "tracker")
+        timed(world._window_truth, "measure", "ground truth")
+        timed(world._samples, "append", "log")
+        per_step = []
+        for _ in range(steps):
+            spent.clear()
             t0 = clock()
-            world.sim.step(substeps)
-            t1 = clock()
-            x = world.read_state()
-            t2 = clock()
-            enc = encoders.measure(t, x.wheel_angle_rad, x.steer_angle_rad)
-            t3 = clock()
-            ref = reference.measure(t, x.position_m, x.quaternion)
-            t4 = clock()
-            tru = truth.measure(x.position_m, x.quaternion, x.linear_velocity_mps, x.angular_velocity_radps)
-            t5 = clock()
-            recorder.append_readings(t, enc, ref, tru, throttle=throttle, steer=steer, entrapped_truth=labels)
-            t6 = clock()
-            for key, a, b in zip(parts, (t0, t1, t2, t3, t4, t5), (t1, t2, t3, t4, t5, t6), strict=True):
-                parts[key].append(b - a)
-    return {key: statistics.median(v) * 1e6 for key, v in parts.items()}
+            world.step()
+            total = clock() - t0
+            per_step.append({**spent, "other": total - sum(spent.values())})
+    return {key: statistics.median(p[key] for p in per_step) * 1e3 for key in per_step[0]}
 
 
 def reset_costs(repeats: int) -> dict[str, float]:
@@ -162,7 +168,7 @@ def rss_growth(resets: int) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=200, help="full/floor control step pairs")
-    parser.add_argument("--ticks", type=int, default=1000, help="sensor ticks for the breakdown")
+    parser.add_argument("--profile-steps", type=int, default=100, help="control steps for the breakdown")
     parser.add_argument("--repeats", type=int, default=30, help="resets timed per kind")
     parser.add_argument("--resets", type=int, default=500, help="resets for the RSS figure")
     args = parser.parse_args()
@@ -174,8 +180,8 @@ def main() -> None:
         f"{s['floor_ms']:6.2f} ms   ratio {s['ratio']:.2f}  (target <= 1.3)"
     )
     print(f"real-time factor  {s['rtf']:7.1f} x    floor {s['floor_rtf']:.1f} x")
-    b = tick_breakdown(args.ticks)
-    print("sensor tick, median us: " + ", ".join(f"{k} {v:.0f}" for k, v in b.items()))
+    b = step_breakdown(args.profile_steps)
+    print("control step, median ms: " + ", ".join(f"{k} {v:.2f}" for k, v in b.items()))
     r = reset_costs(args.repeats)
     print(
         f"reset to the same starts (restore the settled snapshot)   {r['restore_ms']:7.2f} ms  (target <= 10)"

@@ -6,8 +6,10 @@ every rover (:class:`~rescue_env.sensors.Encoders`, a velocity reference,
 :class:`~rescue_env.sensors.GroundTruth`), all batched over the rovers. One
 :meth:`~ScenarioSimulation.step` is one control period: the commands (the
 scenario's scripted profile unless given) are applied, then the physics runs
-in sensor periods and every sensor tick is appended to a
-:class:`~rescue_env.logs.LogRecorder`.
+in sensor periods, the raw state of every rover is read at every sensor tick,
+and the sensors convert the period's ticks in one windowed call each
+(``measure_window``: the same readings and random draws as one call per
+tick, a tenth of the numpy call overhead).
 
 Rates: physics 200 Hz, sensors 100 Hz (the paper's 10 ms samples), control
 10 Hz by default; each divides the one above it. A log's sample ``k`` (from 1)
@@ -45,15 +47,18 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds, entrapment_truth
-from rescue_env.logs import LogMetadata, LogRecorder, RoverLog
+from rescue_env.logs import LogMetadata, RoverLog
 from rescue_env.rover import Rover, RoverConfig
 from rescue_env.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
 from rescue_env.sensors import (
     EncoderConfig,
+    EncoderReading,
     Encoders,
     GroundTruth,
     MeasuredVelocitySensor,
     TrackerConfig,
+    TruthReading,
+    VelocityMeasurement,
     VisualOdometryConfig,
     make_velocity_reference,
 )
@@ -175,8 +180,73 @@ class RoverStates(NamedTuple):
     angular_velocity_radps: np.ndarray  # (N, 3)
 
 
+# Columns of one rover's raw state row, in the order of RoverStates' fields.
+_STATE_PARTS = (slice(0, 4), slice(4, 6), slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 19))
+_STATE_WIDTH = 19
+
+
+class _Samples:
+    """All rovers' sensor readings, one window (control period) at a time, joined on demand.
+
+    Windows are kept as the sensors return them (read-only arrays with a
+    leading time axis), so appending costs nothing but a list entry.
+    """
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self._windows: list[tuple] = []
+        self._count = 0
+
+    def __len__(self) -> int:
+        return self._count
+
+    def append(
+        self,
+        times: list[float],
+        enc: EncoderReading,
+        ref: VelocityMeasurement,
+        tru: TruthReading,
+        throttle: np.ndarray,
+        steer: np.ndarray,
+    ) -> None:
+        ticks = len(times)
+        commands = np.stack([np.tile(throttle, (ticks, 1)), np.tile(steer, (ticks, 1))])
+        self._windows.append((times, enc, ref, tru, commands))
+        self._count += ticks
+
+    def arrays(self, rover: int) -> dict[str, np.ndarray]:
+        """Rover ``rover``'s samples as the log schema's arrays (all but ``entrapped_truth``)."""
+        ticks = len(self._windows[0][0])
+
+        def joined(pick) -> np.ndarray:
+            return np.concatenate([pick(w) for w in self._windows])
+
+        def truth(field: str, width: int) -> np.ndarray:
+            # Ground truth converts a window as one (ticks * n_rovers) batch, tick-major.
+            return joined(lambda w: getattr(w[3], field).reshape(ticks, -1, width)[:, rover])
+
+        return {
+            "t": joined(lambda w: np.asarray(w[0])),
+            "v_assumed": joined(lambda w: w[1].v_body_mps[:, rover]),
+            "w_assumed": joined(lambda w: w[1].w_body_radps[:, rover]),
+            "wheel_speed": joined(lambda w: w[1].wheel_speed_radps[:, rover]),
+            "steer_angle": joined(lambda w: w[1].steer_angle_rad[:, rover]),
+            "v_measured": joined(lambda w: w[2].v_body_mps[:, rover]),
+            "w_measured": joined(lambda w: w[2].w_body_radps[:, rover]),
+            "measured_valid": joined(lambda w: w[2].valid[:, rover]),
+            "v_true": truth("v_body_mps", 3),
+            "w_true": truth("w_body_radps", 3),
+            "position": truth("position_m", 3),
+            "yaw": truth("pose_xyyaw", 3)[:, 2],
+            "throttle": joined(lambda w: w[4][0, :, rover]),
+            "steer": joined(lambda w: w[4][1, :, rover]),
+        }
+
+
 class ScenarioSimulation:
-    """``n_rovers`` rovers in one scenario world, with all their sensors and a log recorder.
+    """``n_rovers`` rovers in one scenario world, with all their sensors and their logs.
 
     Rover 0 drives the scenario's route (onto its hazard, if any); rover ``i``
     starts in lane ``i`` (:meth:`ScenarioInstance.start_pose`). Use it as a
@@ -208,11 +278,11 @@ class ScenarioSimulation:
         self.terrain: Terrain | None = None
         self.rovers: list[Rover] = []
         self.instance: ScenarioInstance | None = None
-        self._recorder = LogRecorder(self.n_rovers, capacity=4096)
+        self._samples = _Samples()
         n = self.n_rovers
+        self._window_truth = GroundTruth(self._ticks_per_control * n)  # a window's ticks as one batch
         self._throttle = np.zeros(n)
         self._steer = np.zeros(n)
-        self._not_labelled = np.zeros(n, dtype=bool)
         self._tick = 0
         self._cycle = 0
 
@@ -246,9 +316,9 @@ class ScenarioSimulation:
         return self._encoders, self._reference, self._truth
 
     @property
-    def recorder(self) -> LogRecorder:
-        """The recorder of the current episode's samples."""
-        return self._recorder
+    def n_samples(self) -> int:
+        """Sensor samples logged since the last reset."""
+        return len(self._samples)
 
     def _build(self, instance: ScenarioInstance) -> None:
         sim, cfg = self.sim, self.config
@@ -321,7 +391,7 @@ class ScenarioSimulation:
         # The sensors start from the settled rover, at rest.
         self._encoders.reset(0.0, state.wheel_angle_rad, state.steer_angle_rad)
         self._reference.reset(0.0, state.position_m, state.quaternion)
-        self._recorder.clear()
+        self._samples.clear()
         self._throttle[:] = 0.0
         self._steer[:] = 0.0
 
@@ -341,21 +411,27 @@ class ScenarioSimulation:
 
     # -- stepping ---------------------------------------------------------------------------------
 
-    def read_state(self) -> RoverStates:
-        """Every rover's joint and base state now, from the physics (one row per rover)."""
+    def _read_into(self, out: np.ndarray) -> None:
+        """Every rover's raw state into ``out`` (n_rovers, 19): the layout of :class:`RoverStates`."""
         joint_states, base_pose, base_velocity = self._joint_states, self._base_pose, self._base_velocity
-        rows = []
-        for body, joints in self._bodies:
+        for i, (body, joints) in enumerate(self._bodies):
             s = joint_states(body, joints)
             (px, py, pz), (qx, qy, qz, qw) = base_pose(body)
             (vx, vy, vz), (wx, wy, wz) = base_velocity(body)
-            rows.append(
-                (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw)
-                + (vx, vy, vz, wx, wy, wz)
+            out[i] = (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw) + (
+                vx,
+                vy,
+                vz,
+                wx,
+                wy,
+                wz,
             )
-        # One array for all rovers and fields; the sensors copy what they keep.
-        a = np.array(rows)
-        return RoverStates(a[:, 0:4], a[:, 4:6], a[:, 6:9], a[:, 9:13], a[:, 13:16], a[:, 16:19])
+
+    def read_state(self) -> RoverStates:
+        """Every rover's joint and base state now, from the physics (one row per rover)."""
+        a = np.empty((self.n_rovers, _STATE_WIDTH))
+        self._read_into(a)
+        return RoverStates(*(a[..., part] for part in _STATE_PARTS))
 
     def step(self, commands: np.ndarray | Sequence[Sequence[float]] | None = None) -> None:
         """Advance one control period.
@@ -380,26 +456,20 @@ class ScenarioSimulation:
             self._throttle[i], self._steer[i] = rover.last_command
         self._cycle += 1
 
-        sim, rate = self.sim, self.config.sensor_rate_hz
-        encoders, reference, truth, recorder = self._encoders, self._reference, self._truth, self._recorder
-        substeps = self._substeps_per_tick
-        for _ in range(self._ticks_per_control):
+        sim, rate, n, ticks = self.sim, self.config.sensor_rate_hz, self.n_rovers, self._ticks_per_control
+        raw = np.empty((ticks, n, _STATE_WIDTH))
+        substeps, read_into = self._substeps_per_tick, self._read_into
+        for k in range(ticks):
             sim.step(substeps)
-            self._tick += 1
-            t = self._tick / rate
-            x = self.read_state()
-            enc = encoders.measure(t, x.wheel_angle_rad, x.steer_angle_rad)
-            ref = reference.measure(t, x.position_m, x.quaternion)
-            tru = truth.measure(x.position_m, x.quaternion, x.linear_velocity_mps, x.angular_velocity_radps)
-            recorder.append_readings(
-                t,
-                enc,
-                ref,
-                tru,
-                throttle=self._throttle,
-                steer=self._steer,
-                entrapped_truth=self._not_labelled,
-            )
+            read_into(raw[k])
+        times = [(self._tick + k) / rate for k in range(1, ticks + 1)]
+        self._tick += ticks
+        wheel_angle, steer_angle, position, quaternion = (raw[..., part] for part in _STATE_PARTS[:4])
+        enc = self._encoders.measure_window(times, wheel_angle, steer_angle)
+        ref = self._reference.measure_window(times, position, quaternion)
+        flat = raw.reshape(ticks * n, _STATE_WIDTH)
+        tru = self._window_truth.measure(*(flat[:, part] for part in _STATE_PARTS[2:]))
+        self._samples.append(times, enc, ref, tru, self._throttle, self._steer)
 
     def run(self, duration_s: float) -> None:
         """Step until ``duration_s`` has passed since the reset (whole control periods)."""
@@ -438,13 +508,23 @@ class ScenarioSimulation:
 
     def log(self, rover: int = 0) -> RoverLog:
         """Rover ``rover``'s log since the reset, labelled with the formal criterion on ground truth."""
-        if self.instance is None or len(self._recorder) == 0:
+        if self.instance is None or len(self._samples) == 0:
             raise ValueError("nothing recorded yet: reset(instance) and step() first")
-        raw = self._recorder.to_log(self._metadata(rover), rover)
+        if (
+            isinstance(rover, bool)
+            or not isinstance(rover, (int, np.integer))
+            or not 0 <= rover < self.n_rovers
+        ):
+            raise ValueError(f"rover must be in [0, {self.n_rovers}), got {rover!r}")
+        arrays = self._samples.arrays(int(rover))
         label = entrapment_truth(
-            raw.v_assumed, raw.w_assumed, raw.v_true, raw.w_true, self.config.criterion
-        ).astype(bool)
-        return dataclasses.replace(raw, entrapped_truth=label)
+            arrays["v_assumed"],
+            arrays["w_assumed"],
+            arrays["v_true"],
+            arrays["w_true"],
+            self.config.criterion,
+        )
+        return RoverLog(**arrays, entrapped_truth=label.astype(bool), metadata=self._metadata(rover))
 
     def logs(self) -> list[RoverLog]:
         """Every rover's log."""
