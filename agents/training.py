@@ -60,7 +60,7 @@ import numpy as np
 from rescue_env import APPROACH_ENV_ID
 
 #: Chance that a training episode starts the rescuer 1 m behind the victim (curriculum).
-TRAIN_NEAR_START_PROBABILITY = 0.4
+TRAIN_NEAR_START_PROBABILITY = 0.5
 #: Time limit (control steps) of training episodes and of the periodic evaluation.
 TRAIN_MAX_STEPS = 600
 #: First seed of the held-out episodes the periodic evaluation replays.
@@ -88,6 +88,10 @@ class TrainConfig:
         net_arch: hidden layer sizes of the policy and value (or critic) networks.
         learning_rate, gamma: shared by both algorithms.
         n_steps, batch_size, n_epochs, gae_lambda, ent_coef, clip_range: PPO.
+        use_sde, sde_sample_freq, log_std_init: PPO's exploration. Generalised
+            state-dependent exploration (gSDE) holds one noise draw for
+            ``sde_sample_freq`` steps (0.4 s), so the rover explores by driving
+            somewhere: white noise on throttle at 10 Hz averages out and barely moves it.
         buffer_size, learning_starts: SAC.
         max_steps: time limit of training episodes (see the module docstring).
         env_overrides: further :class:`rescue_env.approach.ApproachConfig` fields.
@@ -113,6 +117,9 @@ class TrainConfig:
     gae_lambda: float = 0.95
     ent_coef: float = 0.0
     clip_range: float = 0.2
+    use_sde: bool = True
+    sde_sample_freq: int = 4
+    log_std_init: float = -1.0
     buffer_size: int = 200_000
     learning_starts: int = 1_000
     env_overrides: dict = field(default_factory=dict)
@@ -134,6 +141,9 @@ class TrainConfig:
             _int_at_least(owner, name, getattr(self, name), 1)
         for name in ("seed", "eval_freq", "checkpoint_freq", "buffer_size", "learning_starts"):
             _int_at_least(owner, name, getattr(self, name), 0)
+        _int_at_least(owner, "sde_sample_freq", self.sde_sample_freq, -1)
+        if not math.isfinite(self.log_std_init):
+            raise ValueError(f"{owner}.log_std_init must be finite, got {self.log_std_init!r}")
         for name in ("learning_rate", "clip_range"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -164,7 +174,7 @@ class TrainConfig:
         from rescue_env.approach import ApproachConfig
 
         fields = {"max_steps": self.max_steps, **self.env_overrides}
-        return ApproachConfig(**{**fields, "near_start_probability": near_start_probability})
+        return ApproachConfig().with_overrides(**{**fields, "near_start_probability": near_start_probability})
 
 
 def _int_at_least(owner: str, name: str, value: object, low: int) -> None:
@@ -294,6 +304,7 @@ def train(config: TrainConfig) -> dict:
     policy_kwargs = {"net_arch": list(config.net_arch)}
     if config.algo == "ppo":
         policy_kwargs["net_arch"] = {"pi": list(config.net_arch), "vf": list(config.net_arch)}
+        policy_kwargs["log_std_init"] = config.log_std_init
         model = PPO(
             "MlpPolicy",
             train_env,
@@ -305,6 +316,8 @@ def train(config: TrainConfig) -> dict:
             gae_lambda=config.gae_lambda,
             ent_coef=config.ent_coef,
             clip_range=config.clip_range,
+            use_sde=config.use_sde,
+            sde_sample_freq=config.sde_sample_freq,
             policy_kwargs=policy_kwargs,
             tensorboard_log=tensorboard,
             seed=config.seed,
