@@ -19,7 +19,9 @@ measurement, from ``Q``) and movement ``M`` (from the measured speed
     entrapment after hours of driving and falls again once the rover is freed.
 
 Each update costs one pass of a few fused array operations over the batch;
-a batch of one rover takes a pure-float path (same math, no array overhead).
+up to 64 rover-samples take a pure-float path instead (same math, no array
+overhead). ``update_window`` folds in several consecutive samples per rover in
+one call (the environment's sensor ticks of one control step).
 """
 
 from __future__ import annotations
@@ -51,8 +53,8 @@ LLR_LIMIT = 700.0
 
 Recursion = Literal["hmm", "paper"]
 
-#: Up to this many rovers a window's recursion runs on Python floats, beyond it on arrays.
-_FLOAT_RECURSION_MAX_BATCH = 16
+#: Up to this many samples (rovers times steps) an update runs on Python floats, beyond on arrays.
+_FLOAT_PATH_MAX_SAMPLES = 64
 
 
 class RoverStatus(IntEnum):
@@ -217,7 +219,6 @@ class NaiveBayesEntrapmentDetector:
         n = math.prod(batch_shape)
         self._batch_shape = batch_shape
         self._n = n
-        self._single_shape = (5, *batch_shape)
         self._p = _readonly(np.repeat(self._prior, n, axis=1))
         # Scratch buffers owned by this instance (never shared, never returned).
         self._diff = np.empty((3, n, 3))
@@ -266,7 +267,7 @@ class NaiveBayesEntrapmentDetector:
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
         try:
-            return self._update_one(arrays) if self._n == 1 else self._update_batch(arrays)
+            return self._estimate(arrays, 1, self._batch_shape)
         except ValueError:
             if first:  # a rejected first update must not fix the batch shape either
                 self.reset()
@@ -277,11 +278,12 @@ class NaiveBayesEntrapmentDetector:
     ) -> StatusEstimate:
         """Fold in ``T`` consecutive samples per rover at once, as ``T`` calls of :meth:`update` would.
 
-        The features and likelihood ratios of the whole window are computed in
-        one vectorised pass and only the two-state recursion steps through the
-        samples, so a window costs little more than one update. The results
-        agree with ``T`` single updates to rounding (bit for bit against the
-        batched path; the one-rover path of :meth:`update` uses Python floats).
+        A window of many samples computes the features and likelihood ratios
+        in one vectorised pass and only the two-state recursion steps through
+        the samples; a window of a few (up to 64 rover-samples, e.g. one env
+        control step) runs on Python floats. Either way a window costs little
+        more than one update, and the results agree with ``T`` single updates
+        to rounding (bit for bit when both take the same path).
 
         Args:
             v_assumed, w_assumed, v_measured, w_measured: (T, ..., 3) arrays,
@@ -307,37 +309,101 @@ class NaiveBayesEntrapmentDetector:
             self._allocate(batch)
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
-        n = self._n
         try:
-            m = steps * n
-            scratch = (np.empty((3, m, 3)), np.empty((3, m)), np.empty((2, m)))
-            f, ratio = self._likelihood_ratios(arrays, m, scratch)
+            return self._estimate(arrays, steps, (steps, *self._batch_shape))
         except ValueError:
             if first:
                 self.reset()
             raise
-        if n <= _FLOAT_RECURSION_MAX_BATCH:
-            posterior = self._recurse_floats(ratio.reshape(2, steps, n).tolist())
+
+    def _estimate(self, arrays: list[np.ndarray], steps: int, shape: tuple[int, ...]) -> StatusEstimate:
+        """Fold in ``steps`` samples of every rover; the estimate's arrays get ``shape``.
+
+        A few samples in all go through Python floats, where numpy's fixed cost
+        per call would dominate; more through arrays. Both do the same
+        operations in the same order; they differ only in the last bits of
+        ``exp``. Either raises before touching the state.
+        """
+        if steps * self._n <= _FLOAT_PATH_MAX_SAMPLES:
+            q, s, pd, pm, pe = self._floats(arrays, steps)
         else:
-            # (T, 2, n): one contiguous (2, n) block per step.
-            ratio = np.ascontiguousarray(ratio.reshape(2, steps, n).transpose(1, 0, 2))
-            posterior = np.empty((steps, 2, n))
-            p = self._p
-            for k in range(steps):
-                self._correct(ratio[k], p, self._work2, posterior[k])
-                p = posterior[k]
-        self._p = _readonly(posterior[-1].copy())
-        p_entrapped = np.multiply(posterior[:, 0], posterior[:, 1])
-        _readonly(f)
-        _readonly(posterior)
-        out_shape = (steps, *self._batch_shape)
+            q, s, pd, pm, pe = self._arrays(arrays, steps)
         return StatusEstimate(
-            q=f[0].reshape(out_shape),
-            speed_mps=f[1].reshape(out_shape),
-            p_diverged=posterior[:, 0].reshape(out_shape),
-            p_stationary=posterior[:, 1].reshape(out_shape),
-            p_entrapped=_readonly(p_entrapped).reshape(out_shape),
+            q=q.reshape(shape),
+            speed_mps=s.reshape(shape),
+            p_diverged=pd.reshape(shape),
+            p_stationary=pm.reshape(shape),
+            p_entrapped=pe.reshape(shape),
         )
+
+    def _arrays(self, arrays: list[np.ndarray], steps: int) -> tuple[np.ndarray, ...]:
+        """``(q, speed, p_diverged, p_stationary, p_entrapped)``, read-only, (steps, n) or (steps * n,)."""
+        n = self._n
+        m = steps * n
+        if steps == 1:
+            scratch = (self._diff, self._sq, self._work)
+        else:
+            scratch = (np.empty((3, m, 3)), np.empty((3, m)), np.empty((2, m)))
+        f, ratio = self._likelihood_ratios(arrays, m, scratch)
+        # (T, 2, n): one contiguous (2, n) block per step; for one step the scratch row is that block.
+        ratio = ratio.reshape(2, steps, n).transpose(1, 0, 2)
+        if steps > 1:
+            ratio = np.ascontiguousarray(ratio)
+        posterior = np.empty((steps, 2, n))  # fresh: returned, and its last step kept as the state
+        p = self._p
+        for k in range(steps):
+            self._correct(ratio[k], p, self._work2, posterior[k])
+            p = posterior[k]
+        self._p = _readonly(posterior[-1])
+        p_entrapped = np.multiply(posterior[:, 0], posterior[:, 1])
+        for array in (f, posterior, p_entrapped):
+            _readonly(array)
+        return f[0], f[1], posterior[:, 0], posterior[:, 1], p_entrapped
+
+    def _floats(self, arrays: list[np.ndarray], steps: int) -> tuple[np.ndarray, ...]:
+        """The same as :meth:`_arrays` on Python floats, sample by sample (rovers fastest)."""
+        n = self._n
+        m = steps * n
+        va, wa, vm, wm = (x.reshape(m, 3).tolist() for x in arrays)
+        r00, r01, r11 = self._r00, self._r01, self._r11
+        (ad, bd, cd), (am, bm, cm) = self._llr_f
+        hmm = self.recursion == "hmm"
+        (keep_d, keep_m), (enter_d, enter_m) = self._keep_f, self._enter_f
+        floor = self.probability_floor if self.recursion == "paper" else 0.0
+        ceiling = 1.0 - floor
+        p_d, p_m = self._p.tolist()
+        out: list[float] = []
+        for j in range(m):
+            i = j % n
+            (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = va[j], wa[j], vm[j], wm[j]
+            dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
+            ev2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
+            ew2 = dx * dx + dy * dy + dz * dz
+            s2 = m0 * m0 + m1 * m1 + m2 * m2
+            q2 = r11 * ew2 + r00 * ev2
+            if r01 != 0.0:
+                q2 = max(q2 + 2.0 * r01 * math.sqrt(ev2 * ew2), 0.0)
+            if not math.isfinite(q2 + s2):
+                report_non_finite(TWIST_NAMES, arrays)
+            q, s = math.sqrt(q2), math.sqrt(s2)
+            ld = max(min((ad * q + bd) * q + cd, LLR_LIMIT), -LLR_LIMIT)
+            lm = max(min((am * s + bm) * s + cm, LLR_LIMIT), -LLR_LIMIT)
+            pd, pm = p_d[i], p_m[i]
+            if hmm:
+                pd = pd * keep_d + enter_d
+                pm = pm * keep_m + enter_m
+            ed, em = math.exp(ld) * pd, math.exp(lm) * pm
+            pd, pm = ed / ((1.0 - pd) + ed), em / ((1.0 - pm) + em)
+            if floor > 0.0:
+                pd = min(max(pd, floor), ceiling)
+                pm = min(max(pm, floor), ceiling)
+            p_d[i], p_m[i] = pd, pm
+            out += (q, s, pd, pm, pd * pm)
+        self._p = _readonly(np.array([p_d, p_m]))
+        # One read-only allocation holds every output; its rows are the five fields.
+        values = _readonly(np.array(out).reshape(m, 5).T)
+        return values[0], values[1], values[2], values[3], values[4]
 
     def _likelihood_ratios(
         self, arrays: list[np.ndarray], m: int, scratch: tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -391,30 +457,6 @@ class NaiveBayesEntrapmentDetector:
         np.exp(llr, out=llr)  # likelihood ratio of the alarm state
         return f, llr
 
-    def _recurse_floats(self, ratios: list[list[list[float]]]) -> np.ndarray:
-        """The recursion of :meth:`_correct` over a window on Python floats: (T, 2, n) posteriors.
-
-        ``ratios[row][k][i]`` is rover ``i``'s likelihood ratio at step ``k`` for filter ``row``
-        (D, M). For a few rovers the per-step array calls would cost more than the arithmetic;
-        the operations are the same, in the same order, so the results are bit-identical.
-        """
-        hmm = self.recursion == "hmm"
-        floor = self.probability_floor if self.recursion == "paper" else 0.0
-        ceiling = 1.0 - floor
-        rows = []
-        for row, (p, ratio) in enumerate(zip(self._p.tolist(), ratios, strict=True)):
-            keep, enter = self._keep_f[row], self._enter_f[row]
-            steps = []
-            for r in ratio:
-                if hmm:
-                    p = [x * keep + enter for x in p]
-                p = [r_i * x / ((1.0 - x) + r_i * x) for r_i, x in zip(r, p, strict=True)]
-                if floor > 0.0:
-                    p = [min(max(x, floor), ceiling) for x in p]
-                steps.append(p)
-            rows.append(steps)
-        return np.array(rows).transpose(1, 0, 2)
-
     def _correct(self, ratio: np.ndarray, p: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
         """One Bayes step of both filters: posterior (2, n) into ``out`` from ``p`` and the ratios.
 
@@ -433,55 +475,6 @@ class NaiveBayesEntrapmentDetector:
         floor = self.probability_floor
         if self.recursion == "paper" and floor > 0.0:
             np.clip(out, floor, 1.0 - floor, out=out)
-
-    def _update_batch(self, arrays: list[np.ndarray]) -> StatusEstimate:
-        f, ratio = self._likelihood_ratios(arrays, self._n, (self._diff, self._sq, self._work))
-        posterior = np.empty((2, self._n))  # fresh: returned, and kept as the state
-        self._correct(ratio, self._p, self._work2, posterior)
-        p_entrapped = np.multiply(posterior[0], posterior[1])
-        self._p = _readonly(posterior)
-        _readonly(f)
-        shape = self._batch_shape
-        return StatusEstimate(
-            q=f[0].reshape(shape),
-            speed_mps=f[1].reshape(shape),
-            p_diverged=posterior[0].reshape(shape),
-            p_stationary=posterior[1].reshape(shape),
-            p_entrapped=_readonly(p_entrapped).reshape(shape),
-        )
-
-    def _update_one(self, arrays: list[np.ndarray]) -> StatusEstimate:
-        # The same math as _update_batch on Python floats: for one rover the
-        # array calls' fixed overhead would dominate.
-        (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = (x.reshape(3).tolist() for x in arrays)
-        dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
-        ev2 = dx * dx + dy * dy + dz * dz
-        dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
-        ew2 = dx * dx + dy * dy + dz * dz
-        s2 = m0 * m0 + m1 * m1 + m2 * m2
-        q2 = self._r11 * ew2 + self._r00 * ev2
-        if self._r01 != 0.0:
-            q2 = max(q2 + 2.0 * self._r01 * math.sqrt(ev2 * ew2), 0.0)
-        if not math.isfinite(q2 + s2):
-            report_non_finite(TWIST_NAMES, arrays)
-        q, s = math.sqrt(q2), math.sqrt(s2)
-        (ad, bd, cd), (am, bm, cm) = self._llr_f
-        ld = min(max((ad * q + bd) * q + cd, -LLR_LIMIT), LLR_LIMIT)
-        lm = min(max((am * s + bm) * s + cm, -LLR_LIMIT), LLR_LIMIT)
-        pd, pm = self._p.ravel().tolist()
-        if self.recursion == "hmm":
-            pd = pd * self._keep_f[0] + self._enter_f[0]
-            pm = pm * self._keep_f[1] + self._enter_f[1]
-        ed, em = math.exp(ld) * pd, math.exp(lm) * pm
-        pd, pm = ed / (1.0 - pd + ed), em / (1.0 - pm + em)
-        floor = self.probability_floor
-        if self.recursion == "paper" and floor > 0.0:
-            pd = min(max(pd, floor), 1.0 - floor)
-            pm = min(max(pm, floor), 1.0 - floor)
-        # One read-only allocation holds every output; ``[i, ...]`` views keep the batch shape.
-        values = _readonly(np.array([q, s, pd, pm, pd * pm]).reshape(self._single_shape))
-        self._p = values[2:4].reshape(2, 1)
-        return StatusEstimate(values[0, ...], values[1, ...], values[2, ...], values[3, ...], values[4, ...])
 
 
 def switch_probabilities(

@@ -36,7 +36,8 @@ def _by_windows(arrays: list[np.ndarray], windows=WINDOWS):
 @pytest.mark.parametrize("recursion", ["hmm", "paper"])
 @pytest.mark.parametrize("shape", [(), (1,), (2,), (2, 3), (40,)])
 def test_detector_windows_equal_single_updates(recursion, shape):
-    # (40,) takes the array recursion, the smaller batches the float one; () is the scalar update path.
+    # Windows of up to 64 samples (rovers x steps) take the float path, larger ones the array path, and
+    # so do single updates of up to 64 rovers: (2, 3) and (40,) compare the two paths with each other.
     arrays = _streams(np.random.default_rng(3), sum(WINDOWS), shape)
     ticks = NaiveBayesEntrapmentDetector(recursion=recursion)
     windows = NaiveBayesEntrapmentDetector(recursion=recursion)
@@ -62,10 +63,13 @@ def test_detector_windows_equal_single_updates(recursion, shape):
 
 
 def test_detector_windows_of_a_batch_are_bit_identical_to_windows_of_single_rovers():
-    arrays = _streams(np.random.default_rng(5), sum(WINDOWS), (3,))
+    # Windows of a few samples, like the env's (10 ticks of a few rovers): both take the float path.
+    # (Across paths the results agree to rounding only, as the test above checks.)
+    windows = (10, 3, 1, 7, 10)
+    arrays = _streams(np.random.default_rng(5), sum(windows), (3,))
     batch = NaiveBayesEntrapmentDetector()
     singles = [NaiveBayesEntrapmentDetector() for _ in range(3)]
-    for chunk in _by_windows(arrays):
+    for chunk in _by_windows(arrays, windows):
         window = batch.update_window(*chunk)
         for i, single in enumerate(singles):
             one = single.update_window(*(a[:, i : i + 1] for a in chunk))
