@@ -161,11 +161,23 @@ def main(argv: list[str] | None = None) -> int:
         f"{ratio:.2f}x the minimal expression's time (target <= 1.5: {'PASS' if ratio <= 1.5 else 'FAIL'})"
     )
 
-    # The environment's per-tick cost: two rovers, detector then alarm.
+    # The environment's cost: two rovers, detector then alarm, per tick and per control step (10 ticks
+    # of the default fidelity, one window call each, as the env makes them).
     env_detector, alarm = NaiveBayesEntrapmentDetector(PAPER_MODEL), EntrapmentAlarm()
     x2 = _inputs(rng, 2)
     t = _best_of({"tick": lambda: alarm.update(env_detector.update(*x2))}, args.budget, args.repeats)
     print(f"\nenvironment tick, 2 rovers, detector + alarm: {t['tick'] * 1e6:.1f} us")
+    window_detector, window_alarm = NaiveBayesEntrapmentDetector(PAPER_MODEL), EntrapmentAlarm()
+    x10 = [np.stack([a] * 10) for a in x2]
+    t10 = _best_of(
+        {"window": lambda: window_alarm.update_window(window_detector.update_window(*x10))},
+        args.budget,
+        args.repeats,
+    )
+    print(
+        f"environment control step, 10 ticks x 2 rovers as one window: {t10['window'] * 1e6:.1f} us "
+        f"({t10['window'] / (10 * t['tick']):.2f}x the 10 single ticks)"
+    )
     if not args.no_quality:
         quality()
     return 0

@@ -4,86 +4,266 @@ For each fidelity preset the env runs random actions on rocky terrain (no
 hazard, so nothing ends the episode). The floor is the same world, same
 bodies and same number of substeps per control step, driven by plain
 ``stepSimulation`` calls plus the rovers' motor commands: what any loop over
-this scene must pay. Env and floor run in alternating blocks in the same
-process so machine load hits both alike; medians over the blocks are printed.
+this scene must pay. Three loops run in alternating blocks in the same
+process, so machine load hits them alike:
+
+* ``env``: the environment as shipped (sensors, detector and alarm run over
+  each control step's ticks as one window);
+* ``env/ticks``: the same env object with its sensors, detector and alarm
+  called once per sensor tick (``measure`` / ``update``, the per-tick path
+  the windows replace; same readings, so the world does not notice);
+* ``floor``: stepSimulation and motor commands only.
+
+Figures are per control step: the median over blocks and, in brackets, the
+minimum (the least disturbed block). ``physics`` is the time spent in
+stepSimulation inside the env's own step, ``overhead`` is env minus that, and
+``ovh/floor`` is the overhead relative to the floor (the issue's target is
+env/floor <= 1.3, i.e. ovh/floor <= 0.3 once the motor commands, part of
+the floor, are counted). ``--breakdown`` adds the env's overhead per
+component, ``--profile N`` the top N functions of a cProfile run.
 
 Targets (issue 4): default fidelity >= 10x real time, env step <= 1.3x the
 floor, fast preset >= 40x real time.
 
-    .venv/bin/python benchmarks/bench_env.py [--blocks 5] [--steps 40]
+    .venv/bin/python benchmarks/bench_env.py [--blocks 7] [--steps 40] [--breakdown] [--profile 25]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import statistics
 import time
+from collections import defaultdict
+from collections.abc import Callable
 
 import numpy as np
 
 import rescue_env
+from detector.alarm import AlarmTrace
+
+TARGET_RTF = {"default": 10.0, "fast": 40.0}
 
 
-def measure(fidelity: str, blocks: int, steps: int, seed: int) -> dict[str, float]:
+class _TickByTickSensor:
+    """A sensor's ``measure_window`` as a loop of its per-tick ``measure`` calls."""
+
+    def __init__(self, sensor):
+        self.sensor = sensor
+
+    def measure_window(self, t_s, *arrays):
+        readings = [self.sensor.measure(float(t), *(a[k] for a in arrays)) for k, t in enumerate(t_s)]
+        kind = type(readings[0])
+        return kind._make(np.stack([np.asarray(r[i]) for r in readings]) for i in range(len(kind._fields)))
+
+
+class _TickByTickDetector:
+    """No ``update_window``: the env then calls ``update`` once per tick."""
+
+    def __init__(self, detector):
+        self.detector = detector
+
+    def update(self, *twists):
+        return self.detector.update(*twists)
+
+
+class _TickByTickAlarm:
+    def __init__(self, alarm):
+        self.alarm = alarm
+
+    def update_window(self, estimate):
+        raised, rising, falling = [], [], []
+        for k in range(estimate.p_entrapped.shape[0]):
+            raised.append(self.alarm.update(estimate.p_entrapped[k], estimate.p_stationary[k] < 0.5))
+            rising.append(self.alarm.rising_edge)
+            falling.append(self.alarm.falling_edge)
+        return AlarmTrace(np.array(raised), np.array(rising), np.array(falling))
+
+
+class _HotPath:
+    """Swaps the env's sensors, detector and alarm between their window and per-tick forms."""
+
+    NAMES = ("_encoders", "_reference", "_detector", "_alarm")
+    WRAPPERS = (_TickByTickSensor, _TickByTickSensor, _TickByTickDetector, _TickByTickAlarm)
+
+    def __init__(self, env):
+        self.env = env
+        self.window = [getattr(env, name) for name in self.NAMES]
+        self.ticks = [wrap(obj) for wrap, obj in zip(self.WRAPPERS, self.window, strict=True)]
+
+    def use(self, per_tick: bool) -> None:
+        for name, obj in zip(self.NAMES, self.ticks if per_tick else self.window, strict=True):
+            setattr(self.env, name, obj)
+
+
+class _Clock:
+    """Accumulates the time spent inside wrapped callables."""
+
+    def __init__(self) -> None:
+        self.seconds: defaultdict[str, float] = defaultdict(float)
+
+    def wrap(self, owner: object, attribute: str, label: str) -> None:
+        inner = getattr(owner, attribute)
+        seconds, clock = self.seconds, time.perf_counter
+
+        def timed(*args, **kwargs):
+            start = clock()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                seconds[label] += clock() - start
+
+        setattr(owner, attribute, timed)
+
+
+def _make_env(fidelity: str, seed: int):
     env = rescue_env.parallel_env(scenario="rocky", fidelity=fidelity, max_cycles=10**6)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    sim = env.sim
-    step_simulation = sim.client.stepSimulation
-    substeps = env._substeps
-    control_dt = 1.0 / env.config.control_rate_hz
 
-    def actions():
+    def actions() -> dict[str, np.ndarray]:
         return {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.possible_agents}
 
     for _ in range(10):  # warm up caches and contacts
         env.step(actions())
-    env_times, floor_times = [], []
-    for _ in range(blocks):
-        acts = [actions() for _ in range(steps)]
-        t0 = time.perf_counter()
-        for a in acts:
-            env.step(a)
-        env_times.append((time.perf_counter() - t0) / steps)
-        acts = [actions() for _ in range(steps)]
-        t0 = time.perf_counter()
+    return env, actions
+
+
+def measure(fidelity: str, blocks: int, steps: int, seed: int) -> dict[str, object]:
+    env, actions = _make_env(fidelity, seed)
+    sim = env.sim
+    step_simulation = sim.client.stepSimulation
+    substeps = env._substeps
+    hot = _HotPath(env)
+    clock = _Clock()
+    clock.wrap(sim, "step", "physics")  # the env's own substeps (one call per sensor tick)
+
+    def run_env(per_tick: bool) -> Callable[[list], None]:
+        def run(acts: list) -> None:
+            hot.use(per_tick)
+            for a in acts:
+                env.step(a)
+
+        return run
+
+    def run_floor(acts: list) -> None:
         for a in acts:
             for i, rover in enumerate(env.rovers):
                 cmd = a[env.possible_agents[i]]
                 rover.command(float(cmd[0]), float(cmd[1]))
             for _ in range(substeps):
                 step_simulation()
-        floor_times.append((time.perf_counter() - t0) / steps)
+
+    loops = {"env": run_env(False), "env/ticks": run_env(True), "floor": run_floor}
+    times: dict[str, list[float]] = {name: [] for name in loops}
+    physics: dict[str, list[float]] = {name: [] for name in loops}
+    for _ in range(blocks):
+        for name, loop in loops.items():
+            acts = [actions() for _ in range(steps)]
+            clock.seconds.clear()
+            start = time.perf_counter()
+            loop(acts)
+            times[name].append((time.perf_counter() - start) / steps)
+            physics[name].append(clock.seconds["physics"] / steps)
+    hot.use(False)
     env.close()
-    env_s = statistics.median(env_times)
-    floor_s = statistics.median(floor_times)
-    return {
-        "env_step_ms": env_s * 1e3,
-        "env_steps_per_s": 1.0 / env_s,
-        "env_rtf": control_dt / env_s,
-        "floor_step_ms": floor_s * 1e3,
-        "floor_rtf": control_dt / floor_s,
-        "ratio": env_s / floor_s,
-        "substeps": substeps,
-    }
+    return {"times": times, "physics": physics, "substeps": substeps, "control_dt": env._dt_control}
+
+
+def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
+    """ms per control step spent in each part of the env's step (wall clock, instrumented run)."""
+    env, actions = _make_env(fidelity, seed)
+    clock = _Clock()
+    parts = [
+        (env.sim, "step", "physics (stepSimulation)"),
+        (env, "_record_state", "state reads at each tick (PyBullet)"),
+        (env, "_stack_state", "state to arrays"),
+        (env, "_read_velocities", "base velocities"),
+        (env._encoders, "measure_window", "encoders window"),
+        (env._reference, "measure_window", "reference sensor window"),
+        (env._detector, "update_window", "detector window"),
+        (env._alarm, "update_window", "alarm window"),
+        (env._truth, "measure", "ground truth"),
+        (env, "_collisions", "collisions"),
+        (env._mission, "step", "mission"),
+        (env, "_observations", "observations"),
+        (env._patch, "sample_many", "  of which height patch"),
+        (env, "_validate_actions", "action checks"),
+        (env, "_infos", "infos"),
+    ]
+    parts += [(rover, "command", "motor commands") for rover in env.rovers]
+    for owner, attribute, label in parts:
+        clock.wrap(owner, attribute, label)
+    acts = [actions() for _ in range(steps)]
+    start = time.perf_counter()
+    for a in acts:
+        env.step(a)
+    total = (time.perf_counter() - start) / steps
+    env.close()
+    out = {label: clock.seconds[label] / steps * 1e3 for _, _, label in parts}
+    accounted = sum(v for k, v in out.items() if not k.startswith("  "))
+    out["everything else (step glue)"] = total * 1e3 - accounted
+    out["env step"] = total * 1e3
+    return out
+
+
+def profile(fidelity: str, steps: int, seed: int, top: int) -> None:
+    env, actions = _make_env(fidelity, seed)
+    acts = [actions() for _ in range(steps)]
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for a in acts:
+        env.step(a)
+    profiler.disable()
+    env.close()
+    print(f"\ncProfile, {fidelity}, {steps} steps, by own time:")
+    pstats.Stats(profiler).sort_stats("tottime").print_stats(top)
+
+
+def _fmt(values: list[float], scale: float = 1e3) -> str:
+    return f"{statistics.median(values) * scale:6.2f} ({min(values) * scale:5.2f})"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--blocks", type=int, default=5)
+    parser.add_argument("--blocks", type=int, default=7)
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fidelity", choices=("default", "fast", "both"), default="both")
+    parser.add_argument("--breakdown", action="store_true", help="time the env's parts")
+    parser.add_argument("--profile", type=int, default=0, metavar="N", help="print a cProfile top N")
     args = parser.parse_args()
-    targets = {"default": 10.0, "fast": 40.0}
-    header = ("fidelity", "env ms", "steps/s", "RTF", "floor ms", "floor RTF", "env/floor")
-    print("{:<9} {:>7} {:>8} {:>6} {:>9} {:>9} {:>9}".format(*header))
-    for fidelity in ("default", "fast"):
+    fidelities = ("default", "fast") if args.fidelity == "both" else (args.fidelity,)
+    print("ms per control step: median over blocks (minimum)")
+    header = ("fidelity", "loop", "step ms", "physics ms", "overhead ms", "RTF", "x floor", "ovh/floor")
+    print("{:<9} {:<10} {:>14} {:>14} {:>14} {:>6} {:>8} {:>9}".format(*header))
+    for fidelity in fidelities:
         r = measure(fidelity, args.blocks, args.steps, args.seed)
+        times, physics, dt = r["times"], r["physics"], r["control_dt"]
+        floor = statistics.median(times["floor"])
+        for name in ("env", "env/ticks", "floor"):
+            t, p = times[name], physics[name]
+            overhead = [a - b for a, b in zip(t, p, strict=True)] if name != "floor" else None
+            median = statistics.median(t)
+            print(
+                f"{fidelity:<9} {name:<10} {_fmt(t)} {_fmt(p) if overhead else ' ' * 14} "
+                f"{_fmt(overhead) if overhead else ' ' * 14} {dt / median:6.1f} {median / floor:8.2f} "
+                + (f"{statistics.median(overhead) / floor:9.2f}" if overhead else "")
+            )
         print(
-            f"{fidelity:<9} {r['env_step_ms']:7.2f} {r['env_steps_per_s']:8.1f} {r['env_rtf']:6.1f} "
-            f"{r['floor_step_ms']:9.2f} {r['floor_rtf']:9.1f} {r['ratio']:9.2f}"
-            f"   (target RTF >= {targets[fidelity]:.0f}x, env/floor <= 1.3; {r['substeps']} substeps/step)"
+            f"{'':<9} target: RTF >= {TARGET_RTF[fidelity]:.0f}x, env <= 1.3 x floor "
+            f"({r['substeps']} physics substeps per control step)"
         )
+    if args.breakdown:
+        for fidelity in fidelities:
+            parts = breakdown(fidelity, args.steps * args.blocks, args.seed)
+            print(f"\n{fidelity}: ms per control step, instrumented run")
+            for label, value in parts.items():
+                print(f"  {label:<38} {value:7.3f}")
+    if args.profile:
+        for fidelity in fidelities:
+            profile(fidelity, args.steps * args.blocks, args.seed, args.profile)
 
 
 if __name__ == "__main__":

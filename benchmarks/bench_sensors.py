@@ -4,7 +4,8 @@ Prints microseconds per call (best of repeated, interleaved runs) for the batche
 sensors of two rovers driving on an arc, the share of the encoders' time spent
 in the Ackermann forward kinematics, the same sensors run as two single-rover
 instances (the ratio is what batching saves), and the log recorder's cost per
-sample. Run: ``.venv/bin/python benchmarks/bench_sensors.py``.
+sample, and the encoders' and tracker's cost per tick when the env hands them a
+control step's 10 ticks as one window. Run: ``.venv/bin/python benchmarks/bench_sensors.py``.
 """
 
 from __future__ import annotations
@@ -159,6 +160,32 @@ def main() -> None:
         rows.append((name, batched, sum(single)))
     fk, append = per_call_us([kinematics, recorder], n_ticks, repeats)
 
+    # The env's way: one measure_window call per control step of 10 ticks, against 10 measure calls.
+    window = 10
+
+    def windowed(kind):
+        def make():
+            if kind == "encoders":
+                sensor = Encoders(EncoderConfig(), GEOMETRY, 2, np.random.default_rng(0))
+                sensor.reset(0.0, np.zeros((2, 4)), x["steer"][0])
+                inputs = (x["wheels"], x["steer"])
+            else:
+                sensor = Tracker(TrackerConfig(), 2, np.random.default_rng(0))
+                sensor.reset(0.0, x["p"][0], x["q"][0])
+                inputs = (x["p"], x["q"])
+
+            def step(k):
+                # One call per window: tick k completes a window when k + 1 is a multiple of it.
+                if (k + 1) % window == 0:
+                    lo = k + 1 - window
+                    sensor.measure_window(x["t"][lo : k + 1], *(a[lo : k + 1] for a in inputs))
+
+            return step
+
+        return make
+
+    window_us = per_call_us([windowed("encoders"), windowed("tracker")], n_ticks, repeats)
+
     print(f"sensor tick for 2 rovers, {n_ticks} ticks x {repeats} runs (best), microseconds per tick")
     print(f"{'':44s} {'batched':>9s} {'2 singles':>10s} {'singles/batched':>16s}")
     for name, batched, single in rows:
@@ -166,6 +193,9 @@ def main() -> None:
     encoder_us = rows[0][1]
     print(f"forward_kinematics alone: {fk:.1f} us ({fk / encoder_us:.0%} of the encoders' tick)")
     print(f"LogRecorder.append_readings: {append:.1f} us per sample")
+    print(f"windows of {window} ticks (measure_window, as the env calls it), microseconds per tick:")
+    for name, per_tick, row in zip(("Encoders", "Tracker"), window_us, rows[:2], strict=True):
+        print(f"  {name:42s} {per_tick:9.1f}   ({row[1] / per_tick:.1f}x cheaper than tick by tick)")
 
 
 if __name__ == "__main__":
