@@ -1,0 +1,34 @@
+"""Scripted policies for the rescue mission: navigation (planner, pure pursuit, docking) and the team.
+
+The entry point is :class:`ScriptedTeam` (every rover's observation to its
+action); the behaviours it switches between are :class:`ExplorerPolicy`,
+:class:`VictimPolicy` and :class:`RescuerPolicy`; :func:`run_episode` and
+:func:`summarize` run and score one mission the way the demo and the
+benchmark do.
+"""
+
+from agents.scripted.episode import EpisodeRecord, run_episode, summarize
+from agents.scripted.explorer import ExplorerConfig, ExplorerPolicy
+from agents.scripted.rescuer import RescuerConfig, RescuerPolicy
+from agents.scripted.team import RolePolicy, ScriptedTeam, TeamConfig
+from agents.scripted.team_map import MapConfig, TeamMap
+from agents.scripted.victim import VictimConfig, VictimPolicy
+from agents.scripted.view import RoverView
+
+__all__ = [
+    "EpisodeRecord",
+    "ExplorerConfig",
+    "ExplorerPolicy",
+    "MapConfig",
+    "RescuerConfig",
+    "RescuerPolicy",
+    "RolePolicy",
+    "RoverView",
+    "ScriptedTeam",
+    "TeamConfig",
+    "TeamMap",
+    "VictimConfig",
+    "VictimPolicy",
+    "run_episode",
+    "summarize",
+]

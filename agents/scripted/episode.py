@@ -3,18 +3,26 @@
 Shared by ``rover-rescue demo``, the mission benchmark, the example and the
 tests, so all of them count the same way:
 
-* the **entrapment onset** of a victim is the time of its last ``entrapped``
+* the **alarm time** of a victim is when it takes the victim role (the
+  mission sends the SOS in the step the alarm rises);
+* an SOS is **real** if the formal criterion (ground truth,
+  ``infos["entrapped_truth"]``) held at a control step within
+  ``truth_window_s`` before it, or if the rover sent it from the scenario's
+  hazard (its true centre within the hazard's radius). The second case is
+  needed because the criterion is only sampled at the end of control steps:
+  a rover still pitching on a ridge, or one whose alarm rose within a few
+  samples, shows no criterion before its SOS, and after the SOS it stops its
+  wheels, so the criterion (which needs spinning wheels) never holds. Any
+  other SOS is a **false SOS**;
+* the **entrapment onset** is the time of the victim's last ``entrapped``
   event (the mission's ground-truth phase, which ignores the criterion's
   flicker shorter than ``MissionRules.entrapped_clear_s``) at or before its
-  SOS; if the alarm rose in the very step the criterion first held, the first
-  step with the criterion true within ``truth_window_s`` before the SOS;
-* the **alarm time** is its first ``sos_sent`` (the mission sends the SOS in
-  the step the alarm rises); ``detection_delay_s`` = alarm time - onset;
+  SOS, else its first control step with the criterion within
+  ``truth_window_s`` before the SOS, else (the alarm came first) the alarm
+  time itself, flagged ``alarm_before_criterion``;
+  ``detection_delay_s`` = alarm time - onset;
 * ``time_to_free_s`` = the victim's ``freed`` event - onset (the whole outage
   the rover suffered), ``sos_to_free_s`` = freed - alarm time (the rescue);
-* a **false SOS** is a rover taking the victim role with the formal criterion
-  (ground truth, ``infos["entrapped_truth"]``) false over the whole
-  ``truth_window_s`` before it;
 * **success** = the mission terminated in phase ``done`` with no failure reason.
 
 Times are simulated seconds (``infos["t_s"]`` at the end of the step in which
@@ -61,6 +69,8 @@ class EpisodeRecord:
     seed: int | None
     scenario: str
     victim: str | None
+    hazard_xy: tuple[float, float] | None = None
+    hazard_radius_m: float = 0.0
     t_s: list[float] = field(default_factory=list)
     est_pose: list[np.ndarray] = field(default_factory=list)
     true_pose: list[np.ndarray] = field(default_factory=list)
@@ -97,17 +107,26 @@ def run_episode(
     ``team`` needs ``reset(known_map)``, ``act(observations)`` and an ``events``
     list of ``(agent, event)`` after each act (:class:`~agents.scripted.team.ScriptedTeam`).
     ``on_step(env, step)`` is called after every step, and once after the reset
-    with step 0 (to grab video frames). ``record_truth`` also records the
-    rovers' true poses and tow lines from the simulator, for plots; the team
-    never sees them. ``max_steps`` stops early (the record is then neither
-    terminated nor truncated).
+    with step 0 (to grab video frames). The rovers' true poses are read from the
+    simulator for the summary and the plots (the team never sees them);
+    ``record_truth`` also records the tow lines' end points. ``max_steps`` stops
+    early (the record is then neither terminated nor truncated).
     """
     base = env.unwrapped
     observations, infos = env.reset(seed=seed, options=options)
     team.reset(base.known_map())
     layout = base.layout
     rec = EpisodeRecord(tuple(base.possible_agents), seed, layout.scenario, layout.victim)
-    _record(rec, base, observations, infos, record_truth)
+    if layout.hazard is not None:
+        rec.hazard_xy = tuple(float(v) for v in layout.hazard.position_m)
+        # The hazard's obstacle on the map is the one at its position; its radius bounds it.
+        radii = [
+            ob.radius_m
+            for ob in base.known_map()["obstacles"]
+            if math.hypot(ob.center_m[0] - rec.hazard_xy[0], ob.center_m[1] - rec.hazard_xy[1]) < 1e-6
+        ]
+        rec.hazard_radius_m = float(max(radii, default=0.0))
+    _record(rec, base, observations, infos)
     if on_step is not None:
         on_step(env, 0)
     step = 0
@@ -115,7 +134,7 @@ def run_episode(
         actions = team.act(observations)
         observations, _, terminations, truncations, infos = env.step(actions)
         step += 1
-        t = _record(rec, base, observations, infos, record_truth)
+        t = _record(rec, base, observations, infos)
         for agent, event in getattr(team, "events", ()):
             if event in TEAM_EVENTS:
                 rec.events.append({"t": t, "agent": agent, "event": event, "source": "team"})
@@ -134,7 +153,7 @@ def run_episode(
     return rec
 
 
-def _record(rec: EpisodeRecord, base, observations: dict, infos: dict, record_truth: bool) -> float:
+def _record(rec: EpisodeRecord, base, observations: dict, infos: dict) -> float:
     agents = rec.agents
     t = float(next(iter(infos.values()))["t_s"]) if infos else (rec.t_s[-1] if rec.t_s else 0.0)
     rec.t_s.append(t)
@@ -174,13 +193,12 @@ def _record(rec: EpisodeRecord, base, observations: dict, infos: dict, record_tr
     rec.tow_force_n.append(force)
     rec.phase.append(tuple(phase))
     rec.role.append(tuple(role))
-    if record_truth:
-        true = np.zeros((n, 3))
-        for i, rover in enumerate(base.rovers):
-            pos, quat = rover.read_base()[:2]
-            x, y, z, w = quat
-            true[i] = (pos[0], pos[1], math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-        rec.true_pose.append(true)
+    true = np.zeros((n, 3))
+    for i, rover in enumerate(base.rovers):
+        pos, quat = rover.read_base()[:2]
+        x, y, z, w = quat
+        true[i] = (pos[0], pos[1], math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    rec.true_pose.append(true)
     return t
 
 
@@ -199,6 +217,7 @@ def victim_episodes(rec: EpisodeRecord, truth_window_s: float = 5.0) -> list[dic
     """One entry per rover taking the victim role: its SOS time, entrapment onset, and whether it was real."""
     t = np.asarray(rec.t_s)
     truth = np.asarray(rec.truth)
+    true_pose = np.asarray(rec.true_pose)
     out = []
     for i, agent in enumerate(rec.agents):
         was_victim = False
@@ -207,16 +226,29 @@ def victim_episodes(rec: EpisodeRecord, truth_window_s: float = 5.0) -> list[dic
             if is_victim and not was_victim:
                 t_sos = float(t[k])
                 window = (t >= t_sos - truth_window_s - 1e-9) & (t <= t_sos + 1e-9)
-                real = bool(truth[window, i].any())
+                criterion = bool(truth[window, i].any())
+                at_hazard = rec.hazard_xy is not None and (
+                    math.hypot(true_pose[k, i, 0] - rec.hazard_xy[0], true_pose[k, i, 1] - rec.hazard_xy[1])
+                    <= rec.hazard_radius_m
+                )
                 onset = None
                 for e in rec.events:
                     if e["agent"] == agent and e["event"] == "entrapped" and e["t"] <= t_sos + 1e-9:
                         onset = float(e["t"])
-                if onset is None and real:
+                if onset is None and criterion:
                     onset = float(t[window][np.flatnonzero(truth[window, i])[0]])
-                freed = first_event(rec, agent, "freed", t_sos)
+                early = onset is None and at_hazard
+                if early:
+                    onset = t_sos
                 out.append(
-                    {"agent": agent, "sos_t_s": t_sos, "onset_t_s": onset, "real": real, "freed_t_s": freed}
+                    {
+                        "agent": agent,
+                        "sos_t_s": t_sos,
+                        "onset_t_s": onset,
+                        "real": criterion or at_hazard,
+                        "alarm_before_criterion": early,
+                        "freed_t_s": first_event(rec, agent, "freed", t_sos),
+                    }
                 )
             was_victim = is_victim
     return out
@@ -260,6 +292,7 @@ def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
         "entrapped_t_s": main["onset_t_s"] if main is not None else onset_any,
         "alarm_t_s": main["sos_t_s"] if main is not None else None,
         "detection_delay_s": delay,
+        "alarm_before_criterion": bool(main["alarm_before_criterion"]) if main is not None else False,
         "time_to_free_s": ttf,
         "sos_to_free_s": sos_to_free,
         "towed": any(e["event"] == "latched" for e in rec.events),

@@ -1,0 +1,191 @@
+"""The scripted rescue team on the mission: success rate, detection delay, time to free, false SOS.
+
+Runs ``--episodes`` seeds (default 50) of each hazard scenario (``high_centered``
+and ``jiggling``, on rocky terrain) and as many no-hazard missions on rocky
+terrain (scenario ``rocky``, each ``--nominal-s`` simulated seconds long), with
+the environment's default configuration (detector, alarm, fidelity) unless
+told otherwise, on ``--workers`` processes. Every figure follows the
+definitions of :mod:`agents.scripted.episode`; the targets are the issue's:
+success >= 95% per scenario, zero false SOS, median detection delay <= 1.5 s.
+
+    python benchmarks/bench_mission.py                 # 3 x 50 episodes
+    python benchmarks/bench_mission.py --episodes 4    # a quick look
+    python benchmarks/bench_mission.py --fidelity fast --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import sys
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+HAZARD_SCENARIOS = ("high_centered", "jiggling")
+NOMINAL_SCENARIO = "rocky"
+TARGET_SUCCESS = 0.95
+TARGET_MEDIAN_DELAY_S = 1.5
+
+
+def run_case(case: tuple[str, int, dict]) -> dict:
+    """One episode in a worker: ``(scenario, seed, env overrides)`` -> its summary plus wall time."""
+    import rescue_env
+    from agents.scripted.episode import run_episode, summarize
+    from agents.scripted.team import ScriptedTeam
+
+    scenario, seed, overrides = case
+    env = rescue_env.parallel_env(scenario=scenario, **overrides)
+    team = ScriptedTeam.for_env(env)
+    start = time.perf_counter()
+    record = run_episode(env, team, seed, record_truth=False)
+    wall = time.perf_counter() - start
+    env.close()
+    summary = summarize(record)
+    summary.update(scenario=scenario, seed=seed, wall_s=wall)
+    return summary
+
+
+def _quiet_worker() -> None:
+    # PyBullet's C code prints to fd 1 on import; keep the benchmark's table readable.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+
+
+def percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def aggregate(results: list[dict], scenario: str) -> dict:
+    rows = [r for r in results if r["scenario"] == scenario]
+    delays = [r["detection_delay_s"] for r in rows if r["detection_delay_s"] is not None]
+    ttf = [r["time_to_free_s"] for r in rows if r["time_to_free_s"] is not None]
+    sim_s = sum(r["sim_time_s"] for r in rows)
+    out = {
+        "scenario": scenario,
+        "episodes": len(rows),
+        "false_sos": sum(r["false_sos"] for r in rows),
+        "simulated_h": sim_s / 3600.0,
+        "wall_s_per_episode": float(np.mean([r["wall_s"] for r in rows])) if rows else None,
+        "realtime_factor": sim_s / max(sum(r["wall_s"] for r in rows), 1e-9),
+    }
+    if scenario != NOMINAL_SCENARIO:
+        failures = Counter(_reason_kind(r["failure_reason"]) for r in rows if not r["success"])
+        out.update(
+            success_rate=sum(r["success"] for r in rows) / max(len(rows), 1),
+            towed=sum(r["towed"] for r in rows),
+            detected=len(delays),
+            detection_delay_median_s=percentile(delays, 50),
+            detection_delay_p95_s=percentile(delays, 95),
+            time_to_free_median_s=percentile(ttf, 50),
+            failures=dict(failures),
+            failed_seeds=[r["seed"] for r in rows if not r["success"]],
+        )
+    return out
+
+
+def _reason_kind(reason: str | None) -> str:
+    if reason is None:
+        return "none"
+    return reason.split(" (")[0]
+
+
+def _cell(stat: dict, key: str, fmt: str = "{:.2f}") -> str:
+    value = stat.get(key)
+    return "-" if value is None else fmt.format(value)
+
+
+def print_table(stats: list[dict], wall_s: float, workers: int) -> None:
+    print(
+        f"{'scenario':<14} {'n':>3} {'success':>8} {'detected':>8} {'towed':>5} "
+        f"{'delay med':>9} {'delay p95':>9} "
+        f"{'free med':>8} {'false SOS':>9} {'sim h':>6} {'x real':>6}"
+    )
+    for s in stats:
+        f = functools.partial(_cell, s)
+        print(
+            f"{s['scenario']:<14} {s['episodes']:>3} {f('success_rate', '{:.0%}'):>8} "
+            f"{f('detected', '{}'):>8} "
+            f"{f('towed', '{}'):>5} "
+            f"{f('detection_delay_median_s'):>9} {f('detection_delay_p95_s'):>9} "
+            f"{f('time_to_free_median_s', '{:.1f}'):>8} {s['false_sos']:>9} {s['simulated_h']:>6.2f} "
+            f"{s['realtime_factor']:>6.1f}"
+        )
+    for s in stats:
+        if s.get("failures"):
+            print(f"  {s['scenario']} failures: {s['failures']} (seeds {s['failed_seeds']})")
+    print(f"wall time {wall_s:.0f} s on {workers} worker(s)")
+    checks = []
+    for s in stats:
+        if "success_rate" in s:
+            checks.append(
+                (f"{s['scenario']} success >= {TARGET_SUCCESS:.0%}", s["success_rate"] >= TARGET_SUCCESS)
+            )
+            median = s["detection_delay_median_s"]
+            met = median is not None and median <= TARGET_MEDIAN_DELAY_S
+            checks.append((f"{s['scenario']} median delay <= {TARGET_MEDIAN_DELAY_S} s", met))
+    checks.append(("zero false SOS", sum(s["false_sos"] for s in stats) == 0))
+    for name, ok in checks:
+        print(f"  target {name}: {'met' if ok else 'MISSED'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=50, help="seeds per scenario (default 50)")
+    parser.add_argument("--seed", type=int, default=0, help="first seed")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--fidelity", choices=["default", "fast"], default="default")
+    parser.add_argument("--nominal-s", type=float, default=60.0, help="length of each no-hazard mission (s)")
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=[*HAZARD_SCENARIOS, NOMINAL_SCENARIO],
+        choices=[*HAZARD_SCENARIOS, NOMINAL_SCENARIO],
+    )
+    parser.add_argument(
+        "--detector-model", default=None, help="detector model preset (default: the environment's default)"
+    )
+    parser.add_argument("--json", action="store_true", help="also print every episode's summary as JSON")
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.workers < 1 or not args.nominal_s > 0:
+        parser.error("--episodes and --workers must be >= 1 and --nominal-s > 0")
+
+    from rescue_env.mission_config import MissionConfig
+
+    base: dict = {"fidelity": args.fidelity}
+    if args.detector_model is not None:
+        base["detector_model"] = args.detector_model
+    defaults = MissionConfig().with_overrides(**base)
+    cases = []
+    for scenario in args.scenarios:
+        overrides = dict(base)
+        if scenario == NOMINAL_SCENARIO:
+            overrides["max_cycles"] = int(round(args.nominal_s * defaults.control_rate_hz))
+        cases += [(scenario, args.seed + k, overrides) for k in range(args.episodes)]
+    start = time.perf_counter()
+    if args.workers == 1:
+        results = [run_case(c) for c in cases]
+    else:
+        with ProcessPoolExecutor(args.workers, initializer=_quiet_worker) as pool:
+            results = list(pool.map(run_case, cases, chunksize=1))
+    wall = time.perf_counter() - start
+    stats = [aggregate(results, s) for s in args.scenarios]
+    print(
+        f"mission benchmark: {args.episodes} seed(s) from {args.seed} per scenario, "
+        f"fidelity {args.fidelity}, detector {defaults.detector} ({defaults.detector_model}), "
+        f"alarm at P > {defaults.alarm_threshold:g} for {defaults.alarm_hold_s:g} s, "
+        f"no-hazard missions {args.nominal_s:g} s, max_cycles {defaults.max_cycles}"
+    )
+    print_table(stats, wall, args.workers)
+    if args.json:
+        json.dump({"stats": stats, "episodes": results}, sys.stdout, indent=1, default=str)
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
