@@ -27,8 +27,9 @@ def _ticks(duration_s: float, interval_s: float) -> int:
     return 1 + max(0, math.ceil(duration_s / interval_s - 1e-9))
 
 
-#: Up to this many rovers a window is stepped through on Python scalars, beyond it vectorised.
-_FLOAT_LOOP_MAX_BATCH = 16
+#: Windows of up to this many rover-updates are stepped through on Python scalars, larger ones
+#: vectorised (numpy's fixed cost per call dominates small windows).
+_SCALAR_LOOP_MAX_UPDATES = 32
 
 
 class AlarmTrace(NamedTuple):
@@ -181,7 +182,7 @@ class EntrapmentAlarm:
         if score.ndim < 1 or score.shape[0] < 1:
             raise ValueError(f"score must have shape (T, ...) with T >= 1 updates, got shape {score.shape}")
         self._check_shape(score.shape[1:])
-        if score[0].size <= _FLOAT_LOOP_MAX_BATCH:
+        if score.size <= _SCALAR_LOOP_MAX_UPDATES:
             return self._window_loop(score, moving)
         # No loop over the window: run lengths come from the index of the last
         # break, and the latch from the last set or reset event.

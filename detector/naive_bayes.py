@@ -19,8 +19,8 @@ measurement, from ``Q``) and movement ``M`` (from the measured speed
     entrapment after hours of driving and falls again once the rover is freed.
 
 Each update costs one pass of a few fused array operations over the batch;
-up to 64 rover-samples take a pure-float path instead (same math, no array
-overhead). ``update_window`` folds in several consecutive samples per rover in
+a few rovers (up to 4, and 64 rover-samples) take a pure-float path instead
+(same math, no array overhead). ``update_window`` folds in several consecutive samples per rover in
 one call (the environment's sensor ticks of one control step).
 """
 
@@ -53,7 +53,9 @@ LLR_LIMIT = 700.0
 
 Recursion = Literal["hmm", "paper"]
 
-#: Up to this many samples (rovers times steps) an update runs on Python floats, beyond on arrays.
+#: Updates of at most this many rovers and samples (rovers times steps) run on Python floats,
+#: where numpy's fixed cost per call would dominate; larger ones on arrays.
+_FLOAT_PATH_MAX_ROVERS = 4
 _FLOAT_PATH_MAX_SAMPLES = 64
 
 
@@ -280,8 +282,8 @@ class NaiveBayesEntrapmentDetector:
 
         A window of many samples computes the features and likelihood ratios
         in one vectorised pass and only the two-state recursion steps through
-        the samples; a window of a few (up to 64 rover-samples, e.g. one env
-        control step) runs on Python floats. Either way a window costs little
+        the samples; a window of a few (up to 4 rovers and 64 rover-samples,
+        e.g. one env control step) runs on Python floats. Either way a window costs little
         more than one update, and the results agree with ``T`` single updates
         to rounding (bit for bit when both take the same path).
 
@@ -319,12 +321,12 @@ class NaiveBayesEntrapmentDetector:
     def _estimate(self, arrays: list[np.ndarray], steps: int, shape: tuple[int, ...]) -> StatusEstimate:
         """Fold in ``steps`` samples of every rover; the estimate's arrays get ``shape``.
 
-        A few samples in all go through Python floats, where numpy's fixed cost
-        per call would dominate; more through arrays. Both do the same
+        A few rovers and samples go through Python floats, where numpy's fixed
+        cost per call would dominate; more through arrays. Both do the same
         operations in the same order; they differ only in the last bits of
         ``exp``. Either raises before touching the state.
         """
-        if steps * self._n <= _FLOAT_PATH_MAX_SAMPLES:
+        if self._n <= _FLOAT_PATH_MAX_ROVERS and steps * self._n <= _FLOAT_PATH_MAX_SAMPLES:
             q, s, pd, pm, pe = self._floats(arrays, steps)
         else:
             q, s, pd, pm, pe = self._arrays(arrays, steps)

@@ -11,7 +11,7 @@ from detector.alarm import AlarmTrace
 
 FIELDS = ("q", "speed_mps", "p_diverged", "p_stationary", "p_entrapped")
 # Window lengths of one run: windows start and end at arbitrary samples.
-WINDOWS = (10, 3, 1, 25, 7, 10)
+WINDOWS = (10, 3, 1, 25, 40, 7, 10)
 
 
 def _streams(rng: np.random.Generator, steps: int, shape: tuple[int, ...]) -> list[np.ndarray]:
@@ -36,8 +36,8 @@ def _by_windows(arrays: list[np.ndarray], windows=WINDOWS):
 @pytest.mark.parametrize("recursion", ["hmm", "paper"])
 @pytest.mark.parametrize("shape", [(), (1,), (2,), (2, 3), (40,)])
 def test_detector_windows_equal_single_updates(recursion, shape):
-    # Windows of up to 64 samples (rovers x steps) take the float path, larger ones the array path, and
-    # so do single updates of up to 64 rovers: (2, 3) and (40,) compare the two paths with each other.
+    # Up to 4 rovers and 64 samples (rovers x steps) take the float path, larger ones the array path:
+    # for (2,) the 40-sample window takes the array path and the single updates the float one.
     arrays = _streams(np.random.default_rng(3), sum(WINDOWS), shape)
     ticks = NaiveBayesEntrapmentDetector(recursion=recursion)
     windows = NaiveBayesEntrapmentDetector(recursion=recursion)
@@ -132,7 +132,7 @@ def _alarm_run(alarm: EntrapmentAlarm, scores: np.ndarray, moving: np.ndarray):
     return np.array(raised), np.array(rising), np.array(falling)
 
 
-@pytest.mark.parametrize("n", [1, 3, 40])  # 40 takes the vectorised window, the others the loop
+@pytest.mark.parametrize("n", [1, 3, 40])  # windows of more than 32 updates are vectorised, others loop
 @pytest.mark.parametrize("seed", range(6))
 def test_alarm_windows_equal_single_updates(n, seed):
     rng = np.random.default_rng(seed)
