@@ -384,7 +384,7 @@ def _check_times(owner: str, t_s: np.ndarray, last_t_s: float) -> list[float]:
     return times
 
 
-def _stack(owner: str, readings: Sequence[tuple]) -> tuple:
+def _stack(readings: Sequence[tuple]) -> tuple:
     """Readings of consecutive ticks stacked into one reading with a leading time axis."""
     kind = type(readings[0])
     fields = [np.stack([np.asarray(r[i]) for r in readings]) for i in range(len(kind._fields))]
@@ -679,7 +679,7 @@ class Encoders:
         x = self._inputs.load_window(steps, wheel_angle_rad, steer_angle_rad)
         if self._angle0 is None or not self._clock.all_due(times):
             readings = [self.measure(times[k], x[k, :, :4], x[k, :, 4:]) for k in range(steps)]
-            return _stack("Encoders", readings)
+            return _stack(readings)
         self._clock.advance(times[-1])
         if self._noisy:
             # Rover i's stream gives its T samples in tick order, as T calls of measure() would.
@@ -959,7 +959,7 @@ class Tracker:
             or not self._clock.all_due(times)
         ):
             readings = [self.measure(times[k], x[k, :, :3], x[k, :, 3:]) for k in range(steps)]
-            return _stack("Tracker", readings)
+            return _stack(readings)
         m = steps * n
         flat = x.reshape(m, 7)
         _check_unit("Tracker", "quaternion", np.einsum("ij,ij->i", flat[:, 3:], flat[:, 3:]))
@@ -1208,9 +1208,7 @@ class VisualOdometry:
         times = _check_times("VisualOdometry", t_s, self._last_t)
         steps = len(times)
         x = self._inputs.load_window(steps, position, quaternion)
-        return _stack(
-            "VisualOdometry", [self.measure(times[k], x[k, :, :3], x[k, :, 3:]) for k in range(steps)]
-        )
+        return _stack([self.measure(times[k], x[k, :, :3], x[k, :, 3:]) for k in range(steps)])
 
 
 # --------------------------------------------------------------------------- mixing per rover
