@@ -87,7 +87,11 @@ class MissionConfig:
             probability clamp) or ``"authors"`` (the authors' ROS node:
             smoothed velocities, re-tuned model, clamped recursion).
         detector_model: model preset name for ``hmm`` / ``paper`` (see
-            ``detector.get_model``).
+            ``detector.get_model``). Default ``"sim"``, the model fitted on
+            simulated recordings by ``rover-rescue detect fit``: the paper's
+            model flags no PyBullet entrapment, because a speed-controlled
+            rover stuck at 0.25 m/s gives Q of about 0.24, under its 0.28
+            crossover.
         alarm_threshold, alarm_hold_s, alarm_release_hold_s: the
             ``EntrapmentAlarm`` that raises the SOS.
         rules: mission timing and thresholds; rewards: reward weights.
@@ -118,7 +122,7 @@ class MissionConfig:
     channel: ChannelConfig = field(default_factory=ChannelConfig)
     tow: TowConfig = field(default_factory=TowConfig)
     detector: str = "hmm"
-    detector_model: str = "paper"
+    detector_model: str = "sim"
     alarm_threshold: float = 0.9
     alarm_hold_s: float = 0.3
     alarm_release_hold_s: float = 0.5
