@@ -42,6 +42,7 @@ import numpy as np
 
 import rescue_env
 from detector.alarm import AlarmTrace
+from rescue_env import mission_env
 
 TARGET_RTF = {"default": 10.0, "fast": 40.0}
 
@@ -98,14 +99,15 @@ class _HotPath:
 
 
 class _Clock:
-    """Accumulates the time spent inside wrapped callables."""
+    """Accumulates the time spent inside wrapped callables, by ``clock`` (wall clock by default)."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
         self.seconds: defaultdict[str, float] = defaultdict(float)
+        self.clock = clock
 
     def wrap(self, owner: object, attribute: str, label: str) -> None:
         inner = getattr(owner, attribute)
-        seconds, clock = self.seconds, time.perf_counter
+        seconds, clock = self.seconds, self.clock
 
         def timed(*args, **kwargs):
             start = clock()
@@ -172,9 +174,14 @@ def measure(fidelity: str, blocks: int, steps: int, seed: int) -> dict[str, obje
 
 
 def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
-    """ms per control step spent in each part of the env's step (wall clock, instrumented run)."""
+    """ms per control step spent in each part of the env's step (instrumented run).
+
+    CPU time of this process, not wall clock: on a loaded machine the wall clock
+    also counts the time the process waits for a core, in whichever part it was
+    preempted. Each timed call adds about 1 us of clock reads.
+    """
     env, actions = _make_env(fidelity, seed)
-    clock = _Clock()
+    clock = _Clock(time.process_time)
     parts = [
         (env.sim, "step", "physics (stepSimulation)"),
         (env, "_record_state", "state reads at each tick (PyBullet)"),
@@ -193,14 +200,26 @@ def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
         (env, "_infos", "infos"),
     ]
     parts += [(rover, "command", "motor commands") for rover in env.rovers]
-    for owner, attribute, label in parts:
+    parts += [(rover, "is_flipped", "flip checks") for rover in env.rovers]
+    # Module-level functions the step calls by module attribute: wrapped for this run only.
+    functions = [
+        (mission_env._criteria, "entrapment_truth", "entrapment criterion (truth)"),
+        (mission_env, "moving_freely", "freed test"),
+    ]
+    saved = [(owner, attribute, getattr(owner, attribute)) for owner, attribute, _ in functions]
+    for owner, attribute, label in parts + functions:
         clock.wrap(owner, attribute, label)
     acts = [actions() for _ in range(steps)]
-    start = time.perf_counter()
-    for a in acts:
-        env.step(a)
-    total = (time.perf_counter() - start) / steps
-    env.close()
+    try:
+        start = time.process_time()
+        for a in acts:
+            env.step(a)
+        total = (time.process_time() - start) / steps
+    finally:
+        for owner, attribute, original in saved:
+            setattr(owner, attribute, original)
+        env.close()
+    parts += functions
     out = {label: clock.seconds[label] / steps * 1e3 for _, _, label in parts}
     accounted = sum(v for k, v in out.items() if not k.startswith("  "))
     out["everything else (step glue)"] = total * 1e3 - accounted
@@ -258,7 +277,7 @@ def main() -> None:
     if args.breakdown:
         for fidelity in fidelities:
             parts = breakdown(fidelity, args.steps * args.blocks, args.seed)
-            print(f"\n{fidelity}: ms per control step, instrumented run")
+            print(f"\n{fidelity}: CPU ms per control step, instrumented run")
             for label, value in parts.items():
                 print(f"  {label:<38} {value:7.3f}")
     if args.profile:

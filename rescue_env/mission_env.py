@@ -547,7 +547,8 @@ class RoverRescueEnv(ParallelEnv):
         joints, base = self._stack_state(joint_rows, base_rows, ticks)
         # Tick k ends after (k + 1) * tick_substeps physics steps. (The period comes from the physics
         # step rather than cfg.sensor_rate, a property that rebuilds the fidelity preset.)
-        times = self._t_s + np.arange(1, ticks + 1) * (tick_substeps * dt_physics)
+        period, t0 = tick_substeps * dt_physics, self._t_s
+        times = [t0 + k * period for k in range(1, ticks + 1)]
         enc = self._encoders.measure_window(times, joints[..., :4], joints[..., 4:])
         ref = self._reference.measure_window(times, base[..., :3], base[..., 3:])
         estimate, trace = self._detect_window(enc, ref)
@@ -569,9 +570,7 @@ class RoverRescueEnv(ParallelEnv):
         self._t_s = round(self._t_s + self._dt_control, 9)
         self._enc, self._ref, self._tru, self._estimate = enc, ref, tru, estimate
         self._alarm_state = trace.raised[-1].copy()
-        self._p = np.stack(
-            [estimate.p_diverged[-1], estimate.p_stationary[-1], estimate.p_entrapped[-1]], axis=1
-        )
+        self._p = np.array([estimate.p_diverged[-1], estimate.p_stationary[-1], estimate.p_entrapped[-1]]).T
         self._criterion = crit
         self._peak_force = peak
         collided = self._collisions()

@@ -368,12 +368,17 @@ def _check_time(owner: str, t_s: float, last_t_s: float) -> float:
     return t
 
 
-def _check_times(owner: str, t_s: np.ndarray, last_t_s: float) -> list[float]:
+def _check_times(owner: str, t_s: np.ndarray | Sequence[float], last_t_s: float) -> list[float]:
     """A window's tick times as a list of floats: finite, non-decreasing, not before ``last_t_s``."""
-    t = np.asarray(t_s, dtype=float)
-    if t.ndim != 1 or t.size < 1:
-        raise ValueError(f"{owner}: t_s must be a 1-d array of at least one tick time, got shape {t.shape}")
-    times = t.tolist()
+    if isinstance(t_s, list) and t_s and all(type(x) is float for x in t_s):
+        times = t_s  # the env's own list: no array round trip
+    else:
+        t = np.asarray(t_s, dtype=float)
+        if t.ndim != 1 or t.size < 1:
+            raise ValueError(
+                f"{owner}: t_s must be a 1-d array of at least one tick time, got shape {t.shape}"
+            )
+        times = t.tolist()
     previous = last_t_s
     for x in times:
         if not math.isfinite(x):
@@ -666,7 +671,7 @@ class Encoders:
         """:meth:`measure` at ``T`` consecutive ticks in one call (see "Windows" in the module docstring).
 
         Args:
-            t_s: (T,) tick times (s), non-decreasing.
+            t_s: (T,) tick times (s), non-decreasing (an array or a list of floats).
             wheel_angle_rad: (T, N, 4) cumulative true wheel angles at each tick.
             steer_angle_rad: (T, N, 2) true steering angles at each tick.
 
@@ -942,7 +947,7 @@ class Tracker:
         """:meth:`measure` at ``T`` consecutive ticks in one call (see "Windows" in the module docstring).
 
         Args:
-            t_s: (T,) tick times (s), non-decreasing.
+            t_s: (T,) tick times (s), non-decreasing (an array or a list of floats).
             position: (T, N, 3) true world positions of the body origin (m).
             quaternion: (T, N, 4) true world orientations (x, y, z, w).
 
