@@ -30,7 +30,15 @@ from detector.evaluate import (
 )
 from detector.features import divergence_features
 from detector.fit import PAPER_MIN_DIVERGED_Q, FitReport, fit_labelled, fit_model
-from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, MODELS, PAPER_MODEL, EntrapmentModel, get_model
+from detector.model import (
+    AUTHORS_MODEL,
+    AUTHORS_WEIGHT,
+    MODELS,
+    PAPER_MODEL,
+    SIM_MODEL,
+    EntrapmentModel,
+    get_model,
+)
 from detector.naive_bayes import (
     NaiveBayesEntrapmentDetector,
     RoverStatus,
@@ -57,6 +65,7 @@ __all__ = [
     "NOT_ENTRAPPED",
     "PAPER_MIN_DIVERGED_Q",
     "PAPER_MODEL",
+    "SIM_MODEL",
     "ROCKY_NOISE",
     "TRACE_KEYS",
     "UNDEFINED",

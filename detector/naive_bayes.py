@@ -42,7 +42,7 @@ from detector._validation import (
     report_non_finite,
     twist_arrays,
 )
-from detector.model import PAPER_MODEL, EntrapmentModel, get_model
+from detector.model import SIM_MODEL, EntrapmentModel, get_model
 
 TWIST_NAMES = ("v_assumed", "w_assumed", "v_measured", "w_measured")
 
@@ -149,7 +149,7 @@ class NaiveBayesEntrapmentDetector:
 
     def __init__(
         self,
-        model: EntrapmentModel | str = PAPER_MODEL,
+        model: EntrapmentModel | str = SIM_MODEL,
         recursion: Recursion = "hmm",
         prior_diverged: float = 0.01,
         prior_stationary: float = 0.99,

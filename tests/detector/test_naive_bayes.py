@@ -12,6 +12,7 @@ from detector import (
     AUTHORS_WEIGHT,
     PAPER_MODEL,
     ROCKY_NOISE,
+    SIM_MODEL,
     EntrapmentAlarm,
     EntrapmentModel,
     Gaussian,
@@ -59,7 +60,7 @@ def _hand_posteriors(recursion: str) -> tuple[float, float, float, float]:
 @pytest.mark.parametrize("batch", [None, 3])
 def test_one_update_matches_a_hand_computation(recursion, batch):
     q, speed, pd, ps = _hand_posteriors(recursion)
-    detector = NaiveBayesEntrapmentDetector(recursion=recursion, probability_floor=0.0)
+    detector = NaiveBayesEntrapmentDetector(PAPER_MODEL, recursion=recursion, probability_floor=0.0)
     inputs = [np.array(x) if batch is None else np.tile(x, (batch, 1)) for x in (VA, WA, VM, WM)]
     estimate = detector.update(*inputs)
     np.testing.assert_allclose(estimate.q, q, rtol=1e-12)
@@ -153,7 +154,7 @@ def test_detector_features_equal_the_reference_features_for_a_full_weight_matrix
 def test_literal_rule_saturates_and_never_flags_the_entrapment():
     trace = paper_like_trace(np.random.default_rng(0))
     onset, _ = truth_onset_and_end(trace["entrapped_truth"])
-    out = stream(NaiveBayesEntrapmentDetector(recursion="paper", probability_floor=0.0), trace)
+    out = stream(NaiveBayesEntrapmentDetector(PAPER_MODEL, recursion="paper", probability_floor=0.0), trace)
     # In double precision the posteriors become exactly 0 during the drive ...
     saturated_d = first(out["p_diverged"] == 0.0)
     saturated_m = first(out["p_stationary"] == 0.0)
@@ -167,7 +168,7 @@ def test_literal_rule_saturates_and_never_flags_the_entrapment():
 def test_clamped_rule_detects_the_entrapment_the_literal_rule_misses():
     trace = paper_like_trace(np.random.default_rng(0))
     onset, end = truth_onset_and_end(trace["entrapped_truth"])
-    out = stream(NaiveBayesEntrapmentDetector(recursion="paper", probability_floor=1e-4), trace)
+    out = stream(NaiveBayesEntrapmentDetector(PAPER_MODEL, recursion="paper", probability_floor=1e-4), trace)
     assert out["p_diverged"].min() >= 1e-4 and out["p_diverged"].max() <= 1 - 1e-4
     detected = first(out["p_entrapped"] > 0.5, onset)
     assert detected is not None and detected - onset <= 100
@@ -182,7 +183,8 @@ def test_hmm_detects_within_one_second_and_releases_within_one_second_of_freedom
     trace = paper_like_trace(np.random.default_rng(seed))
     onset, end = truth_onset_and_end(trace["entrapped_truth"])
     alarm = EntrapmentAlarm(threshold=0.5, hold_s=0.5, release_hold_s=0.5)
-    out = stream(NaiveBayesEntrapmentDetector(), trace, alarm)
+    # The synthetic trace follows the paper's data (stuck wheels spin up, Q ~ 0.42).
+    out = stream(NaiveBayesEntrapmentDetector(PAPER_MODEL), trace, alarm)
     assert (out["p_entrapped"][:onset] < 0.5).all()
     detected = first(out["p_entrapped"] > 0.5, onset)
     assert detected is not None and (detected - onset) * 0.01 <= 1.0
@@ -411,3 +413,8 @@ def test_any_model_works_in_the_hmm():
     # The paper's model cannot see this entrapment: Q ~ 0.25 is below its 0.283 crossover.
     paper = stream(NaiveBayesEntrapmentDetector(PAPER_MODEL), trace)
     assert paper["p_entrapped"][onset:end].max() < 0.5
+
+
+def test_default_model_is_the_one_fitted_on_simulated_data():
+    # detect fit: the paper's and the authors' models flag no simulated entrapment.
+    assert NaiveBayesEntrapmentDetector().model == SIM_MODEL
