@@ -140,7 +140,7 @@ from rescue_env.observation import (
     obs_layout,
 )
 from rescue_env.render import MissionRenderer, RenderConfig
-from rescue_env.rover import Rover
+from rescue_env.rover import Rover, criterion_for
 from rescue_env.sensors import Encoders, GroundTruth, make_velocity_reference
 from rescue_env.sim import Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
@@ -198,6 +198,8 @@ class RoverRescueEnv(ParallelEnv):
         self.action_spaces = {a: act_space for a in self.possible_agents}
         physics = cfg.physics_config
         self._rover_cfg = cfg.rover_config
+        # The same tolerances the recordings are labelled with, so infos and logs agree.
+        self._criterion_thresholds = criterion_for(self._rover_cfg)
         self._substeps = physics.substeps_per(cfg.control_rate_hz, "control_rate_hz")
         self._tick_substeps = physics.substeps_per(cfg.sensor_rate, "sensor_rate_hz")
         self._ticks = self._substeps // self._tick_substeps
@@ -561,7 +563,11 @@ class RoverRescueEnv(ParallelEnv):
         enc, ref = _last_tick(enc), _last_tick(ref)
         tru = self._truth.measure(self._position, self._quaternion, self._lin_vel, self._ang_vel)
         criterion = _criteria.entrapment_truth(
-            enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps
+            enc.v_body_mps,
+            enc.w_body_radps,
+            tru.v_body_mps,
+            tru.w_body_radps,
+            thresholds=self._criterion_thresholds,
         )
         crit = criterion == _criteria.ENTRAPPED
         max_speed = self._rover_cfg.max_speed_mps

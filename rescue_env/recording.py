@@ -46,9 +46,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds, entrapment_truth
+from detector.criteria import CriterionThresholds, entrapment_truth
 from rescue_env.logs import LogMetadata, RoverLog
-from rescue_env.rover import Rover, RoverConfig
+from rescue_env.rover import Rover, RoverConfig, criterion_for
 from rescue_env.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
 from rescue_env.sensors import (
     EncoderConfig,
@@ -80,19 +80,6 @@ __all__ = [
 REST_SPEED_MPS = 1e-3
 REST_RATE_RADPS = 1e-2
 SETTLE_CHECK_STEPS = 10
-
-
-def criterion_for(rover: RoverConfig) -> CriterionThresholds:
-    """The formal criterion's tolerances for a rover: the defaults, with rotation scaled by its half-length.
-
-    The criterion's twist norm ``|[v; L w]|`` needs a length ``L`` to weigh
-    rotation against translation. Half the body length makes ``L |w|`` the
-    fastest any point of the chassis moves because of the rotation. With the
-    default 1 m, a high-centered rover whose body pitches back and forth at
-    0.04 rad/s (its spinning wheels shake it; the belly stays put) would read as
-    moving about half of the time; with 0.4 m it reads as still 99% of it.
-    """
-    return dataclasses.replace(DEFAULT_THRESHOLDS, angular_scale_m=rover.body_length_m / 2)
 
 
 @dataclass(frozen=True)

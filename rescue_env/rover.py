@@ -18,12 +18,14 @@ is at axle height, so the nose and tail do not catch on small rocks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
+from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds
 from rescue_env.kinematics import (
     AckermannGeometry,
     ackermann_steer_angles,
@@ -589,3 +591,16 @@ class Rover:
         for joint in self._all_joints:
             c.resetJointState(self.body_id, joint, targetValue=0.0, targetVelocity=0.0)
         self.command(0.0, 0.0)
+
+
+def criterion_for(rover: RoverConfig) -> CriterionThresholds:
+    """The formal criterion's tolerances for a rover: the defaults, with rotation scaled by its half-length.
+
+    The criterion's twist norm ``|[v; L w]|`` needs a length ``L`` to weigh
+    rotation against translation. Half the body length makes ``L |w|`` the
+    fastest any point of the chassis moves because of the rotation. With the
+    default 1 m, a high-centered rover whose body pitches back and forth at
+    0.04 rad/s (its spinning wheels shake it; the belly stays put) would read as
+    moving about half of the time; with 0.4 m it reads as still 99% of it.
+    """
+    return dataclasses.replace(DEFAULT_THRESHOLDS, angular_scale_m=rover.body_length_m / 2)
