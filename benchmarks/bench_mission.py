@@ -79,6 +79,7 @@ def aggregate(results: list[dict], scenario: str) -> dict:
             success_rate=sum(r["success"] for r in rows) / max(len(rows), 1),
             towed=sum(r["towed"] for r in rows),
             detected=len(delays),
+            alarm_before_criterion=sum(r["alarm_before_criterion"] for r in rows),
             detection_delay_median_s=percentile(delays, 50),
             detection_delay_p95_s=percentile(delays, 95),
             time_to_free_median_s=percentile(ttf, 50),
@@ -116,6 +117,11 @@ def print_table(stats: list[dict], wall_s: float, workers: int) -> None:
             f"{s['realtime_factor']:>6.1f}"
         )
     for s in stats:
+        if s.get("alarm_before_criterion"):
+            print(
+                f"  {s['scenario']}: {s['alarm_before_criterion']} alarm(s) rose before the criterion was "
+                "sampled true (delay counted as 0)"
+            )
         if s.get("failures"):
             print(f"  {s['scenario']} failures: {s['failures']} (seeds {s['failed_seeds']})")
     print(f"wall time {wall_s:.0f} s on {workers} worker(s)")
@@ -149,16 +155,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--detector-model", default=None, help="detector model preset (default: the environment's default)"
     )
+    parser.add_argument("--max-cycles", type=int, default=None, help="control steps per hazard mission")
+    parser.add_argument(
+        "--victim-side", choices=["auto", "front", "rear"], default=None, help="TowConfig.victim_side"
+    )
+    parser.add_argument(
+        "--hazard-clearance-m", type=float, default=None, help="MissionRules.hazard_clearance_m (detour)"
+    )
     parser.add_argument("--json", action="store_true", help="also print every episode's summary as JSON")
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1 or not args.nominal_s > 0:
         parser.error("--episodes and --workers must be >= 1 and --nominal-s > 0")
 
+    from dataclasses import replace
+
+    from rescue_env.mission import MissionRules
     from rescue_env.mission_config import MissionConfig
+    from rescue_env.tow import TowConfig
 
     base: dict = {"fidelity": args.fidelity}
     if args.detector_model is not None:
         base["detector_model"] = args.detector_model
+    if args.victim_side is not None:
+        base["tow"] = replace(TowConfig(), victim_side=args.victim_side)
+    if args.hazard_clearance_m is not None:
+        base["rules"] = replace(MissionRules(), hazard_clearance_m=args.hazard_clearance_m)
+    if args.max_cycles is not None:
+        base["max_cycles"] = args.max_cycles
     defaults = MissionConfig().with_overrides(**base)
     cases = []
     for scenario in args.scenarios:
@@ -178,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         f"mission benchmark: {args.episodes} seed(s) from {args.seed} per scenario, "
         f"fidelity {args.fidelity}, detector {defaults.detector} ({defaults.detector_model}), "
         f"alarm at P > {defaults.alarm_threshold:g} for {defaults.alarm_hold_s:g} s, "
-        f"no-hazard missions {args.nominal_s:g} s, max_cycles {defaults.max_cycles}"
+        f"no-hazard missions {args.nominal_s:g} s, max_cycles {defaults.max_cycles}, "
+        f"victim_side {defaults.tow.victim_side}, hazard_clearance_m {defaults.rules.hazard_clearance_m:g}"
     )
     print_table(stats, wall, args.workers)
     if args.json:

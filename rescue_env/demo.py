@@ -85,7 +85,10 @@ def rescuer_factory(value: str) -> Callable[[str], object] | None:
     make = getattr(learned, "learned_rescuer_factory", None)
     if make is None:
         raise ValueError(f"--rescuer {value!r}: agents.learned has no learned_rescuer_factory(policy)")
-    return make(value)
+    try:
+        return make(value)
+    except FileNotFoundError as error:
+        raise ValueError(f"--rescuer {value!r}: no such policy ({error})") from error
 
 
 @contextlib.contextmanager

@@ -294,7 +294,14 @@ class ExplorerPolicy:
             pose = np.array([centre[0] - offset * math.cos(yaw), centre[1] - offset * math.sin(yaw), yaw])
             if planner.is_pose_free(pose):
                 goals.append(pose)
-        paths = self.team_map.plan_each(ref, goals, discs, cfg.rejoin_tolerance_m, cfg.rejoin_tolerance_rad)
+        paths = self.team_map.plan_each(
+            ref,
+            goals,
+            discs,
+            cfg.rejoin_tolerance_m,
+            cfg.rejoin_tolerance_rad,
+            cost=lambda p: drive_time_s(p, cfg.rejoin_pursuit),
+        )
         found = [p for p in paths if isinstance(p, Path)]
         if not found:
             self.events.append("rejoin_no_path")

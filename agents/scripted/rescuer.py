@@ -46,6 +46,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from agents.scripted.docking import DockingConfig, DockingController, docking_pose, pre_dock_pose
+from agents.scripted.explorer import drive_time_s
 from agents.scripted.geometry import (
     RoverSpec,
     body_point_world,
@@ -76,7 +77,7 @@ class RescuerConfig:
     pre_dock_distances_m: tuple[float, ...] = (1.75, 2.25, 2.75)
     """Pre-dock distances tried in turn until the pose and a path to it are free."""
     approach: PursuitConfig = field(
-        default_factory=lambda: PursuitConfig(cruise_speed_mps=0.3, turn_slowdown=0.3)
+        default_factory=lambda: PursuitConfig(cruise_speed_mps=0.3, turn_slowdown=0.1)
     )
     """Path following on the way to the victim: top speed on the straights (it is on call)."""
     stall: StallRecoveryConfig = field(
@@ -290,7 +291,9 @@ class RescuerPolicy:
                 self._start_dock(view, ref)
                 return
             candidates.append((goal, dock_config))
-        paths = self.team_map.plan_each(ref, [goal for goal, _ in candidates], [disc])
+        paths = self.team_map.plan_each(
+            ref, [goal for goal, _ in candidates], [disc], cost=lambda p: drive_time_s(p, cfg.approach)
+        )
         error: NoPathError | None = None
         best: tuple[float, Path, DockingConfig] | None = None
         for (_, dock_config), path in zip(candidates, paths, strict=True):
@@ -299,7 +302,7 @@ class RescuerPolicy:
                 continue
             # A pre-dock pose further out is easier to reach but leaves a longer slow reverse.
             reverse_s = dock_config.pre_dock_distance_m / dock_config.approach_speed_mps
-            duration = self._drive_time_s(path) + reverse_s
+            duration = drive_time_s(path, cfg.approach) + reverse_s
             if best is None or duration < best[0]:
                 best = (duration, path, dock_config)
         if best is None:
@@ -313,15 +316,6 @@ class RescuerPolicy:
         self._stall.reset()
         self._set("approach")
         self.events.append("planned")
-
-    def _drive_time_s(self, path: Path) -> float:
-        """Time to drive ``path`` at the approach's cruise and reverse speeds."""
-        steps = np.diff(path.s_m)
-        forward = path.directions[1:] > 0
-        cfg = self.config.approach
-        return float(
-            steps[forward].sum() / cfg.cruise_speed_mps + steps[~forward].sum() / cfg.reverse_speed_mps
-        )
 
     def _approach(
         self, view: RoverView, ref: np.ndarray, victim: np.ndarray, dt_s: float

@@ -21,7 +21,7 @@ once.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -147,14 +147,10 @@ class TeamMap:
         discs: Sequence[tuple[float, float, float]] = (),
         tolerance_m: float | None = None,
         tolerance_rad: float | None = None,
+        cost: Callable[[Path], float] | None = None,
     ) -> Path:
-        """A forward-only path if one exists, else one with reverse legs (or :class:`NoPathError`).
-
-        The planner ends its search on the first collision-free Dubins shot, and an all-reverse
-        shot can be the only one that clears a nearby obstacle: a long blind reverse at reverse
-        speed where a forward path a little longer exists. Forward paths are tried first.
-        """
-        path = self.plan_each(start, [goal], discs, tolerance_m, tolerance_rad)[0]
+        """A path from ``start`` to ``goal`` (or :class:`NoPathError`); see :meth:`plan_each`."""
+        path = self.plan_each(start, [goal], discs, tolerance_m, tolerance_rad, cost)[0]
         if isinstance(path, NoPathError):
             raise path
         return path
@@ -166,26 +162,35 @@ class TeamMap:
         discs: Sequence[tuple[float, float, float]] = (),
         tolerance_m: float | None = None,
         tolerance_rad: float | None = None,
+        cost: Callable[[Path], float] | None = None,
     ) -> list[Path | NoPathError]:
-        """:meth:`plan` to each of several goals on the same map (the planners are built once);
-        a goal without a path gets its :class:`NoPathError`."""
+        """A path to each of several goals on the same map (the planners are built once).
+
+        Two searches per goal: forward-only and with reverse legs. The planner ends a
+        search on its first collision-free Dubins shot, and an all-reverse shot can be
+        the only one that clears a nearby obstacle: a long blind reverse at reverse speed
+        where a forward path a little longer exists; a forward-only search can instead
+        loop far round where a short three-point turn would do. With ``cost`` (e.g. the
+        drive time) the cheaper of the two is kept; without it the forward path when
+        there is one. A goal with no path gets its :class:`NoPathError`.
+        """
         forward = self.planner(discs, allow_reverse=False)
-        both = None
+        both = self.planner(discs) if self.planner_config.allow_reverse else None
         out: list[Path | NoPathError] = []
         for goal in goals:
-            try:
-                out.append(forward.plan(start, goal, tolerance_m, tolerance_rad))
-                continue
-            except NoPathError as error:
-                if not self.planner_config.allow_reverse:
-                    out.append(error)
+            found: list[Path] = []
+            error: NoPathError | None = None
+            for planner in (forward, both):
+                if planner is None or (found and cost is None):
                     continue
-            if both is None:
-                both = self.planner(discs)
-            try:
-                out.append(both.plan(start, goal, tolerance_m, tolerance_rad))
-            except NoPathError as error:
+                try:
+                    found.append(planner.plan(start, goal, tolerance_m, tolerance_rad))
+                except NoPathError as exc:
+                    error = exc
+            if not found:
                 out.append(error)
+            else:
+                out.append(min(found, key=cost) if cost is not None else found[0])
         return out
 
     def blocked_at(self, xy: np.ndarray) -> bool:
