@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
                 # An unanswered SOS is re-sent every few seconds; show the first one.
                 resent = event == "sos_sent" and previous[agent]["role"] == "victim"
                 if event in SHOWN and not resent:
-                    print(f"t = {info['t_s']:6.1f} s  {agent}  {event}  ({team.behaviour(agent)})")
+                    print(f"t = {info['t_s']:6.1f} s  {agent:<8} {info['role']:<9} {event}")
     last = next(iter(infos.values()))
     outcome = "success" if last["failure_reason"] is None and last["phase"] == "done" else "no success"
     print(f"{outcome} at t = {last['t_s']:.1f} s: {last['failure_reason'] or last['phase']}")

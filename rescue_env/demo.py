@@ -12,6 +12,8 @@ bar. Written to ``--out`` (default ``out/demo``):
   (:func:`rescue_env.plots.plot_detector_trace`: Q, |v_m|, P(D), P(M) and
   P(entrapped) against time, the ground-truth entrapment shaded, the alarm,
   latch and freed times marked), at the control rate from the observations;
+  ``detector_alarm.png`` is the same around the alarm (a detection takes a
+  second or two of a mission of minutes);
 * ``trajectories.png``: top-down true trajectories of the rovers, their
   routes, the hazard footprint and the tow events;
 * ``summary.json``: :func:`agents.scripted.episode.summarize` (success,
@@ -45,6 +47,9 @@ FRAME_EVERY = 3
 #: Video frame rate: three times real time.
 VIDEO_FPS = 10
 VIDEO_SIZE_PX = (320, 240)
+#: The zoomed detector figure spans the entrapment onset minus this to the alarm plus ZOOM_AFTER_S.
+ZOOM_BEFORE_S = 8.0
+ZOOM_AFTER_S = 4.0
 #: Timeline wording of each event.
 _TIMELINE_TEXT = {
     "entrapped": "entrapped (ground truth: the formal criterion holds)",
@@ -193,6 +198,12 @@ def run_demo(
 
     summary = summarize(record)
     detector_png = write_detector_figure(record, out_dir / "detector.png", cfg, summary)
+    zoom_png = None
+    if summary["alarm_t_s"] is not None:
+        # The whole mission squeezes the detection into a sliver: the same trace around the alarm.
+        start = (summary["entrapped_t_s"] or summary["alarm_t_s"]) - ZOOM_BEFORE_S
+        window = (max(start, 0.0), summary["alarm_t_s"] + ZOOM_AFTER_S)
+        zoom_png = write_detector_figure(record, out_dir / "detector_alarm.png", cfg, summary, window)
     trajectory_png = write_trajectory_figure(record, out_dir / "trajectories.png", known_map, layout, summary)
     hazard = layout.hazard
     summary["scenario"] = {
@@ -212,6 +223,7 @@ def run_demo(
         "video": writer.path.name if writer is not None else None,
         "video_frames": writer.frames if writer is not None else 0,
         "detector_figure": detector_png.name,
+        "detector_alarm_figure": zoom_png.name if zoom_png is not None else None,
         "trajectory_figure": trajectory_png.name,
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -255,8 +267,12 @@ def _event_time(summary: dict, agent: str | None, event: str) -> float | None:
     return None
 
 
-def write_detector_figure(record, path: Path, cfg, summary: dict) -> Path:
-    """The victim's detector trace (the first rover if there is no victim) in the paper's style."""
+def write_detector_figure(
+    record, path: Path, cfg, summary: dict, window_s: tuple[float, float] | None = None
+) -> Path:
+    """The victim's detector trace (the first rover if there is no victim) in the paper's style.
+
+    ``window_s`` limits it to a time span (e.g. around the alarm)."""
     from detector.features import divergence_features
     from detector.model import get_model
     from rescue_env.plots import plot_detector_trace
@@ -268,6 +284,8 @@ def write_detector_figure(record, path: Path, cfg, summary: dict) -> Path:
     meas = record.series("meas_twist")[:, i]
     p = record.series("p")[:, i]
     live = np.isfinite(odom).all(axis=1)  # a finished agent has no observation on the last step
+    if window_s is not None:
+        live &= (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
     t, odom, meas, p = t[live], odom[live], meas[live], p[live]
     truth = record.series("truth")[live, i]
     zeros = np.zeros(len(t))
@@ -280,7 +298,7 @@ def write_detector_figure(record, path: Path, cfg, summary: dict) -> Path:
     markers = {}
     for label, event in (("SOS", "sos_sent"), ("latched", "latched"), ("freed", "freed")):
         when = _event_time(summary, agent, event)
-        if when is not None:
+        if when is not None and (window_s is None or window_s[0] <= when <= window_s[1]):
             markers[label] = when
     delay = summary["detection_delay_s"]
     notes = [f"detector {cfg.detector}, alarm at P > {cfg.alarm_threshold:g} for {cfg.alarm_hold_s:g} s"]
@@ -293,7 +311,7 @@ def write_detector_figure(record, path: Path, cfg, summary: dict) -> Path:
         series={f"{agent} onboard": {"p_diverged": p[:, 0], "p_stationary": p[:, 1], "p_entrapped": p[:, 2]}},
         entrapped_truth=truth,
         path=path,
-        title=f"{agent}'s onboard detector ({summary.get('scenario', {}).get('kind', record.scenario)}), "
+        title=f"{agent}'s onboard detector ({record.scenario}{', around the alarm' if window_s else ''}), "
         f"at the {1.0 / (t[1] - t[0]) if len(t) > 1 else 0:g} Hz control rate",
         threshold=cfg.alarm_threshold,
         markers=markers,
@@ -374,7 +392,13 @@ def format_summary(summary: dict, out_dir: Path) -> str:
         return "-" if value is None else f"{value:.1f} {unit}"
 
     outputs = summary["outputs"]
-    files = [outputs["video"], outputs["detector_figure"], outputs["trajectory_figure"], "summary.json"]
+    files = [
+        outputs["video"],
+        outputs["detector_figure"],
+        outputs["detector_alarm_figure"],
+        outputs["trajectory_figure"],
+        "summary.json",
+    ]
     lines = [
         "summary:",
         f"  scenario          {summary['scenario']['kind']} on {summary['scenario']['terrain']} ground, "

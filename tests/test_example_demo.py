@@ -15,7 +15,7 @@ def test_rescue_demo_example_runs():
             sys.executable,
             str(ROOT / "examples" / "rescue_demo.py"),
             "--max-cycles",
-            "160",
+            "200",
             "--fidelity",
             "fast",
         ],
@@ -29,6 +29,7 @@ def test_rescue_demo_example_runs():
     lines = result.stdout.splitlines()
     lines = lines[next(i for i, line in enumerate(lines) if line.startswith("high_centered, seed 0")) :]
     assert lines[0].startswith("high_centered, seed 0: victim rover_1, hazard at (-1.28, 2.50) m")
-    # The victim reaches the ridge in 16 s and gets stuck on it; the run stops at 16 s.
-    assert any("rover_1  entrapped" in line for line in lines)
-    assert lines[-1].startswith("no success at t = 16.0 s")
+    # The victim gets stuck on the ridge after about 15 s, its SOS is answered; the run stops at 20 s.
+    assert any(line.endswith("rover_1  victim    sos_sent") for line in lines)
+    assert any(line.endswith("rover_0  rescuer   sos_received") for line in lines)
+    assert lines[-1].startswith("no success at t = 20.0 s: max_cycles: rover_1 still entrapped")

@@ -31,6 +31,7 @@ def test_demo_with_tiny_settings_writes_every_output(tmp_path, capsys):
     assert video.stat().st_size > 1000 and summary["outputs"]["video_frames"] == 11  # steps 0, 3, ..., 30
     for name in ("detector.png", "trajectories.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    assert summary["outputs"]["detector_alarm_figure"] is None  # no alarm in 3 s
     assert "timeline" in printed and "FAILURE" in printed and "summary.json" in printed
     assert "_wall_s" not in summary
 
@@ -75,7 +76,7 @@ def test_rescuer_seam(monkeypatch):
 
 @pytest.mark.slow
 def test_demo_shows_a_whole_rescue(tmp_path):
-    summary = run_demo(seed=0, out=tmp_path, progress=False, fidelity="fast", detector_model="sim")
+    summary = run_demo(seed=0, out=tmp_path, progress=False, fidelity="fast")
     assert summary["success"], summary["failure_reason"]
     kinds = [e["event"] for e in summary["events"]]
     for event in (
@@ -92,3 +93,4 @@ def test_demo_shows_a_whole_rescue(tmp_path):
         assert event in kinds, event
     assert summary["detection_delay_s"] is not None and summary["time_to_free_s"] > 0
     assert summary["outputs"]["video_frames"] > 100
+    assert (tmp_path / summary["outputs"]["detector_alarm_figure"]).stat().st_size > 1000
