@@ -41,57 +41,21 @@ from collections.abc import Callable
 import numpy as np
 
 import rescue_env
-from detector.alarm import AlarmTrace
 from rescue_env import mission_env
+from rescue_env.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 TARGET_RTF = {"default": 10.0, "fast": 40.0}
-
-
-class _TickByTickSensor:
-    """A sensor's ``measure_window`` as a loop of its per-tick ``measure`` calls."""
-
-    def __init__(self, sensor):
-        self.sensor = sensor
-
-    def measure_window(self, t_s, *arrays):
-        readings = [self.sensor.measure(float(t), *(a[k] for a in arrays)) for k, t in enumerate(t_s)]
-        kind = type(readings[0])
-        return kind._make(np.stack([np.asarray(r[i]) for r in readings]) for i in range(len(kind._fields)))
-
-
-class _TickByTickDetector:
-    """No ``update_window``: the env then calls ``update`` once per tick."""
-
-    def __init__(self, detector):
-        self.detector = detector
-
-    def update(self, *twists):
-        return self.detector.update(*twists)
-
-
-class _TickByTickAlarm:
-    def __init__(self, alarm):
-        self.alarm = alarm
-
-    def update_window(self, estimate):
-        raised, rising, falling = [], [], []
-        for k in range(estimate.p_entrapped.shape[0]):
-            raised.append(self.alarm.update(estimate.p_entrapped[k], estimate.p_stationary[k] < 0.5))
-            rising.append(self.alarm.rising_edge)
-            falling.append(self.alarm.falling_edge)
-        return AlarmTrace(np.array(raised), np.array(rising), np.array(falling))
 
 
 class _HotPath:
     """Swaps the env's sensors, detector and alarm between their window and per-tick forms."""
 
-    NAMES = ("_encoders", "_reference", "_detector", "_alarm")
-    WRAPPERS = (_TickByTickSensor, _TickByTickSensor, _TickByTickDetector, _TickByTickAlarm)
+    NAMES = HOT_PATH_ATTRIBUTES
 
     def __init__(self, env):
         self.env = env
         self.window = [getattr(env, name) for name in self.NAMES]
-        self.ticks = [wrap(obj) for wrap, obj in zip(self.WRAPPERS, self.window, strict=True)]
+        self.ticks = per_tick_hot_path(env)
 
     def use(self, per_tick: bool) -> None:
         for name, obj in zip(self.NAMES, self.ticks if per_tick else self.window, strict=True):

@@ -6,51 +6,14 @@ import numpy as np
 import pytest
 
 import rescue_env
-from detector.alarm import AlarmTrace
-
-
-class TickByTickSensor:
-    """A sensor whose ``measure_window`` is a plain loop of ``measure`` calls (the reference semantics)."""
-
-    def __init__(self, sensor):
-        self.sensor = sensor
-
-    def measure_window(self, t_s, *arrays):
-        readings = [self.sensor.measure(float(t), *(a[k] for a in arrays)) for k, t in enumerate(t_s)]
-        kind = type(readings[0])
-        return kind._make(np.stack([np.asarray(r[i]) for r in readings]) for i in range(len(kind._fields)))
-
-
-class TickByTickDetector:
-    """A detector without ``update_window``: the env steps it once per tick."""
-
-    def __init__(self, detector):
-        self.detector = detector
-
-    def update(self, *twists):
-        return self.detector.update(*twists)
-
-
-class TickByTickAlarm:
-    def __init__(self, alarm):
-        self.alarm = alarm
-
-    def update_window(self, estimate):
-        raised, rising, falling = [], [], []
-        for k in range(estimate.p_entrapped.shape[0]):
-            raised.append(self.alarm.update(estimate.p_entrapped[k], estimate.p_stationary[k] < 0.5))
-            rising.append(self.alarm.rising_edge)
-            falling.append(self.alarm.falling_edge)
-        return AlarmTrace(np.array(raised), np.array(rising), np.array(falling))
+from rescue_env.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 
 def _run(env, tick_by_tick: bool, steps: int):
     env.reset(seed=5)
     if tick_by_tick:
-        env._encoders = TickByTickSensor(env._encoders)
-        env._reference = TickByTickSensor(env._reference)
-        env._detector = TickByTickDetector(env._detector)
-        env._alarm = TickByTickAlarm(env._alarm)
+        for name, per_tick in zip(HOT_PATH_ATTRIBUTES, per_tick_hot_path(env), strict=True):
+            setattr(env, name, per_tick)
     out = []
     for _ in range(steps):
         # The victim drives onto the ridge at full speed; the other rover waits.
