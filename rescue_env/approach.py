@@ -59,14 +59,21 @@ Per step, as a Python float: the mission's own rescuer reward
 tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
 -20 for a flip), plus
 
-* an alignment shaping term ``Phi(s') - Phi(s)`` with the potential
-  ``Phi = -alignment_weight_m_per_rad * misalignment_rad * exp(-distance_m /
-  alignment_range_m)``: the claw must reach the hook within 45 deg of facing
-  it, which the distance term alone does not teach. Far away (a rescuer
-  usually starts 5 to 7 m off, facing the wrong way) the term still pays for
-  turning round early, and because it grows as the distance shrinks, closing
-  in while misaligned earns less than the distance term alone. Being a
-  potential difference, it changes no optimal policy (Ng et al., 1999);
+* a docking shaping term ``Phi(s') - Phi(s)`` with the potential
+  ``Phi = -min(L_dubins, d + heading_weight_m_per_rad * dpsi)``, where for the
+  rescuer's centre and the docking pose (:func:`rescue_env.mission.docking_goal_pose`
+  on the victim's true pose: claw ``dock_gap_m`` from the hook, facing it)
+  ``L_dubins`` is the length of the shortest path at the rover's minimum
+  turning radius that ends there backing in (a reversed Dubins path), ``d`` the
+  straight distance and ``dpsi`` the heading error. The claw distance alone
+  pays for backing straight at the hook from wherever the rescuer is, which
+  mostly ends beside the victim, misaligned, where every way on first costs
+  distance: a learned rescuer stalls there. The path length falls by one per
+  metre along a feasible approach, U-turn included. Near the pose the
+  shortest path jumps (a few centimetres off the axis needs a full loop), so
+  there the simpler ``d + heading_weight * dpsi`` takes over through the
+  ``min``. Being a potential difference, the term changes no optimal policy
+  (Ng et al., 1999);
 * ``success_bonus`` (+10) at the latch and ``-failure_penalty`` (-10) when
   the episode ends in a collision or a flip.
 
@@ -116,6 +123,7 @@ import gymnasium
 import numpy as np
 
 from rescue_env import APPROACH_ENV_ID
+from rescue_env.mission import docking_goal_pose
 from rescue_env.mission_config import MissionConfig
 from rescue_env.mission_layout import HAZARD_KINDS, LayoutConfig
 from rescue_env.observation import obs_bounds
@@ -127,6 +135,13 @@ RESET_OPTIONS = ("hazard", "terrain", "near_start")
 #: Where the victim's hazard lies ahead of its start in the approach task (the mission's is 3.5 m).
 APPROACH_HAZARD_DISTANCE_M = 2.5
 APPROACH_HAZARD_JITTER_M = 0.3
+
+
+def _planar_pose(rover) -> np.ndarray:
+    """(x, y, yaw) of a rover's chassis from the simulator (ground truth)."""
+    position, quaternion, _, _ = rover.read_base()
+    rotation = quat_to_matrix(quaternion)
+    return np.array([position[0], position[1], math.atan2(rotation[1, 0], rotation[0, 0])])
 
 
 def approach_mission_config(**overrides: Any) -> MissionConfig:
@@ -178,8 +193,8 @@ class ApproachConfig:
             pre-SOS phase.
         success_bonus: reward at the latch, on top of the mission's dock bonus.
         failure_penalty: subtracted when the episode ends in a collision or flip.
-        alignment_weight_m_per_rad: weight of the misalignment in the shaping potential.
-        alignment_range_m: distance over which the alignment potential fades.
+        heading_weight_m_per_rad: weight of the heading error in the near-pose potential
+            (metres of path per radian).
     """
 
     mission: MissionConfig | None = None
@@ -193,8 +208,7 @@ class ApproachConfig:
     start_drive_segment_s: tuple[float, float] = (1.0, 3.0)
     success_bonus: float = 10.0
     failure_penalty: float = 10.0
-    alignment_weight_m_per_rad: float = 1.0
-    alignment_range_m: float = 3.0
+    heading_weight_m_per_rad: float = 2.0
     _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -213,10 +227,10 @@ class ApproachConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{owner}.{name} must be an int >= 1, got {value!r}")
-        for name in ("sos_timeout_s", "alignment_range_m"):
+        for name in ("sos_timeout_s",):
             if _number(owner, name, getattr(self, name)) <= 0:
                 raise ValueError(f"{owner}.{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("success_bonus", "failure_penalty", "alignment_weight_m_per_rad"):
+        for name in ("success_bonus", "failure_penalty", "heading_weight_m_per_rad"):
             if _number(owner, name, getattr(self, name)) < 0:
                 raise ValueError(f"{owner}.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("near_start_probability", "near_start_throttle_scale"):
@@ -312,7 +326,7 @@ class ApproachEnv(gymnasium.Env):
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._missions: dict[str, Any] = {}  # terrain kind -> RoverRescueEnv, built lazily
         self._env = None
-        self._teams: dict[int, ScriptedDrivers] = {}  # per mission env
+        self._teams: dict[str, ScriptedDrivers] = {}  # per mission env, like _missions
         self._team = None
         self._rescuer: str | None = None
         self._closed = False
@@ -390,7 +404,7 @@ class ApproachEnv(gymnasium.Env):
         self._steps = 0
         self._sos_t_s = float(infos[self._rescuer]["t_s"])
         distance, misalignment = self._claw_geometry()
-        self._potential = self._alignment_potential(distance, misalignment)
+        self._potential = self._docking_potential()
         self._start_distance_m = self._centre_distance()
         self._obs, self._infos = obs, infos
         self._ready = True
@@ -406,9 +420,9 @@ class ApproachEnv(gymnasium.Env):
             seed=mission_seed,
             options={"scenario": hazard, "start": "behind_victim" if near else "lanes"},
         )
-        team = self._teams.get(id(env))
+        team = self._teams.get(terrain)
         if team is None:
-            team = self._teams[id(env)] = self.scripted_team_for(env)
+            team = self._teams[terrain] = self.scripted_team_for(env)
         self._team = team
         team.reset(env)
         victim = env.layout.victim
@@ -464,7 +478,7 @@ class ApproachEnv(gymnasium.Env):
         collision = "collision" in events
         flipped = "flipped" in events
         distance, misalignment = self._claw_geometry()
-        potential = self._alignment_potential(distance, misalignment)
+        potential = self._docking_potential()
         cfg = self.config
         reward = float(rewards[self._rescuer]) + (potential - self._potential)
         self._potential = potential
@@ -513,10 +527,33 @@ class ApproachEnv(gymnasium.Env):
         a, b = env.rovers[r].read_base()[0], env.rovers[v].read_base()[0]
         return float(math.hypot(a[0] - b[0], a[1] - b[1]))
 
-    def _alignment_potential(self, distance_m: float, misalignment_rad: float) -> float:
-        cfg = self.config
-        fade = math.exp(-distance_m / cfg.alignment_range_m)
-        return -cfg.alignment_weight_m_per_rad * misalignment_rad * fade
+    def _docking_potential(self) -> float:
+        """The shaping potential (see the module docstring), from ground-truth poses."""
+        from agents.scripted.dubins import dubins_length_m
+
+        env = self._env
+        mission = env.config
+        r = env.possible_agents.index(self._rescuer)
+        v = env.possible_agents.index(self._victim)
+        rescue = env.mission.rescue_for_rescuer(r)
+        victim_side = rescue.side if rescue is not None else "rear"
+        rc = mission.rover_config
+        tow_x = {"front": rc.tow_point_front_m[0], "rear": rc.tow_point_rear_m[0]}
+        rescuer_side = mission.tow.rescuer_side
+        pose = _planar_pose(env.rovers[r])
+        goal = docking_goal_pose(
+            _planar_pose(env.rovers[v]), victim_side, rescuer_side, tow_x, mission.rules.dock_gap_m
+        )
+        dx, dy = pose[0] - goal[0], pose[1] - goal[1]
+        dpsi = math.atan2(math.sin(pose[2] - goal[2]), math.cos(pose[2] - goal[2]))
+        # A rear claw backs in: a reversing car is a forward one with both headings turned round,
+        # which leaves the start pose in the goal's frame the same but for the frame's turn.
+        yaw = goal[2] + (math.pi if rescuer_side == "rear" else 0.0)
+        c, s = math.cos(yaw), math.sin(yaw)
+        start = np.array([c * dx + s * dy, -s * dx + c * dy, dpsi])
+        path = float(dubins_length_m(start, rc.min_turn_radius_m))
+        near = math.hypot(dx, dy) + self.config.heading_weight_m_per_rad * abs(dpsi)
+        return -min(path, near)
 
     def _info(self, infos, distance, misalignment, success, collision, flipped) -> dict:
         me = infos[self._rescuer]
@@ -553,6 +590,7 @@ class ApproachEnv(gymnasium.Env):
         for env in self._missions.values():
             env.close()
         self._missions = {}
+        self._teams = {}
         self._env = None
         self._ready = False
         self._closed = True

@@ -97,6 +97,36 @@ def test_latching_is_success_and_ends_the_episode(quick_env):
     assert total > quick_env.config.success_bonus  # bonus plus approach progress
 
 
+def test_reward_is_the_mission_reward_plus_a_rising_docking_potential(quick_env):
+    obs, info = quick_env.reset(seed=0, options={"near_start": True})
+    inner = quick_env.mission_env
+    mission_rewards = []
+    step = inner.step
+
+    def recording_step(actions):
+        out = step(actions)
+        mission_rewards.append(out[1][quick_env.rescuer])
+        return out
+
+    inner.step = recording_step  # the instance attribute shadows the method for this episode
+    try:
+        potentials, total = [quick_env._docking_potential()], 0.0
+        while True:
+            obs, reward, terminated, truncated, info = quick_env.step(reverse_in(obs, latch=True))
+            potentials.append(quick_env._docking_potential())
+            total += reward
+            if terminated or truncated:
+                break
+    finally:
+        del inner.step
+    assert info["is_success"]
+    # Backing straight in along the docking axis is a shortest path: the potential rises all the way.
+    assert np.all(np.diff(potentials) > -0.02) and potentials[-1] - potentials[0] > 1.5
+    shaping = potentials[-1] - potentials[0]
+    expected = sum(mission_rewards) + shaping + quick_env.config.success_bonus
+    assert total == pytest.approx(expected, abs=1e-9)
+
+
 def test_backing_into_the_victim_without_latching_is_a_collision_failure(quick_env):
     total, steps, terminated, truncated, info = run(
         quick_env, 0, lambda o: reverse_in(o, latch=False), near_start=True
