@@ -28,11 +28,33 @@ EARTH_GRAVITY_MPS2 = 9.81
 class PhysicsConfig:
     """How the physics engine integrates.
 
+    The defaults are the cheapest settings measured to keep the behaviour the
+    tests demand (commanded speed and turning radius within 10%, both hazards
+    entrapping and holding, rocky ground drivable, the tow freeing the victim):
+    ``benchmarks/bench_physics.py`` measures them beside the settings they
+    replaced. On rocky ground a step is mostly wheel-versus-triangle contact
+    queries and then the constraint solver. Together with 0.2 m heightfield
+    cells (``TerrainConfig.cell_m``) and 16-lug staggered wheels
+    (``RoverConfig.wheel_facets``) these settings cut the raw step of two
+    rovers on the mission's rocky ground from 592 to 221 us (2.7x, minimum
+    over 15 interleaved rounds on the loaded 2-core machine: 8x to 23x real
+    time for physics alone; ``--all`` shows each change on its own).
+
     Attributes:
         rate_hz: physics steps per simulated second. The sensor (100 Hz, the
             paper's 10 ms samples) and control (10 Hz) rates must divide it.
+            200 Hz: 100 Hz halves the steps but its 100 Hz sensors would get
+            one physics step each, and contacts at 10 ms are visibly softer.
         solver_iterations: constraint-solver iterations per step; contacts and
-            motors get stiffer and costlier with more.
+            motors get stiffer and costlier with more. 20 instead of 50: the
+            speed, turning and hazard tests pass alike, and 50 would cost about
+            1.2x per rocky step.
+        cone_friction: Bullet's implicit friction cone (True) or its friction
+            pyramid (False, the default): two friction directions each limited
+            to ``mu * N``, so that along a diagonal of the pair up to
+            ``sqrt(2) mu N`` holds. Wheel slip is mostly along one of them
+            (the rolling direction), where the two agree; the cone costs about
+            5-10% more per rocky step.
         gravity_mps2: magnitude of gravity along -z. Earth by default, since the
             AutoKrawler data were taken on Earth.
         deterministic_overlapping_pairs: sort broadphase pairs so that the same
@@ -42,7 +64,8 @@ class PhysicsConfig:
     """
 
     rate_hz: float = 200.0
-    solver_iterations: int = 50
+    solver_iterations: int = 20
+    cone_friction: bool = False
     gravity_mps2: float = EARTH_GRAVITY_MPS2
     deterministic_overlapping_pairs: bool = True
     max_snapshots: int = 8
@@ -54,6 +77,9 @@ class PhysicsConfig:
             raise ValueError(
                 f"PhysicsConfig.solver_iterations must be an integer >= 1, got {self.solver_iterations!r}"
             )
+        for name in ("cone_friction", "deterministic_overlapping_pairs"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"PhysicsConfig.{name} must be a bool, got {getattr(self, name)!r}")
         if not math.isfinite(self.gravity_mps2) or self.gravity_mps2 < 0:
             raise ValueError(f"PhysicsConfig.gravity_mps2 must be finite and >= 0, got {self.gravity_mps2!r}")
         if not isinstance(self.max_snapshots, int) or self.max_snapshots < 1:
@@ -63,11 +89,16 @@ class PhysicsConfig:
 
     @classmethod
     def fast(cls, **overrides: object) -> PhysicsConfig:
-        """A cheaper preset: 10 solver iterations instead of 50.
+        """A cheaper preset: 10 solver iterations instead of 20.
 
-        Together with sphere wheels (``RoverConfig(wheel_shape="sphere")``) this
-        measured about 3x cheaper per step than the defaults (REFERENCE.md §4),
-        at the price of softer contacts and motors.
+        With sphere wheels (``RoverConfig(wheel_shape="sphere")``), whose
+        contacts with the ground's triangles are the cheapest kind, and the
+        100 Hz rate the ``fast`` fidelity uses, a rocky step of two rovers
+        costs about half a default step and there are half as many (106 us
+        per step, 95x real time for physics alone, against 140 us with the
+        0.1 m cells and cone friction of before: benchmarks/bench_physics.py),
+        at the price of softer contacts and motors and of wheels that spin
+        without kicking (a rover stuck in sand barely jiggles).
         """
         return replace(cls(solver_iterations=10), **overrides)
 
@@ -175,6 +206,7 @@ class Sim:
             numSolverIterations=self.physics.solver_iterations,
             numSubSteps=0,
             deterministicOverlappingPairs=int(self.physics.deterministic_overlapping_pairs),
+            enableConeFriction=int(self.physics.cone_friction),
         )
 
     # -- time -------------------------------------------------------------------------------------
@@ -240,6 +272,17 @@ class Sim:
         """Read-only view of the registry."""
         return MappingProxyType(self._bodies)
 
+    @staticmethod
+    def file_name(name: str, text: str) -> str:
+        """The content-addressed file name ``file_path`` gives ``text``: ``stem_<hash>.ext``.
+
+        Lets a generated file refer to another one (a URDF to its mesh) by a
+        name relative to the shared folder.
+        """
+        digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+        stem, dot, ext = name.rpartition(".")
+        return f"{stem}_{digest}.{ext}" if dot else f"{name}_{digest}"
+
     def file_path(self, name: str, text: str) -> str:
         """Write generated text (a URDF, an .obj) once into this Sim's private folder.
 
@@ -248,9 +291,7 @@ class Sim:
         """
         if self._files_dir is None:
             raise RuntimeError("Sim is closed")
-        digest = hashlib.sha1(text.encode()).hexdigest()[:16]
-        stem, dot, ext = name.rpartition(".")
-        path = self._files_dir / (f"{stem}_{digest}.{ext}" if dot else f"{name}_{digest}")
+        path = self._files_dir / self.file_name(name, text)
         if not path.exists():
             path.write_text(text)
         return str(path)

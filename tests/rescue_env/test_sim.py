@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -157,3 +158,35 @@ def test_gravity_drops_a_ball_as_expected():
         # Semi-implicit Euler lands within a step of the closed form.
         assert z == pytest.approx(10.0 - 0.5 * 9.81 * 0.25, abs=0.03)
         assert np.isfinite(z)
+
+
+@pytest.mark.parametrize("cone, slides", [(True, True), (False, False)])
+def test_cone_friction_switches_between_cone_and_pyramid(cone, slides):
+    # A diagonal push of 1.2 mu m g: beyond the friction cone, inside the pyramid's sqrt(2) mu m g.
+    with Sim(PhysicsConfig(cone_friction=cone)) as sim:
+        c = sim.client
+        plane = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
+        c.changeDynamics(plane, -1, lateralFriction=1.0)
+        box = c.createMultiBody(
+            1.0, c.createCollisionShape(c.GEOM_BOX, halfExtents=(0.1, 0.1, 0.1)), basePosition=(0, 0, 0.1)
+        )
+        c.changeDynamics(box, -1, lateralFriction=0.5)
+        sim.step(50)
+        push = 1.2 * 0.5 * 9.81 / math.sqrt(2)
+        for _ in range(200):
+            sim.apply_external_force(box, -1, (push, push, 0.0), (0.0, 0.0, 0.0), c.LINK_FRAME)
+            sim.step(1)
+        moved = float(np.hypot(*c.getBasePositionAndOrientation(box)[0][:2]))
+        assert (moved > 0.1) is slides, moved
+
+
+def test_physics_config_flags_must_be_bools():
+    with pytest.raises(ValueError, match="cone_friction"):
+        PhysicsConfig(cone_friction=1)
+
+
+def test_file_name_is_what_file_path_writes():
+    with Sim() as sim:
+        path = sim.file_path("wheel.obj", "v 0 0 0\n")
+        assert os.path.basename(path) == Sim.file_name("wheel.obj", "v 0 0 0\n")
+        assert Sim.file_name("wheel.obj", "v 0 0 1\n") != Sim.file_name("wheel.obj", "v 0 0 0\n")
