@@ -89,7 +89,10 @@ class TerrainConfig:
     ground clearance, so a rover drives over them (they jolt the body and
     perturb the sensors but do not entrap it); boulders are taller and block,
     and are kept off ``clear_segments``. ``keep_clear`` circles stay free of
-    any rock (start positions, hazard sites).
+    any rock (start positions, hazard sites) and, with ``level_keep_clear``,
+    are levelled: a hazard then meets the rover on level ground whatever the
+    seed, so that its geometry (a ledge's height above the approach, a
+    wheel's hang above the ground beyond it) is the one designed.
 
     Attributes:
         kind: "flat" (an infinite plane at z = 0) or "rocky".
@@ -98,8 +101,16 @@ class TerrainConfig:
         rock_friction: Coulomb coefficient of rocks and boulders.
         size_m: (x, y) extent of the heightfield, centred on ``center_m``.
         center_m: centre of the heightfield.
-        cell_m: heightfield cell size; 0.1 m because 0.05 m cells cost about
-            40% more per step (REFERENCE.md §4).
+        cell_m: heightfield cell size. 0.2 m: a wheel's contact with the
+            heightfield is one convex query per triangle under the wheel's
+            bounding box, about 30 triangles at 0.1 m cells and 8 at 0.2 m, and
+            those queries are most of a rocky physics step (0.1 m cells cost
+            about 1.4x per step with the default wheels: benchmarks/
+            bench_physics.py ``--all``; 0.05 m cost 40% more again, REFERENCE.md
+            §4). The relief keeps its scale (the bilinear ``height_at`` still
+            matches the triangles within 2.5 mm), small bumps come from the
+            rocks, which are separate bodies, and the rocky driving test still
+            finds the ground drivable but shaking.
         undulation_std_m, undulation_length_m: large-scale relief (std of
             height, correlation length).
         roughness_std_m, roughness_length_m: small-scale relief.
@@ -109,6 +120,10 @@ class TerrainConfig:
         boulder_count: number of blocking boulders.
         boulder_radius_m, boulder_protrusion_m: their size ranges.
         keep_clear: (x, y, radius_m) circles with no rocks at all.
+        level_keep_clear: level each ``keep_clear`` circle to the mean height of
+            the relief inside it, blending back to the relief over
+            ``level_blend_m`` beyond its edge.
+        level_blend_m: width of that blend.
         clear_segments: (x0, y0, x1, y1, half_width_m) corridors with no boulders.
     """
 
@@ -117,7 +132,7 @@ class TerrainConfig:
     rock_friction: float = 0.8
     size_m: tuple[float, float] = (12.8, 12.8)
     center_m: tuple[float, float] = (0.0, 0.0)
-    cell_m: float = 0.1
+    cell_m: float = 0.2
     undulation_std_m: float = 0.025
     undulation_length_m: float = 1.2
     roughness_std_m: float = 0.006
@@ -129,6 +144,8 @@ class TerrainConfig:
     boulder_radius_m: tuple[float, float] = (0.15, 0.30)
     boulder_protrusion_m: tuple[float, float] = (0.15, 0.30)
     keep_clear: tuple[tuple[float, float, float], ...] = ()
+    level_keep_clear: bool = True
+    level_blend_m: float = 0.5
     clear_segments: tuple[tuple[float, float, float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -144,7 +161,7 @@ class TerrainConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"TerrainConfig.{name} must be finite and >= 0, got {value!r}")
-        for name in ("cell_m", "undulation_length_m", "roughness_length_m"):
+        for name in ("cell_m", "undulation_length_m", "roughness_length_m", "level_blend_m"):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"TerrainConfig.{name} must be positive and finite, got {value!r}")
@@ -307,6 +324,54 @@ def smooth_field(field: np.ndarray, cell_m: float, length_m: float) -> np.ndarra
     return out[pad:-pad, pad:-pad] if pad else out
 
 
+def level_zones(
+    heights_m: np.ndarray,
+    origin_m: tuple[float, float],
+    cell_m: float,
+    zones: tuple[tuple[float, float, float], ...],
+    blend_m: float,
+) -> np.ndarray:
+    """The grid with each (x, y, radius) circle set to a level, blended smoothly outside it.
+
+    The weight is 1 inside a circle and falls to 0 along a smoothstep over
+    ``blend_m`` beyond it. Zones whose blends overlap share one level (the mean
+    height inside all of them), so that a start and a hazard near it sit on
+    one plane rather than on two levels with a step between.
+    """
+    out = np.array(heights_m, dtype=float)
+    if not zones:
+        return out
+    nx, ny = out.shape
+    gx = origin_m[0] + cell_m * np.arange(nx)[:, None]
+    gy = origin_m[1] + cell_m * np.arange(ny)[None, :]
+    # Group zones whose blended discs overlap (union-find over the few zones).
+    group = list(range(len(zones)))
+
+    def root(k: int) -> int:
+        while group[k] != k:
+            k = group[k]
+        return k
+
+    for i, (xi, yi, ri) in enumerate(zones):
+        for j in range(i):
+            xj, yj, rj = zones[j]
+            if math.hypot(xi - xj, yi - yj) < ri + rj + 2 * blend_m:
+                group[root(i)] = root(j)
+    levelled = out.copy()
+    for g in {root(k) for k in range(len(zones))}:
+        members = [zones[k] for k in range(len(zones)) if root(k) == g]
+        inside = np.zeros(out.shape, dtype=bool)
+        weight = np.zeros(out.shape)
+        for x, y, r in members:
+            d = np.hypot(gx - x, gy - y)
+            inside |= d <= r
+            t = np.clip((r + blend_m - d) / blend_m, 0.0, 1.0)
+            weight = np.maximum(weight, t * t * (3 - 2 * t))
+        if np.any(inside):
+            levelled = levelled * (1 - weight) + float(out[inside].mean()) * weight
+    return levelled
+
+
 def rock_obj(rng: np.random.Generator, n_lat: int = 6, n_lon: int = 10, jitter: float = 0.25) -> str:
     """Wavefront .obj text of a lumpy unit rock (a perturbed UV sphere).
 
@@ -364,6 +429,8 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
     heights = smooth_noise(rng, (nx, ny), cell, config.undulation_length_m, config.undulation_std_m)
     heights += smooth_noise(rng, (nx, ny), cell, config.roughness_length_m, config.roughness_std_m)
     origin = (config.center_m[0] - (nx - 1) * cell / 2, config.center_m[1] - (ny - 1) * cell / 2)
+    if config.level_keep_clear:
+        heights = level_zones(heights, origin, cell, config.keep_clear, config.level_blend_m)
     lo, hi = float(heights.min()), float(heights.max())
     shape = c.createCollisionShape(
         c.GEOM_HEIGHTFIELD,

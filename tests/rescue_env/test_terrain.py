@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from rescue_env.rover import Rover
 from rescue_env.sim import Sim
-from rescue_env.terrain import TerrainConfig, build_terrain, smooth_field, smooth_noise
+from rescue_env.terrain import TerrainConfig, build_terrain, level_zones, smooth_field, smooth_noise
 
 
 @pytest.mark.parametrize(
@@ -27,6 +28,7 @@ from rescue_env.terrain import TerrainConfig, build_terrain, smooth_field, smoot
         ({"keep_clear": ((0.0, 0.0, -1.0),)}, "keep_clear"),
         ({"clear_segments": ((0.0, 0.0, 1.0, 1.0),)}, "clear_segments"),
         ({"undulation_length_m": math.nan}, "undulation_length_m"),
+        ({"level_blend_m": 0.0}, "level_blend_m"),
     ],
 )
 def test_bad_config_is_rejected_naming_the_field(kwargs, field):
@@ -68,7 +70,7 @@ def test_height_at_matches_the_physics_heightfield(rocky):
     # Bilinear against Bullet's two triangles per cell: within a millimetre or two.
     np.testing.assert_allclose(terrain.height_at(x, y), z, atol=2.5e-3)
     # Grid vertices are exact.
-    i, j = 37, 81
+    i, j = 19, 41
     gx, gy = terrain.origin_m[0] + i * terrain.cell_m, terrain.origin_m[1] + j * terrain.cell_m
     assert terrain.height_at(gx, gy) == pytest.approx(terrain.heights_m[i, j], abs=1e-12)
 
@@ -162,3 +164,32 @@ def test_rocky_ground_is_drivable_but_shakes_the_body(seed):
     assert flat_travelled > 0.9 * nominal
     assert belly < 0.3  # never rests on its belly
     assert roll_pitch_std > 3 * flat_std  # the rocks and bumps do reach the sensors
+
+
+def test_keep_clear_circles_are_levelled_and_blend_back_into_the_relief():
+    zones = ((-2.0, 0.0, 0.8), (3.0, 1.0, 1.0))
+    levelled = TerrainConfig(kind="rocky", size_m=(10.0, 6.0), keep_clear=zones)
+    with Sim() as a, Sim() as b:
+        flat = build_terrain(a, levelled, seed=4)
+        rough = build_terrain(b, replace(levelled, level_keep_clear=False), seed=4)
+    blend = levelled.level_blend_m
+    for x, y, r in zones:
+        a_ = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+        inside = flat.height_at(x + 0.6 * r * np.cos(a_), y + 0.6 * r * np.sin(a_))
+        assert np.ptp(inside) < 1e-9  # level
+        assert np.ptp(rough.height_at(x + 0.6 * r * np.cos(a_), y + 0.6 * r * np.sin(a_))) > 0.005
+        ring = (x + (r + blend + 0.3) * np.cos(a_), y + (r + blend + 0.3) * np.sin(a_))
+        np.testing.assert_array_equal(flat.height_at(*ring), rough.height_at(*ring))  # untouched beyond
+
+
+def test_overlapping_zones_share_one_level():
+    rng = np.random.default_rng(2)
+    heights = rng.normal(0.0, 0.03, (60, 60))
+    # Overlapping circles, and a third whose blend reaches theirs across a gap: one level for all.
+    zones = ((1.5, 3.0, 0.8), (2.7, 3.0, 0.8), (4.9, 3.0, 0.8))
+    out = level_zones(heights, (0.0, 0.0), 0.1, zones, 0.5)
+    assert out[15, 30] == pytest.approx(out[27, 30]) == pytest.approx(out[21, 30])  # no step between
+    assert out[49, 30] == pytest.approx(out[15, 30])
+    alone = level_zones(heights, (0.0, 0.0), 0.1, zones[2:], 0.5)
+    assert alone[49, 30] != pytest.approx(out[49, 30])
+    np.testing.assert_array_equal(level_zones(heights, (0.0, 0.0), 0.1, (), 0.5), heights)
