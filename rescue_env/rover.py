@@ -42,6 +42,8 @@ FLIP_TILT_RAD = math.radians(60.0)
 # Height above the ground at which a rover is dropped in, so its wheels do not
 # start inside the terrain.
 SPAWN_DROP_M = 0.005
+# PyBullet's collision margin around convex hulls loaded from a URDF.
+URDF_COLLISION_MARGIN_M = 0.001
 # The knuckles only carry the steering joints; their mass is kept small but
 # not negligible so the joint chain stays well conditioned.
 KNUCKLE_MASS_KG = 0.05
@@ -76,13 +78,31 @@ class RoverConfig:
         steer_torque_limit_nm, steer_rate_limit_radps: steering servo limits.
         wheel_friction, body_friction: Coulomb coefficients of the tyres and the
             chassis; PyBullet multiplies them with the other surface's.
-        wheel_shape: "cylinder" (default) or "sphere". A cylinder becomes
-            PyBullet's convex-hull approximation of it (no implicit-cylinder
-            flag): its flat facets act like tread lugs, so a wheel spinning
-            under load kicks the body (the jiggle of a rover stuck on its
-            wheels) and a high-centred rover creeps below 0.01 m/s, as
-            REFERENCE.md §4 measured. Spheres are smooth and about 3x cheaper
-            (the fast preset), but spin without kicking.
+        wheel_shape: "cylinder" (default) or "sphere". A cylinder is a
+            convex hull with ``wheel_facets`` lugs on each shoulder, loaded
+            from a generated ``.obj`` (never from ``vertices=``, which leaks:
+            REFERENCE.md §4). The lugs kick the body when a wheel spins under
+            load: the jiggle of a rover stuck on its wheels. Spheres are
+            smooth and cheapest per contact (the fast preset), but spin
+            without kicking.
+        wheel_facets: lugs per shoulder of a cylinder wheel. The right
+            shoulder's lugs sit half a pitch behind the left's, as staggered
+            tyre treads do, so the wheel rolls like a ``2 * wheel_facets``-gon
+            (lugs 1.6 mm deep at 10) while its hull has only ``2 *
+            wheel_facets`` vertices. The lug count sets the jiggle of a rover
+            stuck on its wheels: at nominal speed 10 lugs kick at 6 Hz, slow
+            enough for the shuffle to show through the tracker's filter (on
+            sand about 0.015 m/s and 0.025 rad/s rms, true) and small enough
+            for the formal criterion (``criterion_for``) to hold on 90-98% of
+            the samples; 12 or more lugs shook it at or under the tracker's
+            noise, 8 too hard for the criterion, and unstaggered prisms shook
+            it at 0.07 rad/s in pitch. It also sets the cost: each
+            wheel-triangle contact on rocky ground is a GJK query whose cost
+            grows with the hull's vertices, and those queries are most of a
+            physics step (benchmarks/bench_physics.py ``--all`` prints the step
+            with 16, 24 and 32 lugs beside). The vertices sit slightly outside
+            ``wheel_radius_m`` so that one turn still rolls ``2 pi
+            wheel_radius_m``.
         tow_point_front_m, tow_point_rear_m: claw/winch attachment points in the
             body frame.
         color_rgba: chassis colour for rendering.
@@ -110,6 +130,7 @@ class RoverConfig:
     wheel_friction: float = 1.0
     body_friction: float = 0.5
     wheel_shape: WheelShape = "cylinder"
+    wheel_facets: int = 10
     tow_point_front_m: tuple[float, float, float] = (0.42, 0.0, 0.05)
     tow_point_rear_m: tuple[float, float, float] = (-0.42, 0.0, 0.05)
     color_rgba: tuple[float, float, float, float] = field(default=(0.85, 0.55, 0.15, 1.0))
@@ -146,6 +167,12 @@ class RoverConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"RoverConfig.{name} must be finite and >= 0, got {value!r}")
+        if (
+            isinstance(self.wheel_facets, bool)
+            or not isinstance(self.wheel_facets, int)
+            or self.wheel_facets < 8
+        ):
+            raise ValueError(f"RoverConfig.wheel_facets must be an integer >= 8, got {self.wheel_facets!r}")
         if self.wheel_shape not in ("cylinder", "sphere"):
             raise ValueError(
                 f"RoverConfig.wheel_shape must be 'cylinder' or 'sphere', got {self.wheel_shape!r}"
@@ -240,12 +267,53 @@ def _fmt(*values: float) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
+def wheel_obj(config: RoverConfig) -> str:
+    """Wavefront .obj text of a lugged cylinder wheel, axle along y, unit size.
+
+    ``meshScale = (R, wheel_width_m, R)`` with ``R = wheel_vertex_radius_m``
+    gives the real wheel.
+    """
+    n = config.wheel_facets
+    lines = []
+    for k in range(n):
+        a = -math.pi / 2 + 2 * math.pi * k / n
+        # The right shoulder's lugs sit half a pitch behind the left's (staggered treads).
+        for y, a_k in ((-0.5, a), (0.5, a + math.pi / n)):
+            lines.append(f"v {math.cos(a_k):.9f} {y:.1f} {math.sin(a_k):.9f}")
+    # The hull is all PyBullet uses for collisions; faces are for the visual.
+    for k in range(n):
+        a, b = 2 * k + 1, 2 * ((k + 1) % n) + 1
+        lines.append(f"f {a} {b} {b + 1} {a + 1}")
+    lines.append("f " + " ".join(str(2 * k + 1) for k in reversed(range(n))))
+    lines.append("f " + " ".join(str(2 * k + 2) for k in range(n)))
+    return "\n".join(lines) + "\n"
+
+
+def wheel_vertex_radius_m(config: RoverConfig) -> float:
+    """Vertex radius of the faceted wheel that rolls ``2 pi wheel_radius_m`` per turn.
+
+    Seen along the axle the staggered shoulders make a ``2 n``-gon. PyBullet
+    rounds a hull by its collision margin; the rounded polygon's perimeter is
+    the polygon's plus ``2 pi margin``, so the polygon's own perimeter must be
+    ``2 pi (wheel_radius_m - margin)``.
+    """
+    n = 2 * config.wheel_facets
+    return (config.wheel_radius_m - URDF_COLLISION_MARGIN_M) * math.pi / (n * math.sin(math.pi / n))
+
+
+def wheel_mesh_name(config: RoverConfig) -> str:
+    """File name of the wheel mesh, next to the URDF (content-addressed like ``Sim.file_path``)."""
+    return Sim.file_name("wheel.obj", wheel_obj(config))
+
+
 def rover_urdf(config: RoverConfig) -> str:
     """The URDF text of a rover; the same config always gives the same text.
 
     Links: ``base`` (belly + deck), ``knuckle_fl``/``knuckle_fr`` on revolute
     steering joints about z, and four wheels on continuous joints about y (so a
-    positive joint velocity rolls the rover forward).
+    positive joint velocity rolls the rover forward). Cylinder wheels refer to
+    the mesh :func:`wheel_mesh_name` in the URDF's folder, which ``Rover``
+    writes there.
     """
     c = config
     r = c.wheel_radius_m
@@ -261,9 +329,9 @@ def rover_urdf(config: RoverConfig) -> str:
         w = c.wheel_width_m
         wi_axle = c.wheel_mass_kg * r * r / 2
         wi_side = c.wheel_mass_kg * (3 * r * r + w * w) / 12
-        wheel_geom = f'<cylinder radius="{r!r}" length="{w!r}"/>'
-        # URDF cylinders lie along z; roll them onto the y axle.
-        wheel_rpy = _fmt(math.pi / 2, 0, 0)
+        rv = wheel_vertex_radius_m(c)
+        wheel_geom = f'<mesh filename="{wheel_mesh_name(c)}" scale="{_fmt(rv, w, rv)}"/>'
+        wheel_rpy = _fmt(0, 0, 0)
     else:
         wi_axle = wi_side = 0.4 * c.wheel_mass_kg * r * r
         wheel_geom = f'<sphere radius="{r!r}"/>'
@@ -403,10 +471,11 @@ class Rover:
         self.config = config if config is not None else RoverConfig()
         self.geometry = self.config.geometry
         c = sim.client
+        if self.config.wheel_shape == "cylinder":
+            sim.file_path("wheel.obj", wheel_obj(self.config))  # the URDF refers to it by name
         path = sim.file_path("rover.urdf", rover_urdf(self.config))
         x, y, z = _position(position_m)
         yaw = _finite(yaw_rad, "yaw_rad")
-        # Deliberately without URDF_USE_IMPLICIT_CYLINDER: see RoverConfig.wheel_shape.
         flags = c.URDF_USE_INERTIA_FROM_FILE
         self.body_id = c.loadURDF(
             path, basePosition=self._spawn_xyz(x, y, z), baseOrientation=_yaw_quat(yaw), flags=flags
@@ -478,6 +547,24 @@ class Rover:
                 force=cfg.steer_torque_limit_nm,
                 maxVelocity=cfg.steer_rate_limit_radps,
             )
+
+    def idle(self) -> None:
+        """Switch the drive motors off: the wheels roll freely until the next ``command``.
+
+        What a powered-down drive does (a victim's wheels idle while it is
+        towed); ``command(0, 0)`` instead holds them at zero speed, a brake.
+        The steering keeps its target.
+        """
+        sim = self.sim
+        self._throttle = 0.0
+        self._wheel_targets = np.zeros(4)
+        sim.set_joint_motors(
+            self.body_id,
+            self.wheel_joints,
+            sim.client.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * 4,
+            forces=[0.0] * 4,
+        )
 
     @property
     def last_command(self) -> tuple[float, float]:

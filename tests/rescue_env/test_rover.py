@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
 
 from rescue_env.kinematics import AckermannGeometry, ackermann_steer_angles
-from rescue_env.rover import Rover, RoverConfig, rover_urdf
+from rescue_env.rover import Rover, RoverConfig, rover_urdf, wheel_mesh_name, wheel_obj
 from rescue_env.sim import PhysicsConfig, Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
 
@@ -29,6 +30,8 @@ from rescue_env.terrain import TerrainConfig, build_terrain
         ({"body_height_m": 0.1}, "body_height_m"),
         ({"wheel_friction": -0.1}, "wheel_friction"),
         ({"wheel_shape": "square"}, "wheel_shape"),
+        ({"wheel_facets": 4}, "wheel_facets"),
+        ({"wheel_facets": 24.0}, "wheel_facets"),
         ({"tow_point_front_m": (-0.4, 0.0, 0.0)}, "tow_point_front_m"),
         ({"tow_point_rear_m": (math.nan, 0.0, 0.0)}, "tow_point_rear_m"),
         ({"color_rgba": (1.0, 0.0, 0.0)}, "color_rgba"),
@@ -54,6 +57,25 @@ def test_urdf_is_deterministic_and_follows_the_config():
     assert rover_urdf(RoverConfig()) == rover_urdf(RoverConfig())
     assert rover_urdf(RoverConfig()) != rover_urdf(RoverConfig(wheel_radius_m=0.12))
     assert "<sphere" in rover_urdf(RoverConfig(wheel_shape="sphere"))
+    assert wheel_mesh_name(RoverConfig()) in rover_urdf(RoverConfig())
+    assert wheel_mesh_name(RoverConfig(wheel_facets=24)) != wheel_mesh_name(RoverConfig())
+
+
+def test_cylinder_wheels_are_staggered_lugged_hulls_next_to_the_urdf(flat_rover):
+    cfg = flat_rover.config
+    verts = np.array(
+        [[float(v) for v in line.split()[1:]] for line in wheel_obj(cfg).splitlines() if line[0] == "v"]
+    )
+    assert len(verts) == 2 * cfg.wheel_facets
+    left, right = verts[verts[:, 1] < 0], verts[verts[:, 1] > 0]
+    angles = [np.sort(np.arctan2(side[:, 2], side[:, 0])) for side in (left, right)]
+    pitch = 2 * math.pi / cfg.wheel_facets
+    # Each shoulder evenly lugged, the right one half a pitch behind the left.
+    np.testing.assert_allclose(np.diff(angles[0]), pitch)
+    assert (angles[1][0] - angles[0][0]) % pitch == pytest.approx(pitch / 2)
+    shape = flat_rover.sim.client.getCollisionShapeData(flat_rover.body_id, flat_rover.wheel_links[0])[0]
+    assert shape[2] == flat_rover.sim.client.GEOM_MESH
+    assert os.path.basename(shape[4].decode()) == wheel_mesh_name(cfg)
 
 
 def test_rests_on_its_wheels_at_the_configured_clearance(flat_rover):
@@ -138,6 +160,38 @@ def test_wheel_angles_are_cumulative_and_positive_forward(flat_rover, drive):
     assert np.all(angles > 2 * math.pi)
     np.testing.assert_allclose(angles * rover.config.wheel_radius_m, x, rtol=0.05)
     np.testing.assert_allclose(speeds, rover.wheel_speed_targets_radps, rtol=0.02)
+
+
+def test_one_wheel_turn_rolls_one_circumference(flat_rover, drive):
+    # The lugged hull's vertices sit just outside the radius so that its perimeter is the circle's.
+    sim, rover = flat_rover.sim, flat_rover
+    start_angle, start_x = rover.read_joints()[0], rover.read_base()[0][0]
+    drive(sim, rover, 0.5, 0.0, 6.0)
+    turned = rover.read_joints()[0] - start_angle
+    travelled = rover.read_base()[0][0] - start_x
+    np.testing.assert_allclose(travelled / turned, rover.config.wheel_radius_m, rtol=0.01)
+
+
+def test_idle_wheels_roll_freely_while_braked_ones_hold(flat_rover):
+    sim, rover = flat_rover.sim, flat_rover
+
+    def pushed(seconds: float = 1.0) -> float:
+        start = rover.read_base()[0][0]
+        for _ in range(round(seconds * sim.physics.rate_hz)):
+            sim.apply_external_force(
+                rover.body_id, -1, (10.0, 0.0, 0.0), (0.0, 0.0, 0.0), sim.client.LINK_FRAME
+            )
+            sim.step(1)
+        return float(rover.read_base()[0][0] - start)
+
+    rover.command(0.0, 0.0)  # wheels held at zero speed: a brake
+    assert abs(pushed()) < 0.01
+    rover.idle()
+    assert rover.last_command[0] == 0.0 and not np.any(rover.wheel_speed_targets_radps)
+    assert pushed() > 0.5  # about 10 N / 5 kg for a second
+    rover.command(0.0, 0.0)
+    sim.step(100)
+    assert abs(pushed()) < 0.01
 
 
 def test_non_finite_commands_are_rejected_naming_the_field(flat_rover):
