@@ -7,14 +7,17 @@ taken from the fidelity preset (:func:`fidelity_preset`).
 
 Fidelity presets:
 
-* ``"default"``: :class:`~rescue_env.sim.PhysicsConfig` defaults (200 Hz, 50
-  solver iterations) and cylinder wheels.
+* ``"default"``: :class:`~rescue_env.sim.PhysicsConfig` defaults (200 Hz, 20
+  solver iterations, friction pyramid) and 16-lug cylinder wheels on 0.2 m
+  terrain cells: a raw rocky step of two rovers costs about 220 us, 23x real
+  time for physics (benchmarks/bench_physics.py).
 * ``"fast"``: ``PhysicsConfig.fast()`` (10 solver iterations) at 100 Hz
-  instead of 200 Hz, sphere wheels, and sensors/detector at 50 Hz: about 3x
-  cheaper per physics step (REFERENCE.md §4) and half the steps and ticks, for
-  training. Contacts and motors are softer and the detector sees half the
-  samples (its switching rates are per second, so its timing is unchanged),
-  so detector statistics shift a little.
+  instead of 200 Hz, sphere wheels, and sensors/detector at 50 Hz: about half
+  as costly per physics step (about 105 us) and half the steps and ticks, for
+  training. Contacts and motors are softer, a rover stuck in sand barely
+  jiggles, and the detector sees half the samples (its switching rates are
+  per second, so its timing is unchanged), so detector statistics shift a
+  little.
 """
 
 from __future__ import annotations
