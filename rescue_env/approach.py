@@ -60,20 +60,23 @@ tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
 -20 for a flip), plus
 
 * a docking shaping term ``Phi(s') - Phi(s)`` with the potential
-  ``Phi = -min(L_dubins, d + heading_weight_m_per_rad * dpsi)``, where for the
+  ``Phi = -min(L_dubins, d + heading_weight_m_per_rad * dpsi + lateral_weight * e)``,
+  where for the
   rescuer's centre and the docking pose (:func:`rescue_env.mission.docking_goal_pose`
   on the victim's true pose: claw ``dock_gap_m`` from the hook, facing it)
   ``L_dubins`` is the length of the shortest path at the rover's minimum
   turning radius that ends there backing in (a reversed Dubins path), ``d`` the
-  straight distance and ``dpsi`` the heading error. The claw distance alone
+  straight distance, ``dpsi`` the heading error and ``e`` the offset from the
+  docking axis. The claw distance alone
   pays for backing straight at the hook from wherever the rescuer is, which
   mostly ends beside the victim, misaligned, where every way on first costs
   distance: a learned rescuer stalls there. The path length falls by one per
   metre along a feasible approach, U-turn included. Near the pose the
   shortest path jumps (a few centimetres off the axis needs a full loop), so
-  there the simpler ``d + heading_weight * dpsi`` takes over through the
-  ``min``. Being a potential difference, the term changes no optimal policy
-  (Ng et al., 1999);
+  there the simpler distance-heading-offset sum takes over through the
+  ``min``; its offset term pays for pulling forward onto the axis, the
+  multi-point turn a rescuer beside a sand trap's mouth needs. Being a
+  potential difference, the term changes no optimal policy (Ng et al., 1999);
 * ``success_bonus`` (+10) at the latch and ``-failure_penalty`` (-10) when
   the episode ends in a collision or a flip.
 
@@ -195,6 +198,8 @@ class ApproachConfig:
         failure_penalty: subtracted when the episode ends in a collision or flip.
         heading_weight_m_per_rad: weight of the heading error in the near-pose potential
             (metres of path per radian).
+        lateral_weight: weight of the offset from the docking axis in the near-pose potential
+            (metres of path per metre of offset).
     """
 
     mission: MissionConfig | None = None
@@ -209,6 +214,7 @@ class ApproachConfig:
     success_bonus: float = 10.0
     failure_penalty: float = 10.0
     heading_weight_m_per_rad: float = 2.0
+    lateral_weight: float = 2.0
     _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -230,7 +236,7 @@ class ApproachConfig:
         for name in ("sos_timeout_s",):
             if _number(owner, name, getattr(self, name)) <= 0:
                 raise ValueError(f"{owner}.{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("success_bonus", "failure_penalty", "heading_weight_m_per_rad"):
+        for name in ("success_bonus", "failure_penalty", "heading_weight_m_per_rad", "lateral_weight"):
             if _number(owner, name, getattr(self, name)) < 0:
                 raise ValueError(f"{owner}.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("near_start_probability", "near_start_throttle_scale"):
@@ -552,7 +558,11 @@ class ApproachEnv(gymnasium.Env):
         c, s = math.cos(yaw), math.sin(yaw)
         start = np.array([c * dx + s * dy, -s * dx + c * dy, dpsi])
         path = float(dubins_length_m(start, rc.min_turn_radius_m))
-        near = math.hypot(dx, dy) + self.config.heading_weight_m_per_rad * abs(dpsi)
+        cfg = self.config
+        # start[1] is the centre's offset from the docking axis (the goal frame's x axis).
+        near = (
+            math.hypot(dx, dy) + cfg.heading_weight_m_per_rad * abs(dpsi) + cfg.lateral_weight * abs(start[1])
+        )
         return -min(path, near)
 
     def _info(self, infos, distance, misalignment, success, collision, flipped) -> dict:
