@@ -75,12 +75,25 @@ class ExplorerConfig:
     rejoin_tolerance_rad: float = math.radians(35.0)
     rejoin_headings_deg: tuple[float, ...] = (0.0, -45.0, 45.0, -90.0, 90.0)
     """Headings at the waypoint tried for the way back, relative to the bearing to it."""
-    rejoin_pursuit: PursuitConfig = field(default_factory=PursuitConfig)
+    rejoin_pursuit: PursuitConfig = field(
+        default_factory=lambda: PursuitConfig(
+            cruise_speed_mps=0.3, reverse_speed_mps=0.2, turn_slowdown=0.2, stop_distance_m=0.5
+        )
+    )
+    """Path following on the way back: brisk, since the mission waits for both rovers' progress."""
+    replans_per_waypoint: int = 3
+    """After a rescue, plans to one waypoint after a re-join path ended short of it, or for a
+    waypoint inside the turning circle (legs would drive on past it)."""
     yield_distance_m: float = 1.3
     """Centre distance below which a peer ahead makes the rover stop and wait (bodies are 0.8 m long)."""
     yield_max_s: float = 5.0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.replans_per_waypoint, int) or self.replans_per_waypoint < 0:
+            raise ValueError(
+                "ExplorerConfig.replans_per_waypoint must be an integer >= 0, "
+                f"got {self.replans_per_waypoint!r}"
+            )
         for name in (
             "waypoint_change_m",
             "separation_distance_m",
@@ -122,6 +135,9 @@ class ExplorerPolicy:
         self._plan: PurePursuitFollower | None = None
         self._resume: _Resume | None = None
         self._yield_s = 0.0
+        self._replans_left = self.config.replans_per_waypoint
+        self._after_rescue = False
+        self._route_heading: float | None = None
         self.events: list[str] = []
 
     @property
@@ -138,6 +154,8 @@ class ExplorerPolicy:
         if gear not in (1, -1):
             raise ValueError(f"gear must be +1 or -1, got {gear!r}")
         self._plan = None
+        self._after_rescue = True
+        self._replans_left = self.config.replans_per_waypoint
         self._resume = _Resume(former_role, gear, self.config.exit_margin_m)
 
     def act(self, view: RoverView, dt_s: float) -> np.ndarray:
@@ -158,6 +176,20 @@ class ExplorerPolicy:
             self.events.append("rejoined" if cmd.done else "off_path")
             self._plan = None
             self._anchor = ref[:2].copy()
+            # The waypoint did not advance (tracking error at the path's end): plan again from here.
+            if self._replans_left > 0 and self._plan_rejoin(view, ref):
+                self._replans_left -= 1
+                return self._drive(view, ref, dt_s)
+        elif (
+            self._after_rescue
+            and self._replans_left > 0
+            and self.team_map is not None
+            and self._inside_turning_circle(ref, self._waypoint)
+            and self._plan_rejoin(view, ref)
+        ):
+            # A waypoint inside the turning circle needs a manoeuvre (e.g. a reverse) the legs lack.
+            self._replans_left -= 1
+            return self._drive(view, ref, dt_s)
         return self._leg_step(view, ref, dt_s)
 
     def _yield_to_peer(self, view: RoverView, out: np.ndarray, dt_s: float) -> np.ndarray:
@@ -198,10 +230,15 @@ class ExplorerPolicy:
             # The mission advanced the route: the new leg starts at the waypoint just reached.
             self._anchor = self._waypoint.copy()
             self._recovery.reset()
+            self._replans_left = self.config.replans_per_waypoint
             if self._plan is not None:
                 self._plan = None
                 self._anchor = ref[:2].copy()
         self._waypoint = wp.copy()
+        if self._resume is None and not self._after_rescue:
+            leg = self._waypoint - self._anchor
+            if float(np.hypot(*leg)) > 0.5:
+                self._route_heading = math.atan2(leg[1], leg[0])
 
     def _leg_step(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
         cfg = self.config.legs
@@ -285,31 +322,39 @@ class ExplorerPolicy:
         if centre is None:
             self.events.append("rejoin_no_goal")
             return False
-        # Any heading at the waypoint will do (the route goes on from there): a few are tried and
-        # the quickest path wins, which avoids the loops a fixed heading forces on a near goal.
+        # The route goes on from the waypoint, most likely the way it went before the rescue (a
+        # detour side-steps the hazard along it): headings around the bearing to the waypoint and
+        # around that route direction are tried, and the quickest path wins once the turn still to
+        # make at its end is counted. A fixed heading would force loops on a near goal.
         bearing = math.atan2(centre[1] - ref[1], centre[0] - ref[0])
+        bases = [bearing] if self._route_heading is None else [bearing, self._route_heading]
         goals = []
-        for turn in np.radians(cfg.rejoin_headings_deg):
-            yaw = bearing + float(turn)
-            pose = np.array([centre[0] - offset * math.cos(yaw), centre[1] - offset * math.sin(yaw), yaw])
-            if planner.is_pose_free(pose):
-                goals.append(pose)
+        for base in bases:
+            for turn in np.radians(cfg.rejoin_headings_deg):
+                yaw = base + float(turn)
+                pose = np.array([centre[0] - offset * math.cos(yaw), centre[1] - offset * math.sin(yaw), yaw])
+                if planner.is_pose_free(pose):
+                    goals.append(pose)
         paths = self.team_map.plan_each(
-            ref,
-            goals,
-            discs,
-            cfg.rejoin_tolerance_m,
-            cfg.rejoin_tolerance_rad,
-            cost=lambda p: drive_time_s(p, cfg.rejoin_pursuit),
+            ref, goals, discs, cfg.rejoin_tolerance_m, cfg.rejoin_tolerance_rad, cost=self._rejoin_cost
         )
         found = [p for p in paths if isinstance(p, Path)]
         if not found:
             self.events.append("rejoin_no_path")
             return False
-        path = min(found, key=lambda p: drive_time_s(p, cfg.rejoin_pursuit))
+        path = min(found, key=self._rejoin_cost)
         self._plan = PurePursuitFollower(path, self.spec, cfg.rejoin_pursuit)
         self.events.append("rejoin_planned")
         return True
+
+    def _rejoin_cost(self, path: Path) -> float:
+        """Drive time of a re-join path plus the time of the turn left to face the route direction."""
+        pursuit = self.config.rejoin_pursuit
+        cost = drive_time_s(path, pursuit)
+        if self._route_heading is not None:
+            turn = abs((path.goal[2] - self._route_heading + math.pi) % (2 * math.pi) - math.pi)
+            cost += turn * self.team_map.planner_config.turn_radius_m / pursuit.cruise_speed_mps
+        return cost
 
     def _free_goal_centre(self, planner, ref: np.ndarray, wp: np.ndarray) -> np.ndarray | None:
         """The waypoint, or the nearest point around it where the rover fits (facing any way).

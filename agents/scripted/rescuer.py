@@ -34,8 +34,10 @@ Stages (:attr:`RescuerPolicy.stage`), driven by the observation alone:
     the victim helps by driving its wheels the same way (:mod:`.victim`).
     If the line breaks and a spare is left, dock again.
 ``release``
-    The mission declared the victim free: open the claw (release band). The
-    team then hands the rover back to its explorer behaviour.
+    The mission declared the victim free: tow on for ``release_after_freed_m``
+    (its wheels onto firm ground: the freed test passes while a rover pulled
+    out of a sand hollow is still on the lip), then open the claw (release
+    band). The team then hands the rover back to its explorer behaviour.
 """
 
 from __future__ import annotations
@@ -77,7 +79,9 @@ class RescuerConfig:
     pre_dock_distances_m: tuple[float, ...] = (1.75, 2.25, 2.75)
     """Pre-dock distances tried in turn until the pose and a path to it are free."""
     approach: PursuitConfig = field(
-        default_factory=lambda: PursuitConfig(cruise_speed_mps=0.3, turn_slowdown=0.1)
+        default_factory=lambda: PursuitConfig(
+            cruise_speed_mps=0.3, reverse_speed_mps=0.2, turn_slowdown=0.1, stop_distance_m=0.5
+        )
     )
     """Path following on the way to the victim: top speed on the straights (it is on call)."""
     stall: StallRecoveryConfig = field(
@@ -99,8 +103,13 @@ class RescuerConfig:
     latch_timeout_s: float = 2.0
     target_smoothing: float = 0.3
     """Weight of each new docking-sensor fix in the running estimate of the victim's hook."""
-    tow_speed_mps: float = 0.16
+    tow_speed_mps: float = 0.2
     """Above the victim's assist speed, so the line stays taut while it helps."""
+    release_after_freed_m: float = 0.8
+    """After the mission declares the victim freed, tow on this far (its wheels onto firm ground)..."""
+    release_after_freed_s: float = 4.0
+    """...or this long, whichever comes first; below ``MissionRules.release_grace_s`` (5 s), after
+    which the claw opens by itself."""
     tow_distance_m: float = 4.0
     """Length of the straight tow run; the mission frees the victim long before it ends."""
 
@@ -122,6 +131,8 @@ class RescuerConfig:
             "no_path_wait_s",
             "latch_timeout_s",
             "tow_speed_mps",
+            "release_after_freed_m",
+            "release_after_freed_s",
             "tow_distance_m",
         ):
             value = getattr(self, name)
@@ -178,6 +189,8 @@ class RescuerPolicy:
         self._planned_victim: np.ndarray | None = None
         self._hook_fix: np.ndarray | None = None
         self._escape_gear = 1
+        self._freed_xy: np.ndarray | None = None
+        self._freed_t = 0.0
         self._stall.reset()
         self.tow_gear = 1
 
@@ -187,6 +200,17 @@ class RescuerPolicy:
         self.events = []
         self._t += dt_s
         ref = view.reference_pose(self.spec)
+        if view.phase == "freed" and view.tow_latched and self.stage == "tow":
+            # The freed test passes as soon as the victim moves under its own wheels, which in a
+            # sand hollow is while it is still on the lip: pull it a little further, onto firm
+            # ground, before letting go (within the mission's release grace).
+            if self._freed_xy is None:
+                self._freed_xy, self._freed_t = ref[:2].copy(), 0.0
+            self._freed_t += dt_s
+            moved = float(np.hypot(*(ref[:2] - self._freed_xy)))
+            cfg = self.config
+            if moved < cfg.release_after_freed_m and self._freed_t < cfg.release_after_freed_s:
+                return self._tow(ref)
         if view.phase in ("freed", "resumed", "done", "failed"):
             self._set("release")
             return action(0.0, 0.0, TOW_RELEASE)

@@ -23,7 +23,8 @@ Stages, in order (:attr:`VictimPolicy.stage`):
     with motion). It assists only while the line carries load, and stops if
     the gap to the claw closes.
 ``freed``
-    The mission declared it free: stop and let the rescuer release the line.
+    The line is off after the mission declared it free: stop (the team then
+    moves it on, away from the hazard).
 
 The direction it was towed in (:attr:`VictimPolicy.tow_gear`) is what the
 team uses afterwards to move it on, away from the hazard.
@@ -52,7 +53,7 @@ class VictimConfig:
     frees it, which would leave the rescuer nothing to do."""
     rock_pulse_s: float = 1.0
     rock_throttle: float = 0.5
-    assist_speed_mps: float = 0.12
+    assist_speed_mps: float = 0.15
     assist_min_tension: float = 0.05
     """Line tension (fraction of the winch limit) above which the victim starts to assist."""
     assist_min_gap_m: float = 0.06
@@ -102,12 +103,13 @@ class VictimPolicy:
         self.events = []
         cfg = self.config
         self._t += dt_s
+        if view.tow_latched:
+            # Freed or not, it drives with the line until the rescuer lets go.
+            self._set("assist")
+            return self._assist(view)
         if view.phase in ("freed", "resumed", "done", "failed"):
             self._set("freed")
             return action(0.0, 0.0)
-        if view.tow_latched:
-            self._set("assist")
-            return self._assist(view)
         self._assisting = False
         if self.stage == "assist":
             # The line came off (released or broken) before the victim was free: wait for another latch.

@@ -160,8 +160,10 @@ def test_victim_stops_waits_and_drives_with_the_line():
         view(role="victim", phase="towing", latched=True, target=(-0.15, 0.0), tension=0.3), DT
     )
     assert pulled[0] < 0 and victim.tow_gear == -1
-    assert abs(pulled[0]) * SPEC.max_speed_mps < 0.16  # slower than the rescuer tows
-    freed = victim.act(view(role="victim", phase="freed", latched=True, target=(-0.2, 0.0)), DT)
+    assert abs(pulled[0]) * SPEC.max_speed_mps < 0.2  # slower than the rescuer tows
+    freed_latched = victim.act(view(role="victim", phase="freed", latched=True, target=(-0.2, 0.0)), DT)
+    assert freed_latched[0] < 0  # still driving with the line until the rescuer lets go
+    freed = victim.act(view(role="victim", phase="freed"), DT)
     assert freed[0] == 0.0 and victim.stage == "freed"
 
 
@@ -185,7 +187,10 @@ def test_rescuer_hooks_the_side_the_mission_chose_and_follows_the_tow_bands():
         DT,
     )
     assert rescuer.stage == "tow" and towing[0] > 0 and RELEASE_BELOW <= towing[2] <= LATCH_ABOVE
-    released = rescuer.act(view(pose=(2.2, 0.0, 0.0), role="rescuer", phase="freed", latched=True), DT)
+    # Freed: it tows on for release_after_freed_m, then releases.
+    still = rescuer.act(view(pose=(2.2, 0.0, 0.0), role="rescuer", phase="freed", latched=True), DT)
+    assert still[0] > 0 and still[2] > RELEASE_BELOW
+    released = rescuer.act(view(pose=(3.2, 0.0, 0.0), role="rescuer", phase="freed", latched=True), DT)
     assert released[2] == TOW_RELEASE < RELEASE_BELOW
 
 
