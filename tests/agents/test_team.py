@@ -212,19 +212,10 @@ def test_team_map_blocks_polygon_footprints_not_their_circles():
 
 
 def mission(**overrides):
-    """A mission env for the team tests.
-
-    For the sand trap, the rear hook and a wider
-    post-rescue detour: with the defaults the mission may pick the front hook, which faces the
-    trap's back wall, and detours the freed victim onto the trap's rim (reported to the env).
-    """
+    """A mission env for the team tests: the defaults on the fast preset, rover_1 the victim."""
     import rescue_env
-    from rescue_env.mission import MissionRules
-    from rescue_env.tow import TowConfig
 
     config = {"fidelity": "fast", "victim": "rover_1"}
-    if overrides.get("scenario") == "jiggling":
-        config.update(rules=MissionRules(hazard_clearance_m=2.8), tow=TowConfig(victim_side="rear"))
     config.update(overrides)
     return rescue_env.parallel_env(**config)
 
