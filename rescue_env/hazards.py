@@ -55,19 +55,7 @@ SAND_RGBA = (0.86, 0.74, 0.5, 1.0)
 SAND_REPOSE_DEG = 30.0
 
 
-def _check_positive(obj: object, names: tuple[str, ...]) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not math.isfinite(value)
-            or value <= 0
-        ):
-            raise ValueError(f"{type(obj).__name__}.{name} must be positive and finite, got {value!r}")
-
-
-def _check_friction(obj: object, names: tuple[str, ...]) -> None:
+def _check_numbers(obj: object, names: tuple[str, ...], *, allow_zero: bool) -> None:
     for name in names:
         value = getattr(obj, name)
         if (
@@ -75,8 +63,18 @@ def _check_friction(obj: object, names: tuple[str, ...]) -> None:
             or not isinstance(value, (int, float))
             or not math.isfinite(value)
             or value < 0
+            or (value == 0 and not allow_zero)
         ):
-            raise ValueError(f"{type(obj).__name__}.{name} must be finite and >= 0, got {value!r}")
+            rule = "finite and >= 0" if allow_zero else "positive and finite"
+            raise ValueError(f"{type(obj).__name__}.{name} must be {rule}, got {value!r}")
+
+
+def _check_positive(obj: object, names: tuple[str, ...]) -> None:
+    _check_numbers(obj, names, allow_zero=False)
+
+
+def _check_friction(obj: object, names: tuple[str, ...]) -> None:
+    _check_numbers(obj, names, allow_zero=True)
 
 
 def _check_pose(obj: object) -> None:
