@@ -71,7 +71,10 @@ tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
   pays for backing straight at the hook from wherever the rescuer is, which
   mostly ends beside the victim, misaligned, where every way on first costs
   distance: a learned rescuer stalls there. The path length falls by one per
-  metre along a feasible approach, U-turn included. Near the pose the
+  metre along a feasible approach, U-turn included; it is the shorter of the
+  path backing straight in and the one-cusp paths that first drive out (in
+  the other gear) to a pre-dock pose on the axis (:data:`PRE_DOCK_M`), as the
+  scripted rescuer does, then back in: a stand-in for the Reeds-Shepp length. Near the pose the
   shortest path jumps (a few centimetres off the axis needs a full loop), so
   there the simpler distance-heading-offset sum takes over through the
   ``min``; its offset term pays for pulling forward onto the axis, the
@@ -138,6 +141,8 @@ RESET_OPTIONS = ("hazard", "terrain", "near_start")
 #: Where the victim's hazard lies ahead of its start in the approach task (the mission's is 3.5 m).
 APPROACH_HAZARD_DISTANCE_M = 2.5
 APPROACH_HAZARD_JITTER_M = 0.3
+#: Distances (m) out along the docking axis of the pre-dock poses the shaping's one-cusp paths pass.
+PRE_DOCK_M = np.array([1.0, 1.75, 2.5, 3.5])
 
 
 def _planar_pose(rover) -> np.ndarray:
@@ -552,18 +557,28 @@ class ApproachEnv(gymnasium.Env):
         )
         dx, dy = pose[0] - goal[0], pose[1] - goal[1]
         dpsi = math.atan2(math.sin(pose[2] - goal[2]), math.cos(pose[2] - goal[2]))
-        # A rear claw backs in: a reversing car is a forward one with both headings turned round,
-        # which leaves the start pose in the goal's frame the same but for the frame's turn.
+        # The claw's side goes first into the dock: a rear claw backs in, and a reversing car is a
+        # forward one with both headings turned round, so in the turned goal frame the start pose
+        # only changes by the frame's turn; x then points into the dock along the docking axis.
         yaw = goal[2] + (math.pi if rescuer_side == "rear" else 0.0)
         c, s = math.cos(yaw), math.sin(yaw)
         start = np.array([c * dx + s * dy, -s * dx + c * dy, dpsi])
-        path = float(dubins_length_m(start, rc.min_turn_radius_m))
+        radius = rc.min_turn_radius_m
+        direct = float(dubins_length_m(start, radius))
+        # Or a one-cusp path: in the other gear out to a pose on the axis PRE_DOCK_M out from the
+        # dock (the scripted rescuer's U-turn to its pre-dock pose is one), then straight in. Seen
+        # from the other gear's frame (turned by pi) the dock lies at the origin and "out" is +x.
+        other = np.array([-start[0], -start[1], dpsi])
+        outs = other[None, :] - np.stack(
+            [PRE_DOCK_M, np.zeros_like(PRE_DOCK_M), np.zeros_like(PRE_DOCK_M)], 1
+        )
+        via = float(np.min(dubins_length_m(outs, radius) + PRE_DOCK_M))
         cfg = self.config
-        # start[1] is the centre's offset from the docking axis (the goal frame's x axis).
+        # start[1] is the centre's offset from the docking axis.
         near = (
             math.hypot(dx, dy) + cfg.heading_weight_m_per_rad * abs(dpsi) + cfg.lateral_weight * abs(start[1])
         )
-        return -min(path, near)
+        return -min(direct, via, near)
 
     def _info(self, infos, distance, misalignment, success, collision, flipped) -> dict:
         me = infos[self._rescuer]
