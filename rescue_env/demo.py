@@ -349,12 +349,16 @@ def write_trajectory_figure(record, path: Path, known_map: dict, layout, summary
             if agent == summary["victim"]
             else ("sos_received", "done")
         )
+        labelled = 0
         for e in summary["events"]:
             if e["agent"] != agent or e["event"] not in marked:
                 continue
             k = min(int(np.searchsorted(t, e["t"])), len(t) - 1)
             ax.plot(*poses[k, i, :2], "x" if e["event"] != "done" else "s", color=colour, ms=7)
-            ax.annotate(e["event"], poses[k, i, :2], fontsize=7, xytext=(4, 4), textcoords="offset points")
+            # Events of one rover often happen in one place: stack their labels.
+            offset = (4, 4 + 9 * labelled)
+            ax.annotate(e["event"], poses[k, i, :2], fontsize=7, xytext=offset, textcoords="offset points")
+            labelled += 1
     if record.tow_segments:
         # The line at the latch and at its last tensioned moment.
         for _, a, b in (record.tow_segments[0], record.tow_segments[-1]):

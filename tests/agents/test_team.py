@@ -255,3 +255,16 @@ def test_a_line_too_weak_to_pull_ends_in_failure_with_its_reason():
     kinds = [e["event"] for e in summary["events"]]
     assert kinds.index("latched") < kinds.index("line_broken") < kinds.index("failed")
     assert "freed" not in kinds
+
+
+def test_with_three_rovers_the_nearest_answers_and_the_third_explores_on():
+    env = mission(scenario="high_centered", num_rovers=3, victim="rover_2")
+    team = ScriptedTeam.for_env(env)
+    record = run_episode(env, team, 2, record_truth=False)
+    env.close()
+    summary = summarize(record)
+    assert summary["success"], summary["failure_reason"]
+    # Lanes are 5 m apart: rover_1 is next to the victim's lane, rover_0 two lanes away.
+    assert summary["rescuer"] == "rover_1"
+    roles_of_rover_0 = {roles[0] for roles in record.role}
+    assert roles_of_rover_0 == {"explorer"}
