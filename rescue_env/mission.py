@@ -423,6 +423,7 @@ class Mission:
                 self._send(t, i, "position", inp)
         for i in range(self.n):
             if inp.alarm_rose[i] and self.phase[i] in ("explore", "entrapped", "resumed"):
+                self._end_resumed_rescue_of(i)
                 self.rescues[i] = _Rescue(victim=i, hazard_xy=inp.est_pose[i, :2].copy())
                 self.role[i] = "victim"
                 self.phase[i] = "sos_sent"
@@ -652,6 +653,18 @@ class Mission:
             self._progress[i] = self.routes[i].progress(xy)
             rescue.progress_at_release[i] = self._progress[i]
             self._approach_dist.pop(i, None)
+
+    def _end_resumed_rescue_of(self, r: int) -> None:
+        """Drop the resumed rescue that rover ``r`` was the rescuer of, as it raises an SOS of its own.
+
+        Until both rovers of a resumed rescue made ``resume_progress_m``, the rescue stays on the
+        books. If its rescuer gets stuck meanwhile, its new rescue takes the pair over: the old one
+        would otherwise go on judging the old victim (now a free rover, possibly the new rescuer)
+        and "free" and resume the stuck rover with the new rescue's bookkeeping unset.
+        """
+        old = self._rescue_of.pop(r, None)
+        if old is not None and self.rescues.get(old.victim) is old:
+            del self.rescues[old.victim]
 
     def _fail(self, reason: str) -> None:
         if self.failure_reason is None:

@@ -427,3 +427,52 @@ def test_a_line_too_weak_ends_the_mission_as_a_failure():
     assert reason.startswith("line_broken") and "rover_1" in reason
     assert out["infos"]["rover_1"]["phase"] == "failed"
     env.close()
+
+
+def _rescue_to_resumed(s: Scripted) -> None:
+    """rover_1 entrapped, rover_0 answers, latches, tows, frees it; the line is released."""
+    m = s.mission
+    s.step(rose=(False, True))
+    while m.role[0] != "rescuer":
+        s.step()
+    s.step(tow={"rover_0": TowStatus(True, 0.0, ("latched",), False)})
+    s.step(tow={"rover_0": TowStatus(True, 20.0, (), False)})
+    while m.phase[1] != "freed":
+        s.step(truth=(False, False), free=(False, True), tow={"rover_0": TowStatus(True, 20.0, (), False)})
+    s.step(truth=(False, False), tow={"rover_0": TowStatus(False, 0.0, ("released",), False)})
+    assert m.phase == ["resumed", "resumed"] and m.role == ["explorer", "explorer"]
+
+
+def test_the_old_rescuer_raising_an_sos_before_the_rescue_ends_starts_a_fresh_rescue():
+    # The rescuer of a resumed rescue gets stuck before both made resume_progress_m: its SOS opens
+    # a new rescue with the old victim as the nearest free rover. The old rescue must not go on
+    # judging the pair (it used to "free" and resume them, then the new rescue's bookkeeping had no
+    # release progress: KeyError).
+    s = Scripted()
+    m = s.mission
+    _rescue_to_resumed(s)
+    r = s.step(rose=(True, False), truth=(True, False))
+    assert "sos_sent" in r.events["rover_0"] and m.role[0] == "victim"
+    while m.role[1] != "rescuer":
+        s.step(truth=(True, False), free=(False, True))
+    # The new rescuer drives freely towards the victim: that frees nobody.
+    for _ in range(30):
+        r = s.step(truth=(True, False), free=(False, True))
+        assert m.phase == ["approaching", "approaching"] and not r.terminated
+    assert m.rescue_for_rescuer(1) is m.rescue_for_victim(0) and m.peer_of(1) == 0
+    assert m.rescue_for_victim(1) is None and m.rescue_for_rescuer(0) is None
+    # The second rescue runs its course: freed, released, resumed, done.
+    s.step(truth=(True, False), tow={"rover_1": TowStatus(True, 0.0, ("latched",), False)})
+    assert m.phase == ["docked", "docked"]
+    while m.phase[0] != "freed":
+        s.step(truth=(False, False), free=(True, False), tow={"rover_1": TowStatus(True, 20.0, (), False)})
+    r = s.step(truth=(False, False), tow={"rover_1": TowStatus(False, 0.0, ("released",), False)})
+    assert m.phase == ["resumed", "resumed"]
+    for _ in range(80):
+        for i in range(2):
+            d = m.routes[i].current - s.pose[i, :2]
+            s.pose[i, :2] += 0.25 * DT * 2 * d / max(np.linalg.norm(d), 1e-9)
+        r = s.step(truth=(False, False))
+        if r.terminated:
+            break
+    assert r.terminated and r.failure_reason is None and m.phase == ["done", "done"]
