@@ -6,7 +6,7 @@ a latched alarm for the SOS, the formal entrapment criteria used to label data,
 model fitting, baselines and an evaluation harness.
 """
 
-from detector.alarm import EntrapmentAlarm
+from detector.alarm import AlarmTrace, EntrapmentAlarm
 from detector.baselines import AuthorsClampedDetector, BaselineEstimate, CusumDetector, SlipRatioDetector
 from detector.criteria import (
     DEFAULT_THRESHOLDS,
@@ -69,6 +69,7 @@ __all__ = [
     "ROCKY_NOISE",
     "TRACE_KEYS",
     "UNDEFINED",
+    "AlarmTrace",
     "AuthorsClampedDetector",
     "BaselineEstimate",
     "CriterionThresholds",
