@@ -44,6 +44,12 @@ FLIP_TILT_RAD = math.radians(60.0)
 SPAWN_DROP_M = 0.005
 # PyBullet's collision margin around convex hulls loaded from a URDF.
 URDF_COLLISION_MARGIN_M = 0.001
+# How far ``reset_pose`` lifts a rover clear of everything for the collision pass that
+# drops its cached contact points: far beyond Bullet's 0.02 m contact breaking threshold.
+CONTACT_FLUSH_LIFT_M = 1.0
+# PyBullet's default ``contactSlop``: contacts are not pushed apart below this depth,
+# so a body at rest sinks this far into what carries it.
+CONTACT_SLOP_M = 1e-5
 # The knuckles only carry the steering joints; their mass is kept small but
 # not negligible so the joint chain stays well conditioned.
 KNUCKLE_MASS_KG = 0.05
@@ -299,6 +305,25 @@ def wheel_vertex_radius_m(config: RoverConfig) -> float:
     """
     n = 2 * config.wheel_facets
     return (config.wheel_radius_m - URDF_COLLISION_MARGIN_M) * math.pi / (n * math.sin(math.pi / n))
+
+
+def rest_height_m(config: RoverConfig) -> float:
+    """Height of the axles (the base origin) above level ground when the rover rests on its wheels.
+
+    With a wheel joint at angle 0, a cylinder wheel's lowest point is a lug
+    vertex of its left shoulder, straight below the axle at
+    :func:`wheel_vertex_radius_m`, and PyBullet rounds the hull by its
+    collision margin (``URDF_COLLISION_MARGIN_M``); a sphere touches at its
+    radius. At rest the contacts sink ``CONTACT_SLOP_M`` into the ground,
+    the depth below which Bullet leaves a penetration uncorrected: the
+    rover settles there on the plane and on the heightfield alike (within
+    0.1 um; a sphere on the heightfield's triangles sinks 4 um more).
+    """
+    if config.wheel_shape == "cylinder":
+        contact = wheel_vertex_radius_m(config) + URDF_COLLISION_MARGIN_M
+    else:
+        contact = config.wheel_radius_m
+    return contact - CONTACT_SLOP_M
 
 
 def wheel_mesh_name(config: RoverConfig) -> str:
@@ -669,14 +694,42 @@ class Rover:
     # -- resets -----------------------------------------------------------------------------------
 
     def reset_pose(self, position_m: object, yaw_rad: float = 0.0) -> None:
-        """Soft reset: place the rover, zero every velocity and joint, stop the motors."""
+        """Soft reset: place the rover at rest on its wheels, zero every velocity and joint, stop the motors.
+
+        Args:
+            position_m: ``(x, y)`` or ``(x, y, ground_z)``: the ground point
+                under the chassis centre (ground height 0 if omitted).
+            yaw_rad: heading, counter-clockwise from +x.
+
+        The body is placed level at heading ``yaw_rad`` with its axles
+        :func:`rest_height_m` above ``ground_z``, every wheel and steering
+        joint at angle 0 and every velocity zero. On level ground that is the
+        pose the rover rests in, its wheels in contact with the ground: it is
+        at rest from the first physics step (below 1 mm/s) instead of
+        dropping in and bouncing. On uneven ground pass the highest ground
+        under the wheels (``Terrain.max_height_near``): the rover then falls
+        onto the lower wheels and settles there.
+
+        The rover's cached contact points are dropped first. Bullet keeps the
+        points of a teleported body and only refreshes them at the next step,
+        so points from where the rover was (the end of the last episode, or a
+        restored snapshot) would carry into the new start and make it depend
+        on what ran before; a drop-in washed them out in the landing. Lifting
+        the rover clear and running one collision pass removes them all, so
+        the contacts at the start depend on the start pose alone.
+        """
         x, y, z = _position(position_m)
         yaw = _finite(yaw_rad, "yaw_rad")
         c = self.sim.client
-        c.resetBasePositionAndOrientation(self.body_id, self._spawn_xyz(x, y, z), _yaw_quat(yaw))
+        base_z = z + rest_height_m(self.config)
+        quat = _yaw_quat(yaw)
+        c.resetBasePositionAndOrientation(self.body_id, (x, y, base_z + CONTACT_FLUSH_LIFT_M), quat)
+        c.performCollisionDetection()
+        c.resetBasePositionAndOrientation(self.body_id, (x, y, base_z), quat)
         c.resetBaseVelocity(self.body_id, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        for joint in self._all_joints:
-            c.resetJointState(self.body_id, joint, targetValue=0.0, targetVelocity=0.0)
+        # One call for all six joints: bit-identical to one resetJointState each, a fifth of the cost.
+        zeros = [[0.0]] * len(self._all_joints)
+        c.resetJointStatesMultiDof(self.body_id, self._all_joints, targetValues=zeros, targetVelocities=zeros)
         self.command(0.0, 0.0)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rescue_env.kinematics import AckermannGeometry, ackermann_steer_angles
-from rescue_env.rover import Rover, RoverConfig, rover_urdf, wheel_mesh_name, wheel_obj
+from rescue_env.rover import Rover, RoverConfig, rest_height_m, rover_urdf, wheel_mesh_name, wheel_obj
 from rescue_env.sim import PhysicsConfig, Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
 
@@ -238,6 +238,90 @@ def test_reset_pose_zeroes_motion_and_joints(flat_rover, drive):
     assert rover.last_command == (0.0, 0.0)
     sim.step(100)
     assert np.linalg.norm(rover.read_base()[2]) < 1e-3
+
+
+def _idle_motion(sim: Sim, rover: Rover, seconds: float) -> tuple[float, float]:
+    """Largest base displacement (m) and speed (m/s), step by step, over ``seconds`` without commands."""
+    start = rover.read_base()[0]
+    moved = speed = 0.0
+    for _ in range(round(seconds * sim.physics.rate_hz)):
+        sim.step(1)
+        pos, _, lin, _ = rover.read_base()
+        moved = max(moved, float(np.linalg.norm(pos - start)))
+        speed = max(speed, float(np.linalg.norm(lin)))
+    return moved, speed
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "sphere"])
+@pytest.mark.parametrize(
+    "physics", [PhysicsConfig(), PhysicsConfig.fast(rate_hz=100.0)], ids=["default", "fast"]
+)
+def test_rest_height_is_where_the_rover_settles(sim, shape, physics):
+    with Sim(physics) as world:
+        build_terrain(world, TerrainConfig(kind="flat"))
+        rover = Rover(world, "rover_0", RoverConfig(wheel_shape=shape))  # dropped in from 5 mm
+        world.step(round(physics.rate_hz))
+        z = rover.read_base()[0][2]
+        assert z == pytest.approx(rest_height_m(rover.config), abs=1e-6)
+        assert rover.tilt_rad() < 1e-5
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "sphere"])
+@pytest.mark.parametrize("ground", ["flat", "rocky"])
+def test_reset_pose_leaves_the_rover_at_rest_without_settling(sim, shape, ground, drive):
+    # A reset straight after driving, with no settling steps at all: 0.5 s of physics with
+    # the motors holding still, as the reset leaves them, must find the rover at rest (a
+    # drop-in would fall 5 mm and land at 0.3 m/s).
+    x, y, yaw = 1.3, -0.7, 0.4
+    if ground == "flat":
+        terrain = build_terrain(sim, TerrainConfig(kind="flat"))
+    else:
+        terrain = build_terrain(sim, TerrainConfig(kind="rocky", keep_clear=((x, y, 0.8),)), seed=5)
+    ground_z = terrain.max_height_near(x, y, 0.5)
+    rover = Rover(sim, "rover_0", RoverConfig(wheel_shape=shape), (x, y, ground_z), yaw)
+    drive(sim, rover, 1.0, 0.6, 1.0)
+    rover.reset_pose((x, y, ground_z), yaw)
+    sim.step(1)
+    assert np.linalg.norm(rover.read_base()[2]) < 1e-3  # at rest from the first step
+    moved, speed = _idle_motion(sim, rover, 0.5)
+    assert moved < 2e-4
+    assert speed < 1e-3
+    assert rover.wheel_load_fraction() == pytest.approx(1.0, abs=0.02)
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "sphere"])
+def test_a_reset_start_does_not_depend_on_what_ran_before(shape, drive):
+    # The recorder's and the env's reset: restore the snapshot of the freshly built world,
+    # then place the rover. Contact points cached from before the reset must not leak
+    # into the new start, whatever the rover did in between.
+    start, other = ((0.1, -0.05, 0.02), (0.6, 0.3, -0.3))
+
+    def episode(sim: Sim, rover: Rover, built: int, pose: tuple, terrain) -> list:
+        sim.restore_snapshot(built)
+        x, y, yaw = pose
+        rover.reset_pose((x, y, terrain.max_height_near(x, y, 0.5)), yaw)
+        sim.step(10)
+        trajectory = []
+        for throttle, steer in ((0.8, 0.0), (0.8, 0.6), (-0.5, -0.4)):
+            drive(sim, rover, throttle, steer, 0.5)
+            trajectory.append(_state(rover))
+        return trajectory
+
+    def world() -> tuple[Sim, Rover, int, object]:
+        sim = Sim(PhysicsConfig.fast(rate_hz=100.0))
+        keep = ((start[0], start[1], 0.8), (other[0], other[1], 0.8))
+        terrain = build_terrain(sim, TerrainConfig(kind="rocky", size_m=(6.0, 6.0), keep_clear=keep), seed=3)
+        rover = Rover(sim, "rover_0", RoverConfig(wheel_shape=shape), (start[0], start[1], 0.0), start[2])
+        return sim, rover, sim.save_snapshot(), terrain
+
+    sim, rover, built, terrain = world()
+    fresh = episode(sim, rover, built, start, terrain)
+    sim.close()
+    sim, rover, built, terrain = world()
+    episode(sim, rover, built, other, terrain)
+    again = [episode(sim, rover, built, start, terrain) for _ in range(2)]
+    sim.close()
+    assert again == [fresh, fresh]
 
 
 def test_flipped_rover_is_detected(flat_rover):
