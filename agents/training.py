@@ -33,6 +33,24 @@ Seeds: training workers are seeded ``seed + rank``; the periodic evaluation
 replays the same :data:`TRAIN_EVAL_SEED_BASE` + k seeds every time, and
 ``rover-rescue evaluate`` defaults to seeds 1000..1049, used by neither.
 
+Behaviour-cloning warm start (``--bc-episodes N``, PPO only; :mod:`agents.imitation`):
+before PPO, the scripted rescuer drives ``N`` episodes on seeds
+:data:`agents.imitation.BC_SEED_BASE` + k (disjoint from all of the above) in
+``--n-envs`` processes, with the task's start (probability 0 of a near start)
+and a ``bc_max_steps`` limit; the VecNormalize statistics start from those
+observations and returns, the actor is fitted to the scripted actions and the
+value net to the demonstrations' normalised returns, the exploration noise is
+set to ``bc_action_std``, and the cloned model (``bc_model.zip`` with its
+statistics) is evaluated on the periodic evaluation's ``--eval-episodes``
+held-out seeds with its limit. That evaluation is the periodic evaluation's
+entry at step 0 (in ``evaluations.npz`` and the learning curve) and the clone
+the first best model, which a fine-tuned model replaces only by a higher mean
+return. PPO then fine-tunes it for ``--timesteps`` with
+``finetune_learning_rate`` and ``finetune_clip_range`` in place of
+``learning_rate`` and ``clip_range``.
+``training.json`` records the phase under ``"bc"`` and ``total_wall_time_s``
+(demonstrations, cloning, its evaluation and PPO).
+
 ``rover-rescue evaluate`` (:func:`cli_evaluate`, :func:`evaluate`) runs a policy
 (``learned``, ``scripted`` or a path) on ``--episodes`` seeds from ``--seed``
 and reports ``success_rate`` (latched), ``mean_time_to_dock_s`` (SOS reception
@@ -96,6 +114,21 @@ class TrainConfig:
         max_steps: time limit of training episodes (see the module docstring).
         env_overrides: further :class:`rescue_env.approach.ApproachConfig` fields.
         progress_bar: show SB3's progress bar (needs tqdm and rich).
+        bc_episodes: scripted demonstration episodes of the behaviour-cloning warm start
+            (0 = none, plain PPO; see the module docstring).
+        bc_max_steps: time limit (control steps) of the demonstration episodes; the task's
+            120 s by default, since the scripted rescuer needs up to ~80 s for a sand trap.
+        bc_noise: standard deviation of the noise added to the executed scripted throttle and
+            steering during demonstrations (labels stay clean; 0 = none).
+        bc_failure_weight: sample weight of demonstrations that did not latch (0 = keep only
+            successful episodes).
+        bc_epochs, bc_batch_size, bc_learning_rate: the cloning's Adam passes over the data.
+        bc_action_std: exploration noise (per action component, on average) PPO starts from
+            after cloning.
+        finetune_learning_rate, finetune_clip_range: PPO's learning rate and clip range after
+            cloning (they replace ``learning_rate`` and ``clip_range`` when ``bc_episodes`` > 0),
+            smaller than from scratch so the first updates, on noisy advantages, move the cloned
+            actor little.
     """
 
     algo: str = "ppo"
@@ -124,6 +157,16 @@ class TrainConfig:
     learning_starts: int = 1_000
     env_overrides: dict = field(default_factory=dict)
     progress_bar: bool = True
+    bc_episodes: int = 0
+    bc_max_steps: int = 1200
+    bc_noise: float = 0.0
+    bc_failure_weight: float = 0.0
+    bc_epochs: int = 30
+    bc_batch_size: int = 256
+    bc_learning_rate: float = 1e-3
+    bc_action_std: float = 0.1
+    finetune_learning_rate: float = 1e-4
+    finetune_clip_range: float = 0.1
 
     def __post_init__(self) -> None:
         owner = "TrainConfig"
@@ -137,21 +180,53 @@ class TrainConfig:
             "batch_size",
             "n_epochs",
             "max_steps",
+            "bc_max_steps",
+            "bc_epochs",
+            "bc_batch_size",
         ):
             _int_at_least(owner, name, getattr(self, name), 1)
-        for name in ("seed", "eval_freq", "checkpoint_freq", "buffer_size", "learning_starts"):
+        for name in (
+            "seed",
+            "eval_freq",
+            "checkpoint_freq",
+            "buffer_size",
+            "learning_starts",
+            "bc_episodes",
+        ):
             _int_at_least(owner, name, getattr(self, name), 0)
         _int_at_least(owner, "sde_sample_freq", self.sde_sample_freq, -1)
         if not math.isfinite(self.log_std_init):
             raise ValueError(f"{owner}.log_std_init must be finite, got {self.log_std_init!r}")
-        for name in ("learning_rate", "clip_range"):
+        for name in (
+            "learning_rate",
+            "clip_range",
+            "bc_learning_rate",
+            "bc_action_std",
+            "finetune_learning_rate",
+            "finetune_clip_range",
+        ):
             value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{owner}.{name} must be positive and finite, got {value!r}")
         for name in ("gamma", "gae_lambda"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{owner}.{name} must be in (0, 1], got {value!r}")
+        if isinstance(self.bc_noise, bool) or not (
+            isinstance(self.bc_noise, (int, float)) and math.isfinite(self.bc_noise) and self.bc_noise >= 0
+        ):
+            raise ValueError(f"{owner}.bc_noise must be >= 0 and finite, got {self.bc_noise!r}")
+        if isinstance(self.bc_failure_weight, bool) or not (
+            isinstance(self.bc_failure_weight, (int, float)) and 0.0 <= self.bc_failure_weight <= 1.0
+        ):
+            raise ValueError(f"{owner}.bc_failure_weight must be in [0, 1], got {self.bc_failure_weight!r}")
+        if self.bc_episodes > 0 and self.algo != "ppo":
+            raise ValueError(
+                f"{owner}.bc_episodes needs algo 'ppo' (the warm start clones a PPO actor), "
+                f"got bc_episodes={self.bc_episodes!r} with algo {self.algo!r}"
+            )
         if not (math.isfinite(self.ent_coef) and self.ent_coef >= 0):
             raise ValueError(f"{owner}.ent_coef must be >= 0 and finite, got {self.ent_coef!r}")
         if not 0.0 <= self.near_start_probability <= 1.0:
@@ -169,12 +244,24 @@ class TrainConfig:
             )
         # Fail here, not in a worker process, on a bad environment field.
         self.approach_config(0.0)
+        if self.bc_episodes > 0:
+            from rescue_env.approach import ApproachConfig
+
+            ApproachConfig().with_overrides(**self.demo_overrides())
 
     def approach_config(self, near_start_probability: float):
         from rescue_env.approach import ApproachConfig
 
         fields = {"max_steps": self.max_steps, **self.env_overrides}
         return ApproachConfig().with_overrides(**{**fields, "near_start_probability": near_start_probability})
+
+    def demo_overrides(self) -> dict:
+        """ApproachConfig fields of the demonstration episodes: the task's start, ``bc_max_steps``."""
+        return {**self.env_overrides, "max_steps": self.bc_max_steps, "near_start_probability": 0.0}
+
+    def eval_overrides(self) -> dict:
+        """ApproachConfig fields of the periodic evaluation (and of the cloned model's evaluation)."""
+        return {"max_steps": self.max_steps, **self.env_overrides, "near_start_probability": 0.0}
 
 
 def _int_at_least(owner: str, name: str, value: object, low: int) -> None:
@@ -287,6 +374,19 @@ def train(config: TrainConfig) -> dict:
     (out / "monitor").mkdir(parents=True, exist_ok=True)
     # One thread per process: the workers already use the cores, and tiny MLPs gain nothing from more.
     torch.set_num_threads(1)
+    total_start = time.perf_counter()
+    demos, demo_wall = None, 0.0
+    if config.bc_episodes > 0:
+        from agents.imitation import BC_SEED_BASE, collect_demonstrations
+
+        demo_start = time.perf_counter()
+        demos = collect_demonstrations(
+            [BC_SEED_BASE + k for k in range(config.bc_episodes)],
+            workers=config.n_envs,
+            env_overrides=config.demo_overrides(),
+            noise=config.bc_noise,
+        )
+        demo_wall = time.perf_counter() - demo_start
     vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
     vec_kwargs = {"start_method": "forkserver"} if config.n_envs > 1 else None
     train_env = make_vec_env(
@@ -305,17 +405,18 @@ def train(config: TrainConfig) -> dict:
     if config.algo == "ppo":
         policy_kwargs["net_arch"] = {"pi": list(config.net_arch), "vf": list(config.net_arch)}
         policy_kwargs["log_std_init"] = config.log_std_init
+        warm = config.bc_episodes > 0
         model = PPO(
             "MlpPolicy",
             train_env,
-            learning_rate=config.learning_rate,
+            learning_rate=config.finetune_learning_rate if warm else config.learning_rate,
             n_steps=config.n_steps,
             batch_size=config.batch_size,
             n_epochs=config.n_epochs,
             gamma=config.gamma,
             gae_lambda=config.gae_lambda,
             ent_coef=config.ent_coef,
-            clip_range=config.clip_range,
+            clip_range=config.finetune_clip_range if warm else config.clip_range,
             use_sde=config.use_sde,
             sde_sample_freq=config.sde_sample_freq,
             policy_kwargs=policy_kwargs,
@@ -339,7 +440,19 @@ def train(config: TrainConfig) -> dict:
             device="cpu",
             verbose=0,
         )
+    bc_summary = None
+    if demos is not None:
+        try:
+            bc_summary, bc_results = _warm_start(config, model, train_env, demos, out)
+        except BaseException:
+            train_env.close()
+            raise
+        bc_summary["demonstrations_wall_time_s"] = round(demo_wall, 1)
     callbacks, eval_env = _callbacks(config, train_env, out)
+    if demos is not None:
+        for callback in callbacks:
+            if hasattr(callback, "evaluations_results"):
+                _clone_as_first_evaluation(callback, bc_results, out)
     start = time.perf_counter()
     try:
         model.learn(total_timesteps=config.timesteps, callback=callbacks, progress_bar=config.progress_bar)
@@ -361,12 +474,14 @@ def train(config: TrainConfig) -> dict:
         "n_envs": config.n_envs,
         "seed": config.seed,
         "wall_time_s": round(wall, 1),
+        "total_wall_time_s": round(time.perf_counter() - total_start, 1),
         "env_steps_per_s": round(model.num_timesteps / wall, 1),
         "cpu_time_s": round(cpu, 1),
         "cpu_count": multiprocessing.cpu_count(),
         "best_evaluation": best,
         "eval_seeds": [TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE + config.eval_episodes - 1],
         "config": _jsonable(asdict(config)),
+        "bc": bc_summary,
         "tensorboard": tensorboard is not None,
         "versions": {
             "stable_baselines3": stable_baselines3.__version__,
@@ -376,9 +491,87 @@ def train(config: TrainConfig) -> dict:
         },
         "command": _command(config),
     }
-    (out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_learning_curve(out, out / "learning_curve.png")
+    summary["total_wall_time_s"] = round(time.perf_counter() - total_start, 1)
+    (out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _warm_start(config: TrainConfig, model, train_env, demos, out: Path) -> tuple[dict, list]:
+    """Statistics from the demonstrations, behaviour cloning, the cloned model saved and evaluated
+    on the periodic evaluation's seeds; returns the ``"bc"`` summary and the evaluation episodes."""
+    from agents.imitation import BC_SEED_BASE, behaviour_clone, init_normalization
+
+    init_normalization(train_env, demos, config.bc_failure_weight)
+    result = behaviour_clone(
+        model,
+        train_env,
+        demos,
+        epochs=config.bc_epochs,
+        batch_size=config.bc_batch_size,
+        learning_rate=config.bc_learning_rate,
+        failure_weight=config.bc_failure_weight,
+        action_std=config.bc_action_std,
+        seed=config.seed,
+    )
+    model.save(str(out / "bc_model.zip"))
+    train_env.save(str(out / "bc_model_vecnormalize.pkl"))
+    summary = {
+        "episodes": config.bc_episodes,
+        "seeds": [BC_SEED_BASE, BC_SEED_BASE + config.bc_episodes - 1],
+        "max_steps": config.bc_max_steps,
+        "noise": config.bc_noise,
+        "scripted_success_rate": sum(d.success for d in demos) / len(demos),
+        "kept_episodes": result.kept_episodes,
+        "failure_weight": config.bc_failure_weight,
+        "samples": result.samples,
+        "demo_steps": sum(d.steps for d in demos),
+        "demo_cpu_time_s": round(sum(d.cpu_time_s for d in demos), 1),
+        "epochs": result.epochs,
+        "action_mse_before": round(result.action_mse_before, 5),
+        "action_mse_after": round(result.action_mse_after, 5),
+        "value_mse_after": round(result.value_mse_after, 5),
+        "log_std": round(result.log_std, 4),
+        "fit_wall_time_s": round(result.wall_time_s, 1),
+    }
+    eval_start = time.perf_counter()
+    seeds = [TRAIN_EVAL_SEED_BASE + k for k in range(config.eval_episodes)]
+    results = run_episodes(str(out / "bc_model.zip"), seeds, config.n_envs, config.eval_overrides())
+    figures = summarize(results)
+    summary["held_out"] = {
+        "seeds": [seeds[0], seeds[-1]],
+        "max_steps": config.max_steps,
+        "success_rate": figures["success_rate"],
+        "collision_rate": figures["collision_rate"],
+        "mean_time_to_dock_s": figures["mean_time_to_dock_s"],
+        "mean_return": round(figures["mean_return"], 3),
+        "wall_time_s": round(time.perf_counter() - eval_start, 1),
+    }
+    return summary, results
+
+
+def _clone_as_first_evaluation(callback, results: Sequence[EpisodeResult], out: Path) -> None:
+    """The cloned model's held-out episodes as the periodic evaluation's entry at step 0 (same seeds,
+    limit, deterministic policy and statistics as ``EvalCallback``'s), and the clone as the best
+    model until a fine-tuned one returns more."""
+    import shutil
+
+    returns = [r.episode_return for r in results]
+    callback.evaluations_timesteps.append(0)
+    callback.evaluations_results.append(returns)
+    callback.evaluations_length.append([r.steps for r in results])
+    callback.evaluations_successes.append([r.success for r in results])
+    callback.best_mean_reward = float(np.mean(returns))
+    (out / "eval").mkdir(parents=True, exist_ok=True)
+    np.savez(
+        out / "eval" / "evaluations.npz",
+        timesteps=callback.evaluations_timesteps,
+        results=callback.evaluations_results,
+        ep_lengths=callback.evaluations_length,
+        successes=callback.evaluations_successes,
+    )
+    shutil.copyfile(out / "bc_model.zip", out / "best_model.zip")
+    shutil.copyfile(out / "bc_model_vecnormalize.pkl", out / "best_model_vecnormalize.pkl")
 
 
 def _cpu_time_s() -> float:
@@ -396,11 +589,14 @@ def _cpu_time_s() -> float:
 
 
 def _command(config: TrainConfig) -> str:
-    return (
+    command = (
         f"rover-rescue train --algo {config.algo} --timesteps {config.timesteps} --n-envs {config.n_envs} "
         f"--seed {config.seed} --out {config.out} --eval-freq {config.eval_freq} "
         f"--eval-episodes {config.eval_episodes}"
     )
+    if config.bc_episodes > 0:
+        command += f" --bc-episodes {config.bc_episodes} --bc-noise {config.bc_noise:g}"
+    return command
 
 
 def _jsonable(value: Any) -> Any:
@@ -517,6 +713,8 @@ def cli_train(args: argparse.Namespace) -> int:
         out=args.out,
         eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
+        bc_episodes=getattr(args, "bc_episodes", 0),
+        bc_noise=getattr(args, "bc_noise", TrainConfig.bc_noise),
     )
     summary = train(config)
     best = summary["best_evaluation"] or {}
@@ -525,6 +723,13 @@ def cli_train(args: argparse.Namespace) -> int:
         f"({summary['env_steps_per_s']:.0f} steps/s); best held-out success "
         f"{best.get('success_rate', float('nan')):.2f}; outputs in {config.out}"
     )
+    held_out = (summary["bc"] or {}).get("held_out")
+    if held_out is not None:
+        print(
+            f"behaviour cloning from {summary['bc']['kept_episodes']} scripted episodes "
+            f"({summary['bc']['samples']} samples): held-out success {held_out['success_rate']:.2f} "
+            f"before fine-tuning; {summary['total_wall_time_s']:.0f} s in total"
+        )
     return 0
 
 

@@ -77,6 +77,18 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", default="out/train")
     train.add_argument("--eval-freq", type=int, default=10_000, help="timesteps between evaluations")
     train.add_argument("--eval-episodes", type=int, default=10)
+    train.add_argument(
+        "--bc-episodes",
+        type=int,
+        default=0,
+        help="scripted demonstrations to behaviour-clone before PPO fine-tunes (default: 0, none)",
+    )
+    train.add_argument(
+        "--bc-noise",
+        type=float,
+        default=0.0,
+        help="noise std on the demonstrations' executed throttle and steering (default: 0)",
+    )
     train.set_defaults(func=_lazy("agents.training:cli_train"))
 
     evaluate = sub.add_parser("evaluate", help="evaluate an approach policy against the scripted rescuer")
