@@ -195,6 +195,32 @@ class HeightPatch:
         self._centres = np.asarray(centres, dtype=float).reshape(n, 2)
         # Only obstacles whose circle reaches the patch are tested point by point.
         self._radii = np.asarray(radii, dtype=float).reshape(n) + self._reach
+        self._radii2 = self._radii**2
+        self._cx = np.ascontiguousarray(self._centres[:, 0])
+        self._cy = np.ascontiguousarray(self._centres[:, 1])
+        # Every footprint padded to the most corners: the padding edges are (0, 0), whose cross
+        # product is zero, so they pass the inside test and change nothing. (K, E) arrays let all
+        # nearby obstacles be tested in one pass.
+        corners = max((len(poly) for poly, _, _ in self._obstacles), default=0)
+        self._corners = np.zeros((n, corners, 2))
+        self._edges = np.zeros((n, corners, 2))
+        for k, (poly, edges, _) in enumerate(self._obstacles):
+            self._corners[k, : len(poly)] = poly
+            self._edges[k, : len(poly)] = edges
+        self._tops = np.array([top for _, _, top in self._obstacles], dtype=float)
+        # The ground grid for _ground (Terrain.height_at's interpolation, one gather for 4 corners).
+        heights = np.asarray(terrain.heights_m, dtype=float)
+        nx, ny = heights.shape
+        self._grid = None
+        if nx >= 2 and ny >= 2:
+            self._grid = np.ascontiguousarray(heights).ravel()
+            self._grid_origin = np.array(terrain.origin_m, dtype=float).reshape(2, 1, 1)
+            self._grid_cell = float(terrain.cell_m)
+            self._grid_hi = np.array([nx - 1.0, ny - 1.0]).reshape(2, 1, 1)
+            self._grid_last = np.array([nx - 2, ny - 2]).reshape(2, 1, 1)
+            self._grid_ny = ny
+            # Flat offsets of the corners (i + a, j + b) as [a, b]: rows a = 0, 1 are x-neighbours.
+            self._grid_corners = np.array([[0, 1], [ny, ny + 1]]).reshape(2, 2, 1, 1)
 
     def sample(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The patch (size * size,) of one rover at pose (x, y, yaw)."""
@@ -205,20 +231,48 @@ class HeightPatch:
         x, y, yaw = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
         c, s = np.cos(yaw), np.sin(yaw)
         # The last sample of each row is the rover's own centre, the patch's zero.
-        wx = x + c * self._gx - s * self._gy
-        wy = y + s * self._gx + c * self._gy
-        ground = self.terrain.height_at(wx, wy)
+        w = np.empty((2, len(poses), len(self._gx)))
+        wx, wy = w
+        np.subtract(x + c * self._gx, s * self._gy, out=wx)
+        np.add(y + s * self._gx, c * self._gy, out=wy)
+        ground = self._ground(w)
         h = ground
         if len(self._obstacles):
-            d2 = (self._centres[None, :, 0] - x) ** 2 + (self._centres[None, :, 1] - y) ** 2
-            for k in np.flatnonzero((d2 <= self._radii**2).any(axis=0)):
-                poly, edges, top = self._obstacles[k]
-                # Inside a counter-clockwise convex polygon: left of every edge.
-                cross = edges[:, 0, None, None] * (wy[None] - poly[:, 1, None, None]) - edges[
-                    :, 1, None, None
-                ] * (wx[None] - poly[:, 0, None, None])
-                inside = np.all(cross >= 0.0, axis=0)
-                h = np.where(inside, np.maximum(h, top), h)
+            d2 = (self._cx - x) ** 2 + (self._cy - y) ** 2
+            # Obstacles whose circle reaches any rover's patch.
+            near = (np.minimum.reduce(d2, axis=0) <= self._radii2).nonzero()[0]
+            if near.size:
+                # Inside a counter-clockwise convex polygon: left of every edge. (K, E, N, P) at once.
+                corners, edges = self._corners[near], self._edges[near]
+                cross = edges[..., 0, None, None] * (wy - corners[..., 1, None, None])
+                cross -= edges[..., 1, None, None] * (wx - corners[..., 0, None, None])
+                inside = (cross >= 0.0).all(axis=1)
+                # The highest top each sample is inside of: max is exact, so the order of the
+                # obstacles does not matter.
+                tops = np.where(inside, self._tops[near, None, None], -np.inf).max(axis=0)
+                h = np.maximum(h, tops)
         for profile in self._profiles:
             h = np.maximum(h, ground + profile(wx, wy))
         return h[:, :-1] - ground[:, -1:]
+
+    def _ground(self, w: np.ndarray) -> np.ndarray:
+        """Ground height at the points ``w`` (2, ...): ``Terrain.height_at(w[0], w[1])``.
+
+        The same operations on every sample as ``height_at`` (so the same bits), on x and y at
+        once and with one gather for the four cell corners: a patch is a few hundred points and
+        the per-call numpy overhead, not the arithmetic, is its cost.
+        """
+        if self._grid is None:
+            return self.terrain.height_at(w[0], w[1])
+        if not math.isfinite(float(w.sum())):
+            raise ValueError("HeightPatch: poses must be finite")
+        # np.clip's bounds as maximum then minimum: the same values for finite input, cheaper.
+        f = np.minimum(np.maximum((w - self._grid_origin) / self._grid_cell, 0.0), self._grid_hi)
+        i = np.minimum(np.floor(f).astype(int), self._grid_last)
+        t = f - i
+        # h[i0 + a, j0 + b] as corners[a, b].
+        corners = self._grid[i[0] * self._grid_ny + i[1] + self._grid_corners]
+        tx, ty = t
+        # Along x on both rows at once: h0b (1 - tx) + h1b tx, then along y, as height_at does.
+        rows = corners[0] * (1 - tx) + corners[1] * tx
+        return rows[0] * (1 - ty) + rows[1] * ty
