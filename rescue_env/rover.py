@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+import pybullet
 
 from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds
 from rescue_env.kinematics import (
     AckermannGeometry,
     ackermann_steer_angles,
-    ackermann_wheel_speeds,
 )
 from rescue_env.sim import Sim
 
@@ -471,6 +471,28 @@ def _position(position_m: object) -> tuple[float, float, float]:
     return float(arr[0]), float(arr[1]), float(arr[2]) if arr.shape == (3,) else 0.0
 
 
+_VELOCITY_CONTROL = pybullet.VELOCITY_CONTROL
+_POSITION_CONTROL = pybullet.POSITION_CONTROL
+
+
+class _Drive:
+    """A rover configuration's constants for :meth:`Rover.command`, computed once."""
+
+    def __init__(self, config: RoverConfig, geometry: AckermannGeometry) -> None:
+        self.config = config
+        self.max_curvature = config.max_curvature_1pm
+        self.max_speed = config.max_speed_mps
+        positions = geometry.wheel_positions_m()
+        self.wheel_x = np.ascontiguousarray(positions[:, 0])
+        self.wheel_y = np.ascontiguousarray(positions[:, 1])
+        self.wheel_radius = geometry.wheel_radius_m
+        self.wheelbase = geometry.wheelbase_m
+        self.half_track = geometry.track_m / 2
+        self.wheel_forces = [config.wheel_torque_limit_nm] * 4
+        self.steer_force = config.steer_torque_limit_nm
+        self.steer_rate = config.steer_rate_limit_radps
+
+
 class Rover:
     """A rover body in a ``Sim``, with its motors and cheap state reads.
 
@@ -536,6 +558,9 @@ class Rover:
 
     # -- commands ---------------------------------------------------------------------------------
 
+    #: The drive's constants for ``command``, built at its first call.
+    _drive: _Drive | None = None
+
     def command(self, throttle: float, steer: float) -> None:
         """Set normalised drive commands; they hold until the next call.
 
@@ -548,29 +573,41 @@ class Rover:
         """
         t = min(1.0, max(-1.0, _finite(throttle, "throttle")))
         s = min(1.0, max(-1.0, _finite(steer, "steer")))
-        cfg = self.config
-        k = s * cfg.max_curvature_1pm
+        drive = self._drive
+        if drive is None or drive.config is not self.config:
+            drive = self._drive = _Drive(self.config, self.geometry)
+        k = s * drive.max_curvature
+        v = t * drive.max_speed
         self._throttle, self._steer = t, s
-        self._wheel_targets = ackermann_wheel_speeds(t * cfg.max_speed_mps, k, self.geometry)
-        self._steer_targets = ackermann_steer_angles(k, self.geometry)
-        sim = self.sim
-        sim.set_joint_motors(
-            self.body_id,
+        # ackermann_wheel_speeds and ackermann_steer_angles for one command, the same operations
+        # on the same values (so the same bits) without their array set-up: this runs for every
+        # rover at every control step.
+        vx = v * (1.0 - k * drive.wheel_y)
+        vy = v * k * drive.wheel_x
+        self._wheel_targets = np.hypot(vx, vy) * np.sign(v) / drive.wheel_radius
+        lk = drive.wheelbase * k
+        self._steer_targets = np.array(
+            [np.arctan2(lk, 1.0 - k * drive.half_track), np.arctan2(lk, 1.0 + k * drive.half_track)]
+        )
+        body = self.body_id
+        self.sim.set_joint_motors(
+            body,
             self.wheel_joints,
-            sim.client.VELOCITY_CONTROL,
+            _VELOCITY_CONTROL,
             targetVelocities=self._wheel_targets.tolist(),
-            forces=[cfg.wheel_torque_limit_nm] * 4,
+            forces=drive.wheel_forces,
         )
         # Per-joint calls: only setJointMotorControl2 takes maxVelocity, which
         # is how the servo's rate limit is enforced inside the physics.
-        for joint, target in zip(self.steer_joints, self._steer_targets, strict=True):
-            sim.set_joint_motor(
-                self.body_id,
+        set_joint_motor = self.sim.set_joint_motor
+        for joint, target in zip(self.steer_joints, self._steer_targets.tolist(), strict=True):
+            set_joint_motor(
+                body,
                 joint,
-                sim.client.POSITION_CONTROL,
-                targetPosition=float(target),
-                force=cfg.steer_torque_limit_nm,
-                maxVelocity=cfg.steer_rate_limit_radps,
+                _POSITION_CONTROL,
+                targetPosition=target,
+                force=drive.steer_force,
+                maxVelocity=drive.steer_rate,
             )
 
     def idle(self) -> None:
