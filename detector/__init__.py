@@ -15,6 +15,7 @@ from detector.criteria import (
     UNDEFINED,
     CriterionThresholds,
     Label,
+    TruthCriterion,
     entrapment_measured,
     entrapment_truth,
 )
@@ -90,6 +91,7 @@ __all__ = [
     "SlipRatioDetector",
     "StatusEstimate",
     "StreamingDetector",
+    "TruthCriterion",
     "TraceNoise",
     "divergence_features",
     "driving_trace",

@@ -121,6 +121,30 @@ def entrapment_truth(
     return np.asarray(still & driven).astype(np.int8)
 
 
+class TruthCriterion:
+    """:func:`entrapment_truth` with its tolerances checked once, for a loop's own arrays.
+
+    ``holds(v_assumed, w_assumed, v_true, w_true)`` is
+    ``entrapment_truth(...) == ENTRAPPED`` (a bool array) without the per-call
+    checks: for callers that test the criterion at every step on float arrays
+    they built themselves (finite, last dimension 3, all of one shape), such
+    as the mission env, where the checks cost more than the test. Other input
+    is not checked; use :func:`entrapment_truth` for it.
+    """
+
+    def __init__(self, thresholds: CriterionThresholds | None = None) -> None:
+        self.thresholds = _thresholds(thresholds)
+        th = self.thresholds
+        self._scale, self._eps0, self._eps_ag = th.angular_scale_m, th.eps0_mps, th.eps_ag_mps
+
+    def holds(self, v_assumed: np.ndarray, w_assumed: np.ndarray, v_true: np.ndarray, w_true: np.ndarray):
+        """Bool array: the criterion holds (the same operations as :func:`entrapment_truth`)."""
+        L = self._scale
+        still = twist_norm(v_true, w_true, L) < self._eps0
+        driven = twist_norm(v_assumed - v_true, w_assumed - w_true, L) > self._eps_ag
+        return still & driven
+
+
 def entrapment_measured(
     v_assumed: object,
     w_assumed: object,
