@@ -180,9 +180,15 @@ class MissionConfig:
             raise ValueError(f"{owner}.height_patch_size must be an odd int >= 1, got {size!r}")
         _positive(owner, "height_patch_spacing_m", self.height_patch_spacing_m)
         _positive(owner, "docking_sensor_range_m", self.docking_sensor_range_m)
+        # The preset's configurations, resolved once: the properties below return these objects
+        # (frozen, so sharing them is safe) instead of rebuilding them at every access.
+        preset_physics, preset_rover, preset_rate = fidelity_preset(self.fidelity)
+        physics = self.physics if self.physics is not None else preset_physics
+        sensor_rate = self.sensor_rate_hz if self.sensor_rate_hz is not None else preset_rate
+        object.__setattr__(self, "_physics_config", physics)
+        object.__setattr__(self, "_rover_config", self.rover if self.rover is not None else preset_rover)
+        object.__setattr__(self, "_sensor_rate", sensor_rate)
         # The rates must nest: physics / sensor / control.
-        physics = self.physics_config
-        sensor_rate = self.sensor_rate
         physics.substeps_per(sensor_rate, f"{owner}.sensor_rate_hz")
         ratio = sensor_rate / self.control_rate_hz
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
@@ -194,27 +200,35 @@ class MissionConfig:
             raise ValueError(
                 f"{owner}.tow.rescuer_side must be 'front' or 'rear', got {self.tow.rescuer_side!r}"
             )
+        encoder = self.encoder if self.encoder is not None else EncoderConfig(rate_hz=sensor_rate)
+        tracker = self.tracker if self.tracker is not None else TrackerConfig(rate_hz=sensor_rate)
+        object.__setattr__(self, "_encoder_config", encoder)
+        object.__setattr__(self, "_tracker_config", tracker)
 
     @property
     def physics_config(self) -> PhysicsConfig:
-        return self.physics if self.physics is not None else fidelity_preset(self.fidelity)[0]
+        """The physics in force: ``physics``, or the fidelity preset's."""
+        return self._physics_config
 
     @property
     def rover_config(self) -> RoverConfig:
-        return self.rover if self.rover is not None else fidelity_preset(self.fidelity)[1]
+        """The rover in force: ``rover``, or the fidelity preset's."""
+        return self._rover_config
 
     @property
     def sensor_rate(self) -> float:
         """Sensor and detector rate in force (Hz)."""
-        return self.sensor_rate_hz if self.sensor_rate_hz is not None else fidelity_preset(self.fidelity)[2]
+        return self._sensor_rate
 
     @property
     def encoder_config(self) -> EncoderConfig:
-        return self.encoder if self.encoder is not None else EncoderConfig(rate_hz=self.sensor_rate)
+        """``encoder``, or the default encoders at ``sensor_rate``."""
+        return self._encoder_config
 
     @property
     def tracker_config(self) -> TrackerConfig:
-        return self.tracker if self.tracker is not None else TrackerConfig(rate_hz=self.sensor_rate)
+        """``tracker``, or the default tracker at ``sensor_rate``."""
+        return self._tracker_config
 
     @property
     def reference_sensors_per_rover(self) -> tuple[str, ...]:
