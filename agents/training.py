@@ -124,7 +124,9 @@ class TrainConfig:
             successful episodes).
         bc_epochs, bc_batch_size, bc_learning_rate: the cloning's Adam passes over the data.
         bc_action_std: exploration noise (per action component, on average) PPO starts from
-            after cloning.
+            after cloning. Measured (``out/train_bc_try1``): with 0.1 and a fine-tuning rate of
+            1e-4 a 60-episode clone that docked in 6 of 10 held-out episodes docked in 1 of 10
+            after 20k PPO steps; its noisy training episodes mostly failed.
         finetune_learning_rate, finetune_clip_range: PPO's learning rate and clip range after
             cloning (they replace ``learning_rate`` and ``clip_range`` when ``bc_episodes`` > 0),
             smaller than from scratch so the first updates, on noisy advantages, move the cloned
@@ -164,8 +166,8 @@ class TrainConfig:
     bc_epochs: int = 30
     bc_batch_size: int = 256
     bc_learning_rate: float = 1e-3
-    bc_action_std: float = 0.1
-    finetune_learning_rate: float = 1e-4
+    bc_action_std: float = 0.05
+    finetune_learning_rate: float = 3e-5
     finetune_clip_range: float = 0.1
 
     def __post_init__(self) -> None:
