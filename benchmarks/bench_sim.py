@@ -16,13 +16,18 @@ logs (:class:`rescue_env.recording.ScenarioSimulation`).
 * real-time factor: simulated time per wall-clock time of the full step.
 * resets that keep the ground (target <= 10 ms): to the same start poses (the
   settled snapshot is restored) and to new start poses on the same ground
-  (the built snapshot is restored, the rovers are placed and settle until at
-  rest: that part is physics, reported with its step count), and, for
-  comparison, a rebuild for new ground.
+  (the built snapshot is restored, the rovers are placed at rest on their
+  wheels and the recorder steps until it sees them at rest: that part is
+  physics, reported with its step count), and, for comparison, a rebuild for
+  new ground.
+* rest after a new-start reset: over 0.5 s of physics with the motors
+  holding, as the reset leaves them, the largest base displacement and speed
+  of any rover (at rest: under 2 mm and 10 mm/s).
 * RSS growth over 500 resets to new start poses on the same ground, each
   followed by one control step (target < 10 MB).
 
     .venv/bin/python benchmarks/bench_sim.py [--pairs 200] [--profile-steps 100] [--repeats 30] [--resets 500]
+        [--only resets]
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import argparse
 import statistics
 import time
 
+import numpy as np
 import psutil
 
 from rescue_env.recording import RecordingConfig, ScenarioSimulation
@@ -151,6 +157,22 @@ def reset_costs(repeats: int) -> dict[str, float]:
     }
 
 
+def rest_after_reset(repeats: int, seconds: float = 0.5) -> dict[str, float]:
+    """After resets to new starts on the same ground: how far and fast the rovers move while idle."""
+    with ScenarioSimulation(N_ROVERS, RecordingConfig()) as world:
+        moved, speed = 0.0, 0.0
+        steps = round(seconds * world.sim.physics.rate_hz)
+        for k in range(repeats):
+            world.reset(make_scenario("rocky", 200 + k, terrain_seed=TERRAIN_SEED))
+            start = world.read_state().position_m
+            for _ in range(steps):
+                world.sim.step(1)
+                x = world.read_state()
+                moved = max(moved, float(np.linalg.norm(x.position_m - start, axis=1).max()))
+                speed = max(speed, float(np.linalg.norm(x.linear_velocity_mps, axis=1).max()))
+    return {"seconds": seconds, "moved_mm": moved * 1e3, "speed_mmps": speed * 1e3}
+
+
 def rss_growth(resets: int) -> dict[str, float]:
     process = psutil.Process()
     with ScenarioSimulation(N_ROVERS, RecordingConfig()) as world:
@@ -171,17 +193,21 @@ def main() -> None:
     parser.add_argument("--profile-steps", type=int, default=100, help="control steps for the breakdown")
     parser.add_argument("--repeats", type=int, default=30, help="resets timed per kind")
     parser.add_argument("--resets", type=int, default=500, help="resets for the RSS figure")
+    parser.add_argument(
+        "--only", choices=("resets",), default=None, help="only the reset figures (cost and rest)"
+    )
     args = parser.parse_args()
 
-    s = step_vs_floor(args.pairs)
     print(f"{N_ROVERS} rovers, rocky terrain, physics 200 Hz, sensors 100 Hz, control 10 Hz")
-    print(
-        f"control step      {s['step_ms']:7.2f} ms   floor (raw stepSimulation x{s['substeps']}) "
-        f"{s['floor_ms']:6.2f} ms   ratio {s['ratio']:.2f}  (target <= 1.3)"
-    )
-    print(f"real-time factor  {s['rtf']:7.1f} x    floor {s['floor_rtf']:.1f} x")
-    b = step_breakdown(args.profile_steps)
-    print("control step, median ms: " + ", ".join(f"{k} {v:.2f}" for k, v in b.items()))
+    if args.only is None:
+        s = step_vs_floor(args.pairs)
+        print(
+            f"control step      {s['step_ms']:7.2f} ms   floor (raw stepSimulation x{s['substeps']}) "
+            f"{s['floor_ms']:6.2f} ms   ratio {s['ratio']:.2f}  (target <= 1.3)"
+        )
+        print(f"real-time factor  {s['rtf']:7.1f} x    floor {s['floor_rtf']:.1f} x")
+        b = step_breakdown(args.profile_steps)
+        print("control step, median ms: " + ", ".join(f"{k} {v:.2f}" for k, v in b.items()))
     r = reset_costs(args.repeats)
     print(
         f"reset to the same starts (restore the settled snapshot)   {r['restore_ms']:7.2f} ms  (target <= 10)"
@@ -189,11 +215,19 @@ def main() -> None:
     print(
         f"reset to new starts, same ground (restore, place, settle) {r['resettle_ms']:7.2f} ms  "
         f"({r['settle_steps']:.0f} physics steps of settling, "
-        f"~{r['settle_physics_ms']:.1f} ms of it)"
+        f"~{r['settle_physics_ms']:.1f} ms of it)  (target <= 10)"
     )
     print(f"rebuild for new ground                                    {r['rebuild_ms']:7.2f} ms")
-    m = rss_growth(args.resets)
-    print(f"RSS growth over {m['resets']} resets to new starts  {m['rss_growth_mb']:7.2f} MB  (target < 10)")
+    q = rest_after_reset(max(3, args.repeats // 3))
+    print(
+        f"after a reset to new starts, {q['seconds']:.1f} s idle: base moves <= {q['moved_mm']:.3f} mm, "
+        f"speed <= {q['speed_mmps']:.2f} mm/s  (at rest: < 2 mm, < 10 mm/s)"
+    )
+    if args.only is None:
+        m = rss_growth(args.resets)
+        print(
+            f"RSS growth over {m['resets']} resets to new starts  {m['rss_growth_mb']:7.2f} MB  (target < 10)"
+        )
 
 
 if __name__ == "__main__":
