@@ -140,7 +140,7 @@ from rescue_env.observation import (
     obs_layout,
 )
 from rescue_env.render import MissionRenderer, RenderConfig
-from rescue_env.rover import Rover, criterion_for
+from rescue_env.rover import FLIP_TILT_RAD, Rover, criterion_for
 from rescue_env.sensors import Encoders, GroundTruth, make_velocity_reference
 from rescue_env.sim import Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
@@ -200,6 +200,9 @@ class RoverRescueEnv(ParallelEnv):
         self._rover_cfg = cfg.rover_config
         # The same tolerances the recordings are labelled with, so infos and logs agree.
         self._criterion_thresholds = criterion_for(self._rover_cfg)
+        self._truth_criterion = _criteria.TruthCriterion(self._criterion_thresholds)
+        rc = self._rover_cfg
+        self._tow_x = {"front": rc.tow_point_front_m[0], "rear": rc.tow_point_rear_m[0]}
         self._substeps = physics.substeps_per(cfg.control_rate_hz, "control_rate_hz")
         self._tick_substeps = physics.substeps_per(cfg.sensor_rate, "sensor_rate_hz")
         self._ticks = self._substeps // self._tick_substeps
@@ -459,10 +462,11 @@ class RoverRescueEnv(ParallelEnv):
                 raise ValueError(f"action for {agent!r} must be 3 numbers, got {actions[agent]!r}") from None
             if a.shape != (3,):
                 raise ValueError(f"action for {agent!r} must have shape (3,), got shape {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"action for {agent!r} must be finite, got {a.tolist()}")
-            a = np.clip(a, -1.0, 1.0)
-            commands.append((float(a[0]), float(a[1]), float(a[2])))
+            # On Python floats: for finite values min/max clip exactly as np.clip does.
+            x0, x1, x2 = values = a.tolist()
+            if not (math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2)):
+                raise ValueError(f"action for {agent!r} must be finite, got {values}")
+            commands.append((min(1.0, max(-1.0, x0)), min(1.0, max(-1.0, x1)), min(1.0, max(-1.0, x2))))
         return commands
 
     def _read_state(self, velocities: bool = True) -> None:
@@ -562,14 +566,7 @@ class RoverRescueEnv(ParallelEnv):
         self._read_velocities()
         enc, ref = _last_tick(enc), _last_tick(ref)
         tru = self._truth.measure(self._position, self._quaternion, self._lin_vel, self._ang_vel)
-        criterion = _criteria.entrapment_truth(
-            enc.v_body_mps,
-            enc.w_body_radps,
-            tru.v_body_mps,
-            tru.w_body_radps,
-            thresholds=self._criterion_thresholds,
-        )
-        crit = criterion == _criteria.ENTRAPPED
+        crit = self._truth_criterion.holds(enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps)
         max_speed = self._rover_cfg.max_speed_mps
         commanded = np.array([rover.last_command[0] * max_speed for rover in self._rovers])
         free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules, commanded)
@@ -580,7 +577,7 @@ class RoverRescueEnv(ParallelEnv):
         self._criterion = crit
         self._peak_force = peak
         collided = self._collisions()
-        flipped = np.array([rover.is_flipped() for rover in self._rovers])
+        flipped = self._flipped()
         tow = {}
         for r, rig in self._rigs.items():
             line = rig.line
@@ -622,6 +619,18 @@ class RoverRescueEnv(ParallelEnv):
         )
         return window, alarm.update_window(window)
 
+    def _flipped(self) -> np.ndarray:
+        """``Rover.is_flipped()`` of every rover, from the orientations just read (no new reads).
+
+        The same arithmetic on the same floats as ``Rover.tilt_rad``: nothing moved since the read.
+        """
+        return np.array(
+            [
+                math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))) > FLIP_TILT_RAD
+                for x, y in self._quaternion[:, :2].tolist()
+            ]
+        )
+
     def _collisions(self) -> np.ndarray:
         """Chassis or wheel contact with another rover, or a chassis hitting (not resting on) an obstacle."""
         sim = self._sim
@@ -657,7 +666,7 @@ class RoverRescueEnv(ParallelEnv):
         posteriors = self._p.tolist()
         alarms = self._alarm_state.tolist()
         role0, phase0 = idx["role_explorer"], idx["phase_explore"]
-        tow_x = {"front": self._rover_cfg.tow_point_front_m[0], "rear": self._rover_cfg.tow_point_rear_m[0]}
+        tow_x = self._tow_x
         geometry: dict[int, tuple[float, float]] = {}
         rows = []
         for i in range(self._n):
@@ -887,7 +896,11 @@ def hazard_profile(hazard):
         u = c * (x - x0) + s * (y - y0)
         v = -s * (x - x0) + c * (y - y0)
         inside = (u >= u0) & (u <= u1) & (np.abs(v) <= vh)
-        return np.where(inside, hazard.local_profile_m(u, v), 0.0)
+        out = np.zeros(inside.shape)
+        # The profile is pointwise: evaluated only where it is not 0 (most steps, nowhere).
+        if inside.any():
+            out[inside] = hazard.local_profile_m(u[inside], v[inside])
+        return out
 
     return profile
 
