@@ -265,19 +265,27 @@ class RouteTracker:
         self.waypoints = wp
         self.index = int(index) % len(wp)
         self._leg = np.linalg.norm(np.roll(wp, -1, axis=0) - wp, axis=1)  # leg k: wp[k] -> wp[k+1]
+        self._legs = self._leg.tolist()
+        self._points = wp.tolist()
         self._done_m = getattr(self, "_done_m", 0.0)
 
     @property
     def current(self) -> np.ndarray:
         return self.waypoints[self.index]
 
+    def _distance(self, xy: np.ndarray) -> float:
+        """Straight distance to the current waypoint: ``np.hypot`` of the same differences, on floats."""
+        x, y = xy.tolist() if isinstance(xy, np.ndarray) else xy
+        wx, wy = self._points[self.index]
+        return float(np.hypot(wx - x, wy - y))
+
     def progress(self, xy: np.ndarray) -> float:
-        return self._done_m - float(np.hypot(*(self.current - xy)))
+        return self._done_m - self._distance(xy)
 
     def update(self, xy: np.ndarray) -> None:
-        while float(np.hypot(*(self.current - xy))) < self.reached_m:
-            self._done_m += float(self._leg[self.index])
-            self.index = (self.index + 1) % len(self.waypoints)
+        while self._distance(xy) < self.reached_m:
+            self._done_m += self._legs[self.index]
+            self.index = (self.index + 1) % len(self._points)
 
 
 @dataclass
