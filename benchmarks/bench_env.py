@@ -25,7 +25,20 @@ component, ``--profile N`` the top N functions of a cProfile run.
 Targets (issue 4): default fidelity >= 10x real time, env step <= 1.3x the
 floor, fast preset >= 40x real time.
 
-    .venv/bin/python benchmarks/bench_env.py [--blocks 7] [--steps 40] [--breakdown] [--profile 25]
+    .venv/bin/python benchmarks/bench_env.py [--blocks 7] [--steps 40] [--clock cpu]
+        [--breakdown] [--profile 25]
+
+On a loaded machine ``--clock cpu`` times the blocks in this process's CPU
+time, which leaves out the time spent waiting for a core (the ratios to the
+floor are then comparable across loads; the env's five to ten clock reads per
+step add a few microseconds to it).
+
+A speed-up of the env must leave every trajectory bit-identical (a trained
+policy and the mission benchmark's figures depend on them).
+``--trajectories OUT.jsonl`` writes per-step digests of fixed rollouts
+(both fidelities; rocky, high_centered, jiggling; scripted team, random and
+forward-biased random actions; about 5 minutes): run it on the tree before
+and after a change and ``diff`` the two files.
 """
 
 from __future__ import annotations
@@ -45,6 +58,8 @@ from rescue_env import mission_env
 from rescue_env.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 TARGET_RTF = {"default": 10.0, "fast": 40.0}
+#: ``--clock``: wall time, or the process's CPU time (robust to other load; the RTF is then CPU-bound).
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
 
 
 class _HotPath:
@@ -96,13 +111,15 @@ def _make_env(fidelity: str, seed: int):
     return env, actions
 
 
-def measure(fidelity: str, blocks: int, steps: int, seed: int) -> dict[str, object]:
+def measure(
+    fidelity: str, blocks: int, steps: int, seed: int, now: Callable[[], float] = time.perf_counter
+) -> dict[str, object]:
     env, actions = _make_env(fidelity, seed)
     sim = env.sim
     step_simulation = sim.client.stepSimulation
     substeps = env._substeps
     hot = _HotPath(env)
-    clock = _Clock()
+    clock = _Clock(now)
     clock.wrap(sim, "step", "physics")  # the env's own substeps (one call per sensor tick)
 
     def run_env(per_tick: bool) -> Callable[[list], None]:
@@ -128,9 +145,9 @@ def measure(fidelity: str, blocks: int, steps: int, seed: int) -> dict[str, obje
         for name, loop in loops.items():
             acts = [actions() for _ in range(steps)]
             clock.seconds.clear()
-            start = time.perf_counter()
+            start = now()
             loop(acts)
-            times[name].append((time.perf_counter() - start) / steps)
+            times[name].append((now() - start) / steps)
             physics[name].append(clock.seconds["physics"] / steps)
     hot.use(False)
     env.close()
@@ -164,12 +181,12 @@ def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
         (env, "_infos", "infos"),
     ]
     parts += [(rover, "command", "motor commands") for rover in env.rovers]
-    parts += [(rover, "is_flipped", "flip checks") for rover in env.rovers]
-    # Module-level functions the step calls by module attribute: wrapped for this run only.
-    functions = [
-        (mission_env._criteria, "entrapment_truth", "entrapment criterion (truth)"),
-        (mission_env, "moving_freely", "freed test"),
+    parts += [
+        (env, "_flipped", "flip checks"),
+        (env._truth_criterion, "holds", "entrapment criterion (truth)"),
     ]
+    # Module-level functions the step calls by module attribute: wrapped for this run only.
+    functions = [(mission_env, "moving_freely", "freed test")]
     saved = [(owner, attribute, getattr(owner, attribute)) for owner, attribute, _ in functions]
     for owner, attribute, label in parts + functions:
         clock.wrap(owner, attribute, label)
@@ -204,6 +221,77 @@ def profile(fidelity: str, steps: int, seed: int, top: int) -> None:
     pstats.Stats(profiler).sort_stats("tottime").print_stats(top)
 
 
+#: The rollouts ``--trajectories`` digests: (fidelity, scenario, policy, control steps).
+TRAJECTORY_CASES = [
+    (fidelity, scenario, policy, {"scripted": 900, "random": 300, "forward": 400}[policy])
+    for fidelity in ("default", "fast")
+    for scenario in ("rocky", "high_centered", "jiggling")
+    for policy in ("scripted", "random", "forward")
+]
+
+
+def _trajectory_policy(env, policy: str, seed: int) -> Callable[[dict], dict]:
+    """The actions of a ``--trajectories`` policy, from the observations."""
+    if policy == "scripted":
+        from agents.scripted.team import ScriptedTeam
+
+        team = ScriptedTeam.for_env(env)
+        team.reset(env.known_map())
+        return team.act
+    rng = np.random.default_rng(seed + 100)
+    if policy == "random":
+        return lambda _obs: {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents}
+
+    def forward(_obs: dict) -> dict:
+        draws = {a: (rng.uniform(0.2, 1), rng.uniform(-0.3, 0.3), rng.uniform(-1, 1)) for a in env.agents}
+        return {a: np.array(d, np.float32) for a, d in draws.items()}
+
+    return forward
+
+
+def trajectories(path: str, seed: int) -> None:
+    """Write one digest line per control step of fixed rollouts, to compare two code trees.
+
+    Each line digests the actions, observations (bytes), rewards, ends and infos
+    (``repr``, exact for floats) and every rover's true base pose and velocity
+    from PyBullet. Policies: the scripted team (``ScriptedTeam``; it rescues
+    the victim of the hazard scenarios), uniform random actions, and random
+    actions biased forward (reaching the hazard, SOS, random tow commands).
+    Same lines, same trajectories: ``diff before.jsonl after.jsonl`` shows the
+    first step that differs.
+    """
+    import hashlib
+    import json
+
+    with open(path, "w") as out:
+        for fidelity, scenario, policy, steps in TRAJECTORY_CASES:
+            env = rescue_env.parallel_env(scenario=scenario, fidelity=fidelity)
+            obs, infos = env.reset(seed=seed)
+            act = _trajectory_policy(env, policy, seed)
+            client = env.sim.client
+            record = [b"".join(obs[a].tobytes() for a in sorted(obs)), repr(infos).encode()]
+            for step in range(steps + 1):
+                if step:
+                    if not env.agents:
+                        break
+                    actions = act(obs)
+                    obs, rewards, terms, truncs, infos = env.step(actions)
+                    state = [
+                        (client.getBasePositionAndOrientation(r.body_id), client.getBaseVelocity(r.body_id))
+                        for r in env.rovers
+                    ]
+                    record = [b"".join(np.asarray(actions[a]).tobytes() for a in sorted(actions))]
+                    record += [b"".join(obs[a].tobytes() for a in sorted(obs))]
+                    record += [repr(x).encode() for x in (rewards, terms, truncs, infos, state)]
+                digest = hashlib.sha256(b"\0".join(record)).hexdigest()[:20]
+                out.write(
+                    json.dumps({"case": f"{fidelity}/{scenario}/{policy}", "step": step, "digest": digest})
+                    + "\n"
+                )
+            env.close()
+            print(f"{fidelity}/{scenario}/{policy}: {step} steps", flush=True)
+
+
 def _fmt(values: list[float], scale: float = 1e3) -> str:
     return f"{statistics.median(values) * scale:6.2f} ({min(values) * scale:5.2f})"
 
@@ -214,15 +302,29 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fidelity", choices=("default", "fast", "both"), default="both")
+    parser.add_argument(
+        "--clock",
+        choices=tuple(CLOCKS),
+        default="wall",
+        help="cpu: this process's CPU time, which leaves out the waits for a core on a loaded machine",
+    )
     parser.add_argument("--breakdown", action="store_true", help="time the env's parts")
     parser.add_argument("--profile", type=int, default=0, metavar="N", help="print a cProfile top N")
+    parser.add_argument(
+        "--trajectories",
+        metavar="OUT.jsonl",
+        help="instead of timing, write per-step digests of fixed rollouts (diff two trees' files)",
+    )
     args = parser.parse_args()
+    if args.trajectories:
+        trajectories(args.trajectories, args.seed)
+        return
     fidelities = ("default", "fast") if args.fidelity == "both" else (args.fidelity,)
-    print("ms per control step: median over blocks (minimum)")
+    print(f"ms per control step ({args.clock} clock): median over blocks (minimum)")
     header = ("fidelity", "loop", "step ms", "physics ms", "overhead ms", "RTF", "x floor", "ovh/floor")
     print("{:<9} {:<10} {:>14} {:>14} {:>14} {:>6} {:>8} {:>9}".format(*header))
     for fidelity in fidelities:
-        r = measure(fidelity, args.blocks, args.steps, args.seed)
+        r = measure(fidelity, args.blocks, args.steps, args.seed, CLOCKS[args.clock])
         times, physics, dt = r["times"], r["physics"], r["control_dt"]
         floor = statistics.median(times["floor"])
         for name in ("env", "env/ticks", "floor"):
