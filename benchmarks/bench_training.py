@@ -1,0 +1,125 @@
+"""Benchmark of the learned approach: the shipped PPO policy against the scripted rescuer, and training speed.
+
+Prints, measured in this run (tests assert none of these):
+
+1. docking: the shipped PPO policy (``agents/policies/approach_ppo.zip``) on
+   ``--episodes`` held-out seeds of RoverRescue/Approach-v0 (default 50, seeds
+   1000..1049, used neither for training nor for its model selection), and the
+   scripted rescuer on the same seeds: success (latch) rate, time to dock
+   (SOS reception to latch), collision rate;
+2. training cost of the shipped policy, as recorded by ``rover-rescue train``
+   when it was trained (wall time, CPU time of the trainer and its workers,
+   steps), read from ``agents/policies/approach_ppo.json``;
+3. rollout throughput of Approach-v0 with random actions: ``SubprocVecEnv``
+   with 2 workers against one env in the main process (``DummyVecEnv``), side
+   by side, and their ratio (target >= 1.6x on 2 free cores; other work on the
+   machine lowers it, so the load average is printed beside it).
+
+Usage::
+
+    python benchmarks/bench_training.py [--episodes 50] [--seed 1000] [--workers 2]
+                                        [--throughput-steps 1500] [--skip-docking] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+
+def throughput(n_envs: int, steps: int, seed: int = 0) -> float:
+    """Env steps per second of Approach-v0 under random actions, resets included."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from agents.training import ENV_ENTRY
+
+    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
+    kwargs = {"start_method": "forkserver"} if n_envs > 1 else None
+    venv = make_vec_env(ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
+    rng = np.random.default_rng(seed)
+    try:
+        venv.reset()
+        rounds = max(1, steps // n_envs)
+        start = time.perf_counter()
+        for _ in range(rounds):
+            venv.step(rng.uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32))
+        elapsed = time.perf_counter() - start
+    finally:
+        venv.close()
+    return rounds * n_envs / elapsed
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--workers", type=int, default=2, help="processes for the docking episodes")
+    parser.add_argument("--throughput-steps", type=int, default=1500)
+    parser.add_argument("--skip-docking", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
+    args = parser.parse_args(argv)
+
+    from agents.learned import shipped_metadata
+    from agents.training import evaluate
+
+    figures: dict = {}
+    if not args.skip_docking:
+        report = evaluate("learned", args.episodes, args.seed, workers=args.workers)
+        report.pop("per_episode")
+        figures["docking"] = report
+    meta = shipped_metadata()
+    figures["training"] = {
+        k: meta.get(k) for k in ("algo", "timesteps", "n_envs", "wall_time_s", "cpu_time_s", "command")
+    }
+    load_before = os.getloadavg()[0]
+    one = throughput(1, args.throughput_steps)
+    two = throughput(2, args.throughput_steps)
+    figures["throughput"] = {
+        "dummy_1_env_steps_per_s": round(one, 1),
+        "subproc_2_workers_steps_per_s": round(two, 1),
+        "ratio": round(two / one, 2),
+        "load_average_1min_before": round(load_before, 2),
+        "cpu_count": os.cpu_count(),
+    }
+    if args.json:
+        print(json.dumps(figures))
+        return 0
+    if "docking" in figures:
+        d = figures["docking"]
+
+        def fmt(v):
+            return "n/a" if v is None else f"{v:.1f} s"
+
+        print(f"Docking on {d['episodes']} held-out seeds from {d['seed']} (Approach-v0):")
+        print(f"  {'':22s} {'success':>8s} {'time to dock':>13s} {'collisions':>11s}")
+        print(
+            f"  {'shipped PPO policy':22s} {d['success_rate']:8.2f} {fmt(d['mean_time_to_dock_s']):>13s} "
+            f"{d['collision_rate']:11.2f}"
+        )
+        print(
+            f"  {'scripted rescuer':22s} {d['scripted_success_rate']:8.2f} "
+            f"{fmt(d['scripted_mean_time_to_dock_s']):>13s} {d['scripted_collision_rate']:11.2f}"
+        )
+        print(f"  (evaluation wall time {d['wall_time_s']:.0f} s)")
+    t = figures["training"]
+    print(
+        f"Shipped policy training: {t['algo']} {t['timesteps']} steps, {t['n_envs']} workers, "
+        f"wall {t['wall_time_s']} s, CPU {t['cpu_time_s']} s"
+    )
+    print(f"  reproduce: {t['command']}")
+    th = figures["throughput"]
+    print(
+        f"Rollout throughput (random actions): 1 env {th['dummy_1_env_steps_per_s']:.0f} steps/s, "
+        f"SubprocVecEnv x2 {th['subproc_2_workers_steps_per_s']:.0f} steps/s, ratio {th['ratio']:.2f}x "
+        f"(load average before: {th['load_average_1min_before']}, {th['cpu_count']} CPUs)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
