@@ -67,7 +67,7 @@ def test_shipped_policy_drives_an_approach_episode(shipped):
             assert env.observation_space.contains(obs)
             if terminated or truncated:
                 break
-        # It moves: six seconds of a trained rescuer (which first turns) change the claw's distance to the hook.
+        # It moves: six seconds of a trained rescuer (which turns first) change the claw's distance.
         assert abs(info["claw_distance_m"] - start) > 0.2
     finally:
         env.close()
