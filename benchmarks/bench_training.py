@@ -74,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         figures["docking"] = report
     meta = shipped_metadata()
     figures["training"] = {
-        k: meta.get(k) for k in ("algo", "timesteps", "n_envs", "wall_time_s", "cpu_time_s", "command")
+        k: meta.get(k)
+        for k in ("algo", "timesteps", "n_envs", "wall_time_s", "total_wall_time_s", "cpu_time_s", "command")
     }
     load_before = os.getloadavg()[0]
     one = throughput(1, args.throughput_steps)
@@ -109,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     t = figures["training"]
     print(
         f"Shipped policy training: {t['algo']} {t['timesteps']} steps, {t['n_envs']} workers, "
-        f"wall {t['wall_time_s']} s, CPU {t['cpu_time_s']} s"
+        f"PPO wall {t['wall_time_s']} s, total wall {t['total_wall_time_s']} s "
+        f"(demonstrations and cloning included), CPU {t['cpu_time_s']} s"
     )
     print(f"  reproduce: {t['command']}")
     th = figures["throughput"]
