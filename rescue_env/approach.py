@@ -37,7 +37,7 @@ Drawn from the seed (``reset(seed=s)``; unseeded resets continue the stream):
   drives onto the hazard, every other rover runs a seeded random drive
   (piecewise-constant throttle and steering, :attr:`ApproachConfig.start_drive_segment_s`)
   from its lane start (about ``lane_spacing_m`` = 5 m from the victim's lane),
-  so it receives the SOS somewhere 2 to 8 m from the victim, facing any way and
+  so it receives the SOS about 5 to 6 m from the victim (4.97 to 6.0 m over seeds 0-11), facing any way and
   possibly moving. With probability :attr:`ApproachConfig.near_start_probability`
   (0 by default; a training curriculum) it starts instead 1 m behind the
   victim facing away from it (the mission's ``start="behind_victim"`` reset

@@ -171,7 +171,7 @@ def test_same_seed_same_episode_and_seeds_differ():
 def test_start_conditions_are_drawn_from_the_seed():
     env = ApproachEnv()
     try:
-        starts = [env.reset(seed=s)[1] for s in range(8)]
+        starts = [env.reset(seed=s)[1] for s in range(12)]
     finally:
         env.close()
     assert {s["hazard"] for s in starts} == {"high_centered", "jiggling"}
