@@ -42,10 +42,8 @@ riding along a clone, its labels stop matching what the observation shows
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,22 +153,14 @@ def collect_demonstrations(
 
     ``env_overrides``: :class:`rescue_env.approach.ApproachConfig` fields of the episodes.
     """
-    from agents.training import _int_at_least
+    from agents.training import _int_at_least, map_seeds
 
     _int_at_least("collect_demonstrations", "workers", workers, 1)
     noise = _check_noise(noise)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("collect_demonstrations needs at least one seed, got none")
-    overrides = dict(env_overrides or {})
-    if workers == 1 or len(seeds) < 2:
-        return _demo_chunk(seeds, overrides, noise)
-    chunks = [seeds[k::workers] for k in range(workers) if seeds[k::workers]]
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=context) as pool:
-        parts = list(pool.map(_demo_chunk, chunks, [overrides] * len(chunks), [noise] * len(chunks)))
-    by_seed = {d.seed: d for part in parts for d in part}
-    return [by_seed[s] for s in seeds]
+    return map_seeds(_demo_chunk, seeds, workers, dict(env_overrides or {}), noise)
 
 
 # -- the dataset ------------------------------------------------------------------------------------

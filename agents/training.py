@@ -818,7 +818,7 @@ def run_episode(env, policy, seed: int) -> EpisodeResult:
     )
 
 
-def _run_chunk(spec: str, seeds: Sequence[int], env_overrides: dict) -> list[EpisodeResult]:
+def _run_chunk(seeds: Sequence[int], spec: str, env_overrides: dict) -> list[EpisodeResult]:
     import torch
 
     from rescue_env.approach import ApproachConfig, ApproachEnv
@@ -837,14 +837,21 @@ def run_episodes(
 ) -> list[EpisodeResult]:
     """Run ``spec``'s policy on every seed, split over ``workers`` processes; results in seed order."""
     _int_at_least("run_episodes", "workers", workers, 1)
-    seeds = [int(s) for s in seeds]
-    overrides = dict(env_overrides or {})
+    return map_seeds(_run_chunk, [int(s) for s in seeds], workers, spec, dict(env_overrides or {}))
+
+
+def map_seeds(chunk_fn, seeds: list[int], workers: int, *args: Any) -> list:
+    """``chunk_fn(seeds_part, *args)`` over ``workers`` forkserver processes; results in seed order.
+
+    Each result must carry its ``seed``. Seeded episodes give the same results in any split, so the
+    number of workers changes only the wall time.
+    """
     if workers == 1 or len(seeds) < 2:
-        return _run_chunk(spec, seeds, overrides)
+        return chunk_fn(seeds, *args)
     chunks = [seeds[k::workers] for k in range(workers) if seeds[k::workers]]
     context = multiprocessing.get_context("forkserver")
     with ProcessPoolExecutor(max_workers=len(chunks), mp_context=context) as pool:
-        parts = list(pool.map(_run_chunk, [spec] * len(chunks), chunks, [overrides] * len(chunks)))
+        parts = list(pool.map(chunk_fn, chunks, *[[a] * len(chunks) for a in args]))
     by_seed = {r.seed: r for part in parts for r in part}
     return [by_seed[s] for s in seeds]
 
