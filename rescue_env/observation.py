@@ -208,19 +208,6 @@ class HeightPatch:
             self._corners[k, : len(poly)] = poly
             self._edges[k, : len(poly)] = edges
         self._tops = np.array([top for _, _, top in self._obstacles], dtype=float)
-        # The ground grid for _ground (Terrain.height_at's interpolation, one gather for 4 corners).
-        heights = np.asarray(terrain.heights_m, dtype=float)
-        nx, ny = heights.shape
-        self._grid = None
-        if nx >= 2 and ny >= 2:
-            self._grid = np.ascontiguousarray(heights).ravel()
-            self._grid_origin = np.array(terrain.origin_m, dtype=float).reshape(2, 1, 1)
-            self._grid_cell = float(terrain.cell_m)
-            self._grid_hi = np.array([nx - 1.0, ny - 1.0]).reshape(2, 1, 1)
-            self._grid_last = np.array([nx - 2, ny - 2]).reshape(2, 1, 1)
-            self._grid_ny = ny
-            # Flat offsets of the corners (i + a, j + b) as [a, b]: rows a = 0, 1 are x-neighbours.
-            self._grid_corners = np.array([[0, 1], [ny, ny + 1]]).reshape(2, 2, 1, 1)
 
     def sample(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The patch (size * size,) of one rover at pose (x, y, yaw)."""
@@ -235,7 +222,7 @@ class HeightPatch:
         wx, wy = w
         np.subtract(x + c * self._gx, s * self._gy, out=wx)
         np.add(y + s * self._gx, c * self._gy, out=wy)
-        ground = self._ground(w)
+        ground = self.terrain.heights_at_points(w)
         h = ground
         if len(self._obstacles):
             d2 = (self._cx - x) ** 2 + (self._cy - y) ** 2
@@ -254,25 +241,3 @@ class HeightPatch:
         for profile in self._profiles:
             h = np.maximum(h, ground + profile(wx, wy))
         return h[:, :-1] - ground[:, -1:]
-
-    def _ground(self, w: np.ndarray) -> np.ndarray:
-        """Ground height at the points ``w`` (2, ...): ``Terrain.height_at(w[0], w[1])``.
-
-        The same operations on every sample as ``height_at`` (so the same bits), on x and y at
-        once and with one gather for the four cell corners: a patch is a few hundred points and
-        the per-call numpy overhead, not the arithmetic, is its cost.
-        """
-        if self._grid is None:
-            return self.terrain.height_at(w[0], w[1])
-        if not math.isfinite(float(w.sum())):
-            raise ValueError("HeightPatch: poses must be finite")
-        # np.clip's bounds as maximum then minimum: the same values for finite input, cheaper.
-        f = np.minimum(np.maximum((w - self._grid_origin) / self._grid_cell, 0.0), self._grid_hi)
-        i = np.minimum(np.floor(f).astype(int), self._grid_last)
-        t = f - i
-        # h[i0 + a, j0 + b] as corners[a, b].
-        corners = self._grid[i[0] * self._grid_ny + i[1] + self._grid_corners]
-        tx, ty = t
-        # Along x on both rows at once: h0b (1 - tx) + h1b tx, then along y, as height_at does.
-        rows = corners[0] * (1 - tx) + corners[1] * tx
-        return rows[0] * (1 - ty) + rows[1] * ty

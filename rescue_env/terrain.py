@@ -215,6 +215,14 @@ class Terrain:
         self._heights.setflags(write=False)
         self.origin_m = (float(origin_m[0]), float(origin_m[1]))
         self.cell_m = float(cell_m)
+        nx, ny = self._heights.shape
+        # Constants of the bilinear lookup (heights_at_points): x and y stacked on a first axis.
+        self._flat = self._heights.ravel()
+        self._origin_xy = np.array(self.origin_m).reshape(2, 1)
+        self._hi_xy = np.array([nx - 1.0, ny - 1.0]).reshape(2, 1)
+        self._last_xy = np.array([nx - 2, ny - 2]).reshape(2, 1)
+        # Flat offsets of the cell corners (i + a, j + b) as [a, b]: rows a = 0, 1 are x-neighbours.
+        self._corner_offsets = np.array([[0, 1], [ny, ny + 1]]).reshape(2, 2, 1)
         self._obstacles: list[Obstacle] = list(obstacles or [])
 
     @property
@@ -248,20 +256,30 @@ class Terrain:
         y = np.asarray(y_m, dtype=float)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             raise ValueError("height_at: x_m and y_m must be finite")
-        h = self._heights
-        nx, ny = h.shape
+        return self.heights_at_points(np.stack(np.broadcast_arrays(x, y)))
+
+    def heights_at_points(self, points_m: np.ndarray) -> np.ndarray:
+        """:meth:`height_at` of ``points_m`` (2, ...) = x and y stacked: one gather for all corners.
+
+        For hot loops that build their points themselves (finite floats; checked in one sum).
+        """
+        w = np.asarray(points_m, dtype=float)
+        if w.ndim < 1 or w.shape[0] != 2:
+            raise ValueError(f"heights_at_points: points_m must have shape (2, ...), got {w.shape}")
+        if not math.isfinite(float(w.sum())):
+            raise ValueError("heights_at_points: points_m must be finite")
+        nx, ny = self._heights.shape
         if nx == 1 and ny == 1:
-            return np.broadcast_to(h[0, 0], np.broadcast_shapes(x.shape, y.shape)).copy()
-        fx = np.clip((x - self.origin_m[0]) / self.cell_m, 0.0, nx - 1.0)
-        fy = np.clip((y - self.origin_m[1]) / self.cell_m, 0.0, ny - 1.0)
-        i0 = np.minimum(np.floor(fx).astype(int), nx - 2)
-        j0 = np.minimum(np.floor(fy).astype(int), ny - 2)
-        tx, ty = fx - i0, fy - j0
-        h00 = h[i0, j0]
-        h10 = h[i0 + 1, j0]
-        h01 = h[i0, j0 + 1]
-        h11 = h[i0 + 1, j0 + 1]
-        return (h00 * (1 - tx) + h10 * tx) * (1 - ty) + (h01 * (1 - tx) + h11 * tx) * ty
+            return np.full(w.shape[1:], self._heights[0, 0])
+        shape = w.shape[1:]
+        w = w.reshape(2, -1)
+        # Clamped at the edges (maximum then minimum: np.clip's values for finite input).
+        f = np.minimum(np.maximum((w - self._origin_xy) / self.cell_m, 0.0), self._hi_xy)
+        i = np.minimum(np.floor(f).astype(int), self._last_xy)
+        tx, ty = f - i
+        corners = self._flat[i[0] * ny + i[1] + self._corner_offsets]  # h[i + a, j + b] as [a, b]
+        rows = corners[0] * (1 - tx) + corners[1] * tx  # along x on both rows, then along y
+        return (rows[0] * (1 - ty) + rows[1] * ty).reshape(shape)
 
     def max_height_near(self, x_m: float, y_m: float, radius_m: float) -> float:
         """Highest ground within ``radius_m`` of a point: where to drop a rover in."""

@@ -193,3 +193,28 @@ def test_overlapping_zones_share_one_level():
     alone = level_zones(heights, (0.0, 0.0), 0.1, zones[2:], 0.5)
     assert alone[49, 30] != pytest.approx(out[49, 30])
     np.testing.assert_array_equal(level_zones(heights, (0.0, 0.0), 0.1, (), 0.5), heights)
+
+
+def test_height_lookups_equal_the_plain_bilinear_formula_bit_for_bit(rocky):
+    """height_at and heights_at_points (one gather) against clip + four indexed corners."""
+    _, rocky = rocky
+    h = rocky.heights_m
+    nx, ny = h.shape
+    x0, x1, y0, y1 = rocky.extent_m
+    rng = np.random.default_rng(3)
+    # Points inside and beyond every edge (clamped there), in a (2, 7, 11) stack.
+    w = np.stack([rng.uniform(x0 - 1, x1 + 1, (7, 11)), rng.uniform(y0 - 1, y1 + 1, (7, 11))])
+    fx = np.clip((w[0] - rocky.origin_m[0]) / rocky.cell_m, 0.0, nx - 1.0)
+    fy = np.clip((w[1] - rocky.origin_m[1]) / rocky.cell_m, 0.0, ny - 1.0)
+    i, j = np.minimum(np.floor(fx).astype(int), nx - 2), np.minimum(np.floor(fy).astype(int), ny - 2)
+    tx, ty = fx - i, fy - j
+    expected = (h[i, j] * (1 - tx) + h[i + 1, j] * tx) * (1 - ty) + (
+        h[i, j + 1] * (1 - tx) + h[i + 1, j + 1] * tx
+    ) * ty
+    np.testing.assert_array_equal(rocky.heights_at_points(w), expected)
+    np.testing.assert_array_equal(rocky.height_at(w[0], w[1]), expected)
+    assert rocky.height_at(w[0, 0, 0], w[1, 0, 0]).shape == ()
+    with pytest.raises(ValueError, match="finite"):
+        rocky.heights_at_points(np.array([[np.nan], [0.0]]))
+    with pytest.raises(ValueError, match="shape"):
+        rocky.heights_at_points(np.zeros((3, 4)))
