@@ -115,10 +115,7 @@ def entrapment_truth(
     th = _thresholds(thresholds, eps0_mps=eps0, eps_ag_mps=eps_ag)
     names = ("v_assumed", "w_assumed", "v_true", "w_true")
     va, wa, vg, wg = _twists(names, (v_assumed, w_assumed, v_true, w_true))
-    L = th.angular_scale_m
-    still = twist_norm(vg, wg, L) < th.eps0_mps
-    driven = twist_norm(va - vg, wa - wg, L) > th.eps_ag_mps
-    return np.asarray(still & driven).astype(np.int8)
+    return np.asarray(TruthCriterion(th).holds(va, wa, vg, wg)).astype(np.int8)
 
 
 class TruthCriterion:
@@ -138,7 +135,7 @@ class TruthCriterion:
         self._scale, self._eps0, self._eps_ag = th.angular_scale_m, th.eps0_mps, th.eps_ag_mps
 
     def holds(self, v_assumed: np.ndarray, w_assumed: np.ndarray, v_true: np.ndarray, w_true: np.ndarray):
-        """Bool array: the criterion holds (the same operations as :func:`entrapment_truth`)."""
+        """Bool array: the criterion holds (:func:`entrapment_truth` computes through this)."""
         L = self._scale
         still = twist_norm(v_true, w_true, L) < self._eps0
         driven = twist_norm(v_assumed - v_true, w_assumed - w_true, L) > self._eps_ag

@@ -140,7 +140,7 @@ from rescue_env.observation import (
     obs_layout,
 )
 from rescue_env.render import MissionRenderer, RenderConfig
-from rescue_env.rover import FLIP_TILT_RAD, Rover, criterion_for
+from rescue_env.rover import FLIP_TILT_RAD, Rover, criterion_for, tilt_from_quaternion
 from rescue_env.sensors import Encoders, GroundTruth, make_velocity_reference
 from rescue_env.sim import Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
@@ -622,14 +622,10 @@ class RoverRescueEnv(ParallelEnv):
     def _flipped(self) -> np.ndarray:
         """``Rover.is_flipped()`` of every rover, from the orientations just read (no new reads).
 
-        The same arithmetic on the same floats as ``Rover.tilt_rad``: nothing moved since the read.
+        The same function on the same floats as ``Rover.tilt_rad``: nothing moved since the read.
         """
-        return np.array(
-            [
-                math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))) > FLIP_TILT_RAD
-                for x, y in self._quaternion[:, :2].tolist()
-            ]
-        )
+        tilts = [tilt_from_quaternion(x, y) for x, y in self._quaternion[:, :2].tolist()]
+        return np.array(tilts) > FLIP_TILT_RAD
 
     def _collisions(self) -> np.ndarray:
         """Chassis or wheel contact with another rover, or a chassis hitting (not resting on) an obstacle."""

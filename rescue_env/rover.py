@@ -307,6 +307,11 @@ def wheel_vertex_radius_m(config: RoverConfig) -> float:
     return (config.wheel_radius_m - URDF_COLLISION_MARGIN_M) * math.pi / (n * math.sin(math.pi / n))
 
 
+def tilt_from_quaternion(qx: float, qy: float) -> float:
+    """Angle (rad) between a body's z axis and world up, from the x and y of its unit quaternion."""
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy))))
+
+
 def rest_height_m(config: RoverConfig) -> float:
     """Height of the axles (the base origin) above level ground when the rover rests on its wheels.
 
@@ -479,7 +484,6 @@ class _Drive:
     """A rover configuration's constants for :meth:`Rover.command`, computed once."""
 
     def __init__(self, config: RoverConfig, geometry: AckermannGeometry) -> None:
-        self.config = config
         self.max_curvature = config.max_curvature_1pm
         self.max_speed = config.max_speed_mps
         positions = geometry.wheel_positions_m()
@@ -517,6 +521,7 @@ class Rover:
         self.name = name
         self.config = config if config is not None else RoverConfig()
         self.geometry = self.config.geometry
+        self._drive = _Drive(self.config, self.geometry)
         c = sim.client
         if self.config.wheel_shape == "cylinder":
             sim.file_path("wheel.obj", wheel_obj(self.config))  # the URDF refers to it by name
@@ -558,9 +563,6 @@ class Rover:
 
     # -- commands ---------------------------------------------------------------------------------
 
-    #: The drive's constants for ``command``, built at its first call.
-    _drive: _Drive | None = None
-
     def command(self, throttle: float, steer: float) -> None:
         """Set normalised drive commands; they hold until the next call.
 
@@ -574,8 +576,6 @@ class Rover:
         t = min(1.0, max(-1.0, _finite(throttle, "throttle")))
         s = min(1.0, max(-1.0, _finite(steer, "steer")))
         drive = self._drive
-        if drive is None or drive.config is not self.config:
-            drive = self._drive = _Drive(self.config, self.geometry)
         k = s * drive.max_curvature
         v = t * drive.max_speed
         self._throttle, self._steer = t, s
@@ -677,8 +677,7 @@ class Rover:
     def tilt_rad(self) -> float:
         """Angle between the body z axis and world up."""
         _, quat = self.sim.get_base_pose(self.body_id)
-        x, y = quat[0], quat[1]
-        return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+        return tilt_from_quaternion(quat[0], quat[1])
 
     def is_flipped(self, max_tilt_rad: float = FLIP_TILT_RAD) -> bool:
         """True when the body is tilted more than ``max_tilt_rad`` from upright."""
