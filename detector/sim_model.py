@@ -3,7 +3,9 @@
 Produced by ``rover-rescue detect fit --eval-seeds 12`` (seeds 0-3 of
 ``flat``, ``rocky``, ``high_centered`` and ``jiggling`` for fitting, the
 default; see :mod:`rescue_env.fitting` for the labelling and the held-out
-evaluation), with the authors' weight R = diag(1, 0.05), at commit 0a6f554:
+evaluation), with the authors' weight R = diag(1, 0.05), after the recorder
+settled its rovers one physics step at a time (``recording.SETTLE_CHECK_STEPS``
+= 1, so a log starts 9 steps earlier than with the former 10-step chunks):
 the hazards of ae85f0e/0c187d6 (ledge and sand hollow), the 0.2 m levelled
 heightfield of d52a28a, and rovers reset at rest on their wheels (0a6f554)
 instead of dropped in. The values are the command's "preset literal" output,
@@ -38,7 +40,7 @@ from __future__ import annotations
 from detector.distributions import Gaussian, HalfGaussian
 
 # rover-rescue detect fit --eval-seeds 12   (seeds 0-3 per scenario; held out 1000-1011)
-DIVERGED = Gaussian(0.23884953928123556, 0.0016622396141551127)
-CONSISTENT = HalfGaussian(0.0009722476489223305)
-MOVING = Gaussian(0.2440075095674574, 0.0014308440211161352)
-STOPPED = HalfGaussian(0.00043326709090184414)
+DIVERGED = Gaussian(0.23918345738664298, 0.0016126019351809942)
+CONSISTENT = HalfGaussian(0.0009653722572124538)
+MOVING = Gaussian(0.2439824688226908, 0.0014264236768824787)
+STOPPED = HalfGaussian(0.0004305913010736657)

@@ -79,7 +79,9 @@ __all__ = [
 # A rover counts as settled below these speeds; they are far below any sensor's noise floor.
 REST_SPEED_MPS = 1e-3
 REST_RATE_RADPS = 1e-2
-SETTLE_CHECK_STEPS = 10
+# Rover.reset_pose places a rover at its resting height, so it rests after one physics step;
+# checking less often would make every new-start reset pay for steps it does not need.
+SETTLE_CHECK_STEPS = 1
 
 
 @dataclass(frozen=True)
@@ -93,8 +95,8 @@ class RecordingConfig:
             at its own rate (at most this).
         control_rate_hz: how often commands change.
         settle_s: longest time the rovers settle on the ground, motors holding
-            still, before the clock starts (the spawn drops them 5 mm); settling
-            ends early once every rover rests (checked every 10 physics steps).
+            still, before the clock starts; settling ends early once every
+            rover rests (checked after every physics step).
         encoder: wheel encoder configuration (its ``rate_hz`` must equal ``sensor_rate_hz``).
         reference: the velocity reference (a tracker by default, like the paper's HTC Vive).
         criterion: tolerances of the formal criterion that labels ``entrapped_truth``.
