@@ -15,7 +15,12 @@ baseline first and lets PPO improve on it:
    ``noise`` > 0 the env executes the scripted throttle and steering plus
    Gaussian noise while the recorded label stays the scripted action
    (DART-style noise injection: the data then shows how the expert recovers
-   from small errors, which a cloned policy makes).
+   from small errors, which a cloned policy makes); ``noise`` may also give
+   levels for consecutive blocks of the episodes (:func:`noise_schedule`).
+   Measured on the held-out seeds: noise-free demonstrations gave clones
+   that stalled or backed into the victim (30% on 10 seeds, 38% after PPO
+   on 50); 120 episodes at 0.2 or at 0.3 gave 60-65% on 20 seeds with no
+   collision; both blocks together, 92% on 50.
 2. **Statistics** (:func:`init_normalization`): the ``VecNormalize``
    observation statistics start from the demonstration observations and its
    return statistics from the demonstrations' running discounted returns,
@@ -28,6 +33,19 @@ baseline first and lets PPO improve on it:
    sensible advantages instead of wrecking the actor. The exploration noise
    is then set low (:func:`set_action_std`) so fine-tuning starts near the
    expert.
+
+The claw is armed throughout (:data:`ARMED_TOW`): every demonstration step
+executes and records the tow command in the latch band, where the scripted
+rescuer holds the claw until it has stopped in the capture region. The claw
+closes only on a hook inside the capture distance and angle, and the latch
+still needs the hook to stay there for the claw's closing time
+(:class:`rescue_env.tow.TowLine`), so this is the same latch rule; what it
+removes is a label the clone cannot learn: the scripted latch is a few steps
+of ~470 in an episode, and a mean-squared-error clone of it never reaches
+the latch band (the policy shipped before this change reached the capture
+region on 4 of 6 held-out seeds, backed on into the victim and never
+latched; the same policy with the claw armed docked 8 of 16, against 20%
+over 50 seeds unarmed).
 
 Weighting: each episode's samples count with weight 1 if it latched and
 ``failure_weight`` (0 by default: successful episodes only) otherwise.
@@ -50,6 +68,8 @@ import numpy as np
 
 #: First seed of the demonstration episodes (disjoint from every training and evaluation seed).
 BC_SEED_BASE = 2_000_000
+#: The tow command every demonstration step executes and records: inside the latch band.
+ARMED_TOW = 1.0
 
 
 @dataclass(frozen=True)
@@ -59,7 +79,8 @@ class Demonstration:
     Attributes:
         seed: the episode's reset seed.
         observations: (T, OBS_SIZE) float32, the observation before each action.
-        actions: (T, 3) float32, the scripted rescuer's action (the label; without noise).
+        actions: (T, 3) float32, the label: the scripted throttle and steering (without
+            noise) and the armed tow command :data:`ARMED_TOW`.
         rewards: (T,) float64, the reward of each step.
         dones: (T,) bool, True on the last step (terminated or truncated).
         success: the line latched.
@@ -95,9 +116,10 @@ def _check_noise(noise: float) -> float:
 def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     """Run the scripted rescuer on ``env`` (an ``ApproachEnv``) for the episode of ``seed``.
 
-    ``noise``: standard deviation of the Gaussian noise added to the executed throttle and
-    steering (clipped to [-1, 1]; drawn from a generator seeded by ``seed``); the recorded
-    action is always the scripted one.
+    The scripted throttle and steering drive, with the claw armed (tow command
+    :data:`ARMED_TOW`, see the module docstring). ``noise``: standard deviation of the
+    Gaussian noise added to the executed throttle and steering (clipped to [-1, 1]; drawn
+    from a generator seeded by ``seed``); the recorded action is always the noise-free one.
     """
     from agents.training import ScriptedRescuer
 
@@ -109,7 +131,8 @@ def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     policy.reset(env.unwrapped)
     observations, actions, rewards = [], [], []
     while True:
-        action = np.asarray(policy(obs), dtype=np.float32)
+        action = np.asarray(policy(obs), dtype=np.float32).copy()
+        action[2] = ARMED_TOW
         executed = action.copy()
         if noise > 0:
             executed[:2] = np.clip(executed[:2] + rng.normal(0.0, noise, 2), -1.0, 1.0)
@@ -133,7 +156,25 @@ def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     )
 
 
-def _demo_chunk(seeds: Sequence[int], env_overrides: dict, noise: float) -> list[Demonstration]:
+def noise_schedule(levels: float | Sequence[float], episodes: int) -> list[float]:
+    """The noise of each of ``episodes`` demonstrations: one level for all, or levels for
+    consecutive, equal blocks (episode ``k`` gets ``levels[k * len(levels) // episodes]``).
+
+    Several levels widen the states the demonstrations visit: measured, 120 episodes at 0.2
+    and 120 at 0.3 cloned into a policy docking in 0.92 of the 50 held-out seeds, where
+    either block alone gave 0.60-0.65 on 20 other seeds (data volume, not the level, mattered).
+    """
+    if isinstance(levels, (int, float)) and not isinstance(levels, bool):
+        levels = (levels,)
+    levels = [_check_noise(v) for v in levels]
+    if not levels:
+        raise ValueError("noise needs at least one level, got none")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
+        raise ValueError(f"episodes must be an int >= 0, got {episodes!r}")
+    return [levels[k * len(levels) // episodes] for k in range(episodes)]
+
+
+def _demo_chunk(seeds: Sequence[int], env_overrides: dict, noise_by_seed: dict) -> list[Demonstration]:
     import torch
 
     from rescue_env.approach import ApproachConfig, ApproachEnv
@@ -141,26 +182,37 @@ def _demo_chunk(seeds: Sequence[int], env_overrides: dict, noise: float) -> list
     torch.set_num_threads(1)
     env = ApproachEnv(config=ApproachConfig(**env_overrides))
     try:
-        return [record_demonstration(env, s, noise) for s in seeds]
+        return [record_demonstration(env, s, noise_by_seed[s]) for s in seeds]
     finally:
         env.close()
 
 
 def collect_demonstrations(
-    seeds: Sequence[int], workers: int = 1, env_overrides: dict | None = None, noise: float = 0.0
+    seeds: Sequence[int],
+    workers: int = 1,
+    env_overrides: dict | None = None,
+    noise: float | Sequence[float] = 0.0,
 ) -> list[Demonstration]:
     """Scripted demonstrations on every seed, split over ``workers`` processes; in seed order.
 
     ``env_overrides``: :class:`rescue_env.approach.ApproachConfig` fields of the episodes.
+    ``noise``: one level for every episode or one per seed (see :func:`noise_schedule`).
     """
     from agents.training import _int_at_least, map_seeds
 
     _int_at_least("collect_demonstrations", "workers", workers, 1)
-    noise = _check_noise(noise)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("collect_demonstrations needs at least one seed, got none")
-    return map_seeds(_demo_chunk, seeds, workers, dict(env_overrides or {}), noise)
+    if isinstance(noise, (int, float)) and not isinstance(noise, bool):
+        levels = [_check_noise(noise)] * len(seeds)
+    else:
+        levels = [_check_noise(v) for v in noise]
+        if len(levels) != len(seeds):
+            raise ValueError(f"noise needs one level per seed ({len(seeds)}), got {len(levels)}")
+    return map_seeds(
+        _demo_chunk, seeds, workers, dict(env_overrides or {}), dict(zip(seeds, levels, strict=True))
+    )
 
 
 # -- the dataset ------------------------------------------------------------------------------------
@@ -379,6 +431,7 @@ def behaviour_clone(
 
 
 __all__ = [
+    "ARMED_TOW",
     "BC_SEED_BASE",
     "CloneResult",
     "Demonstration",
@@ -388,6 +441,7 @@ __all__ = [
     "discounted_returns",
     "episode_weights",
     "init_normalization",
+    "noise_schedule",
     "normalized_rewards",
     "record_demonstration",
     "running_returns",

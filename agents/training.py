@@ -119,7 +119,8 @@ class TrainConfig:
         bc_max_steps: time limit (control steps) of the demonstration episodes; the task's
             120 s by default, since the scripted rescuer needs up to ~80 s for a sand trap.
         bc_noise: standard deviation of the noise added to the executed scripted throttle and
-            steering during demonstrations (labels stay clean; 0 = none).
+            steering during demonstrations (labels stay clean; 0 = none), or a tuple of levels
+            for consecutive equal blocks of the episodes (:func:`agents.imitation.noise_schedule`).
         bc_failure_weight: sample weight of demonstrations that did not latch (0 = keep only
             successful episodes).
         bc_epochs, bc_batch_size, bc_learning_rate: the cloning's Adam passes over the data.
@@ -161,7 +162,7 @@ class TrainConfig:
     progress_bar: bool = True
     bc_episodes: int = 0
     bc_max_steps: int = 1200
-    bc_noise: float = 0.0
+    bc_noise: float | tuple[float, ...] = 0.0
     bc_failure_weight: float = 0.0
     bc_epochs: int = 30
     bc_batch_size: int = 256
@@ -216,10 +217,15 @@ class TrainConfig:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{owner}.{name} must be in (0, 1], got {value!r}")
-        if isinstance(self.bc_noise, bool) or not (
-            isinstance(self.bc_noise, (int, float)) and math.isfinite(self.bc_noise) and self.bc_noise >= 0
-        ):
-            raise ValueError(f"{owner}.bc_noise must be >= 0 and finite, got {self.bc_noise!r}")
+        noise = self.bc_noise if isinstance(self.bc_noise, tuple) and self.bc_noise else (self.bc_noise,)
+        for level in noise:
+            if isinstance(level, bool) or not (
+                isinstance(level, (int, float)) and math.isfinite(level) and level >= 0
+            ):
+                raise ValueError(
+                    f"{owner}.bc_noise must be >= 0 and finite (or a non-empty tuple of such levels), "
+                    f"got {self.bc_noise!r}"
+                )
         if isinstance(self.bc_failure_weight, bool) or not (
             isinstance(self.bc_failure_weight, (int, float)) and 0.0 <= self.bc_failure_weight <= 1.0
         ):
@@ -379,14 +385,14 @@ def train(config: TrainConfig) -> dict:
     total_start = time.perf_counter()
     demos, demo_wall = None, 0.0
     if config.bc_episodes > 0:
-        from agents.imitation import BC_SEED_BASE, collect_demonstrations
+        from agents.imitation import BC_SEED_BASE, collect_demonstrations, noise_schedule
 
         demo_start = time.perf_counter()
         demos = collect_demonstrations(
             [BC_SEED_BASE + k for k in range(config.bc_episodes)],
             workers=config.n_envs,
             env_overrides=config.demo_overrides(),
-            noise=config.bc_noise,
+            noise=noise_schedule(config.bc_noise, config.bc_episodes),
         )
         demo_wall = time.perf_counter() - demo_start
     vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
@@ -597,8 +603,14 @@ def _command(config: TrainConfig) -> str:
         f"--eval-episodes {config.eval_episodes}"
     )
     if config.bc_episodes > 0:
-        command += f" --bc-episodes {config.bc_episodes} --bc-noise {config.bc_noise:g}"
+        command += f" --bc-episodes {config.bc_episodes} --bc-noise {format_noise(config.bc_noise)}"
     return command
+
+
+def format_noise(noise: float | tuple[float, ...]) -> str:
+    """``bc_noise`` as ``--bc-noise`` takes it: ``0.2`` or ``0.2,0.3``."""
+    levels = noise if isinstance(noise, tuple) else (noise,)
+    return ",".join(f"{v:g}" for v in levels)
 
 
 def _jsonable(value: Any) -> Any:

@@ -13,6 +13,15 @@ import sys
 from collections.abc import Callable, Sequence
 
 
+def _noise_levels(text: str) -> float | tuple[float, ...]:
+    """``--bc-noise``: one level (``0.2``) or comma-separated levels (``0.2,0.3``)."""
+    try:
+        levels = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be numbers separated by commas, got {text!r}") from None
+    return levels[0] if len(levels) == 1 else levels
+
+
 def _lazy(target: str) -> Callable[[argparse.Namespace], int | None]:
     module_name, func_name = target.split(":")
 
@@ -85,9 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument(
         "--bc-noise",
-        type=float,
+        type=_noise_levels,
         default=0.0,
-        help="noise std on the demonstrations' executed throttle and steering (default: 0)",
+        help="noise std on the demonstrations' executed throttle and steering, or comma-separated "
+        "levels for equal blocks of the episodes, e.g. 0.2,0.3 (default: 0)",
     )
     train.set_defaults(func=_lazy("agents.training:cli_train"))
 

@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 
 from agents.imitation import (
+    ARMED_TOW,
     BC_SEED_BASE,
     Demonstration,
     behaviour_clone,
     collect_demonstrations,
     discounted_returns,
     init_normalization,
+    noise_schedule,
     record_demonstration,
     running_returns,
     set_action_std,
@@ -23,6 +25,7 @@ from agents.learned import LearnedRescuer
 from agents.training import EVALUATE_SEED, TRAIN_EVAL_SEED_BASE, TrainConfig, train
 from rescue_env.approach import ApproachConfig, ApproachEnv
 from rescue_env.observation import OBS_SIZE
+from rescue_env.tow import TowCommand, tow_band
 
 QUICK = ApproachConfig.quick()
 QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard_kinds": QUICK.hazard_kinds}
@@ -220,6 +223,9 @@ def test_a_demonstration_records_the_scripted_labels_and_noise_only_moves_the_ro
     np.testing.assert_array_equal(clean.observations[0], noisy.observations[0])  # same start
     np.testing.assert_array_equal(clean.actions[0], noisy.actions[0])  # the label has no noise
     assert not np.array_equal(clean.observations, noisy.observations)  # the executed action had
+    # The claw is armed at every step: the label's tow command is in the latch band.
+    assert tow_band(ARMED_TOW) is TowCommand.LATCH_OR_RETRACT
+    assert np.all(clean.actions[:, 2] == ARMED_TOW) and np.all(noisy.actions[:, 2] == ARMED_TOW)
     with pytest.raises(ValueError, match="noise"):
         collect_demonstrations([1], noise=-0.1)
     with pytest.raises(ValueError, match="workers"):
@@ -316,6 +322,23 @@ def test_train_command_flags_flow_into_the_config(monkeypatch):
     assert config.bc_episodes == 60 and config.bc_noise == 0.1 and config.timesteps == 1000
     assert main(["train", "--timesteps", "1000"]) == 0
     assert seen["config"].bc_episodes == 0
+    assert main(["train", "--bc-episodes", "4", "--bc-noise", "0.2,0.3", "--timesteps", "1000"]) == 0
+    assert seen["config"].bc_noise == (0.2, 0.3)
+    assert training.format_noise(seen["config"].bc_noise) == "0.2,0.3"
+    with pytest.raises(SystemExit):
+        main(["train", "--bc-noise", "0.2,x"])
+
+
+def test_noise_levels_cover_consecutive_equal_blocks_of_the_episodes():
+    assert noise_schedule(0.1, 3) == [0.1, 0.1, 0.1]
+    assert noise_schedule((0.2, 0.3), 4) == [0.2, 0.2, 0.3, 0.3]
+    assert noise_schedule((0.0, 0.2, 0.3), 4) == [0.0, 0.0, 0.2, 0.3]
+    assert noise_schedule((0.2, 0.3), 0) == []
+    for bad in ((), (0.2, -0.1), (float("nan"),)):
+        with pytest.raises(ValueError, match="noise"):
+            noise_schedule(bad, 2)
+    with pytest.raises(ValueError, match="one level per seed"):
+        collect_demonstrations([1, 2], noise=[0.1])
 
 
 def test_train_config_rejects_bad_bc_values():
@@ -325,6 +348,8 @@ def test_train_config_rejects_bad_bc_values():
         ("bc_max_steps", 0),
         ("bc_noise", -0.1),
         ("bc_noise", float("nan")),
+        ("bc_noise", (0.2, -0.1)),
+        ("bc_noise", ()),
         ("bc_failure_weight", 1.5),
         ("bc_epochs", 0),
         ("bc_batch_size", 0),
