@@ -11,14 +11,15 @@ Prints, measured in this run (tests assert none of these):
    when it was trained (wall time, CPU time of the trainer and its workers,
    steps), read from ``agents/policies/approach_ppo.json``;
 3. rollout throughput of Approach-v0 with random actions: ``SubprocVecEnv``
-   with 2 workers against one env in the main process (``DummyVecEnv``), side
-   by side, and their ratio (target >= 1.6x on 2 free cores; other work on the
-   machine lowers it, so the load average is printed beside it).
+   with 2 workers against one env in the main process (``DummyVecEnv``), in
+   alternating blocks, and the median of the paired ratios (target >= 1.6x on
+   2 free cores; other work on the machine lowers it, so the load average is
+   printed beside it).
 
 Usage::
 
     python benchmarks/bench_training.py [--episodes 50] [--seed 1000] [--workers 2]
-                                        [--throughput-steps 1500] [--skip-docking] [--json]
+                                        [--throughput-steps 3000] [--blocks 6] [--skip-docking] [--json]
 """
 
 from __future__ import annotations
@@ -31,8 +32,7 @@ import time
 import numpy as np
 
 
-def throughput(n_envs: int, steps: int, seed: int = 0) -> float:
-    """Env steps per second of Approach-v0 under random actions, resets included."""
+def _make_venv(n_envs: int, seed: int):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -40,18 +40,41 @@ def throughput(n_envs: int, steps: int, seed: int = 0) -> float:
 
     cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if n_envs > 1 else None
-    venv = make_vec_env(ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
+    return make_vec_env(ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
+
+
+def throughput(steps: int, blocks: int = 6, seed: int = 0) -> dict:
+    """Env steps per second of Approach-v0 under random actions, resets included: one env
+    (``DummyVecEnv``) against ``SubprocVecEnv`` with 2 workers, in alternating blocks of
+    ``steps / blocks`` env steps each (the idle side's workers wait on their pipes), so a
+    change of machine load hits both sides alike; the ratio is the median of the paired blocks."""
+    single, double = _make_venv(1, seed), _make_venv(2, seed + 100)
     rng = np.random.default_rng(seed)
+    per_block = max(2, steps // blocks)
+    rates: dict[int, list[float]] = {1: [], 2: []}
     try:
-        venv.reset()
-        rounds = max(1, steps // n_envs)
-        start = time.perf_counter()
-        for _ in range(rounds):
-            venv.step(rng.uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32))
-        elapsed = time.perf_counter() - start
+        single.reset()
+        double.reset()
+        for _ in range(blocks):
+            for n_envs, venv in ((1, single), (2, double)):
+                rounds = per_block // n_envs
+                start = time.perf_counter()
+                for _ in range(rounds):
+                    venv.step(rng.uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32))
+                rates[n_envs].append(rounds * n_envs / (time.perf_counter() - start))
     finally:
-        venv.close()
-    return rounds * n_envs / elapsed
+        single.close()
+        double.close()
+    ratios = np.array(rates[2]) / np.array(rates[1])
+    return {
+        "dummy_1_env_steps_per_s": round(float(np.median(rates[1])), 1),
+        "subproc_2_workers_steps_per_s": round(float(np.median(rates[2])), 1),
+        "ratio": round(float(np.median(ratios)), 2),
+        "ratio_min": round(float(ratios.min()), 2),
+        "ratio_max": round(float(ratios.max()), 2),
+        "blocks": blocks,
+        "steps_per_block": per_block,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--workers", type=int, default=2, help="processes for the docking episodes")
-    parser.add_argument("--throughput-steps", type=int, default=1500)
+    parser.add_argument("--throughput-steps", type=int, default=3000, help="env steps per side, all blocks")
+    parser.add_argument("--blocks", type=int, default=6, help="alternating blocks per side")
     parser.add_argument("--skip-docking", action="store_true")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
     args = parser.parse_args(argv)
@@ -78,12 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         for k in ("algo", "timesteps", "n_envs", "wall_time_s", "total_wall_time_s", "cpu_time_s", "command")
     }
     load_before = os.getloadavg()[0]
-    one = throughput(1, args.throughput_steps)
-    two = throughput(2, args.throughput_steps)
     figures["throughput"] = {
-        "dummy_1_env_steps_per_s": round(one, 1),
-        "subproc_2_workers_steps_per_s": round(two, 1),
-        "ratio": round(two / one, 2),
+        **throughput(args.throughput_steps, args.blocks),
         "load_average_1min_before": round(load_before, 2),
         "cpu_count": os.cpu_count(),
     }
@@ -117,8 +137,10 @@ def main(argv: list[str] | None = None) -> int:
     th = figures["throughput"]
     print(
         f"Rollout throughput (random actions): 1 env {th['dummy_1_env_steps_per_s']:.0f} steps/s, "
-        f"SubprocVecEnv x2 {th['subproc_2_workers_steps_per_s']:.0f} steps/s, ratio {th['ratio']:.2f}x "
-        f"(load average before: {th['load_average_1min_before']}, {th['cpu_count']} CPUs)"
+        f"SubprocVecEnv x2 {th['subproc_2_workers_steps_per_s']:.0f} steps/s (medians of {th['blocks']} "
+        f"alternating blocks of {th['steps_per_block']} steps), ratio {th['ratio']:.2f}x "
+        f"(blocks {th['ratio_min']:.2f}-{th['ratio_max']:.2f}x; load average before: "
+        f"{th['load_average_1min_before']}, {th['cpu_count']} CPUs)"
     )
     return 0
 
