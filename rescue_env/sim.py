@@ -9,11 +9,14 @@ first connection).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
+import os
 import shutil
+import sys
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -121,6 +124,33 @@ class PhysicsConfig:
         return n
 
 
+@contextlib.contextmanager
+def _c_stdout_silenced(active: bool = True) -> Iterator[None]:
+    """Point file descriptor 1 at /dev/null while PyBullet's C code would print on it.
+
+    Connecting parses the (empty) options string and prints ``argv[0]=`` on the
+    process's stdout, bypassing ``sys.stdout``: every simulator would otherwise
+    put a stray line in front of a ``--json`` report.
+    """
+    if not active:
+        yield
+        return
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (e.g. captured): nothing to guard
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 class Sim:
     """One PyBullet world with a fixed step, a name->body registry and snapshots.
 
@@ -138,9 +168,10 @@ class Sim:
         self.physics = physics if physics is not None else PhysicsConfig()
         self.gui = bool(gui)
         # Explicit mode: a bare BulletClient() first tries shared memory.
-        self._client: BulletClient | None = BulletClient(
-            connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT
-        )
+        with _c_stdout_silenced(not self.gui):
+            self._client: BulletClient | None = BulletClient(
+                connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT
+            )
         self._bodies: dict[str, int] = {}
         self._snapshots: dict[int, int] = {}  # state id -> step count at save
         self._steps = 0

@@ -25,7 +25,7 @@ def test_rescue_demo_example_runs():
         check=False,
     )
     assert result.returncode == 0, result.stderr
-    # PyBullet prints its build time and argv[0] on stdout first.
+    # Start at the report, whatever a library may print before it.
     lines = result.stdout.splitlines()
     lines = lines[next(i for i, line in enumerate(lines) if line.startswith("high_centered, seed 0")) :]
     assert lines[0].startswith("high_centered, seed 0: victim rover_1, hazard at (-1.28, 2.50) m")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -190,3 +192,11 @@ def test_file_name_is_what_file_path_writes():
         path = sim.file_path("wheel.obj", "v 0 0 0\n")
         assert os.path.basename(path) == Sim.file_name("wheel.obj", "v 0 0 0\n")
         assert Sim.file_name("wheel.obj", "v 0 0 1\n") != Sim.file_name("wheel.obj", "v 0 0 0\n")
+
+
+def test_connecting_prints_nothing_on_stdout():
+    # PyBullet's C code prints "argv[0]=" on fd 1 when it connects; a --json report must stay JSON.
+    code = "from rescue_env.sim import Sim\nwith Sim():\n    pass\nprint('done')"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == "done\n"
