@@ -20,7 +20,8 @@ baseline first and lets PPO improve on it:
    Measured on the held-out seeds: noise-free demonstrations gave clones
    that stalled or backed into the victim (30% on 10 seeds, 38% after PPO
    on 50); 120 episodes at 0.2 or at 0.3 gave 60-65% on 20 seeds with no
-   collision; both blocks together, 92% on 50.
+   collision; both blocks together (``--bc-noise 0.2,0.3``), 80% on 50 for the
+   shipped clone and 92% for one with another weight initialisation.
 2. **Statistics** (:func:`init_normalization`): the ``VecNormalize``
    observation statistics start from the demonstration observations and its
    return statistics from the demonstrations' running discounted returns,
@@ -160,9 +161,8 @@ def noise_schedule(levels: float | Sequence[float], episodes: int) -> list[float
     """The noise of each of ``episodes`` demonstrations: one level for all, or levels for
     consecutive, equal blocks (episode ``k`` gets ``levels[k * len(levels) // episodes]``).
 
-    Several levels widen the states the demonstrations visit: measured, 120 episodes at 0.2
-    and 120 at 0.3 cloned into a policy docking in 0.92 of the 50 held-out seeds, where
-    either block alone gave 0.60-0.65 on 20 other seeds (data volume, not the level, mattered).
+    Several levels widen the states the demonstrations visit (measured: the module docstring).
+    Every level is validated, so a config can check its noise with ``noise_schedule(noise, 1)``.
     """
     if isinstance(levels, (int, float)) and not isinstance(levels, bool):
         levels = (levels,)
@@ -205,7 +205,7 @@ def collect_demonstrations(
     if not seeds:
         raise ValueError("collect_demonstrations needs at least one seed, got none")
     if isinstance(noise, (int, float)) and not isinstance(noise, bool):
-        levels = [_check_noise(noise)] * len(seeds)
+        levels = noise_schedule(noise, len(seeds))
     else:
         levels = [_check_noise(v) for v in noise]
         if len(levels) != len(seeds):

@@ -217,15 +217,15 @@ class TrainConfig:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{owner}.{name} must be in (0, 1], got {value!r}")
-        noise = self.bc_noise if isinstance(self.bc_noise, tuple) and self.bc_noise else (self.bc_noise,)
-        for level in noise:
-            if isinstance(level, bool) or not (
-                isinstance(level, (int, float)) and math.isfinite(level) and level >= 0
-            ):
-                raise ValueError(
-                    f"{owner}.bc_noise must be >= 0 and finite (or a non-empty tuple of such levels), "
-                    f"got {self.bc_noise!r}"
-                )
+        from agents.imitation import noise_schedule
+
+        try:
+            noise_schedule(self.bc_noise, 1)
+        except (TypeError, ValueError) as error:
+            raise ValueError(
+                f"{owner}.bc_noise must be a level >= 0 or a non-empty tuple of them, got "
+                f"{self.bc_noise!r} ({error})"
+            ) from None
         if isinstance(self.bc_failure_weight, bool) or not (
             isinstance(self.bc_failure_weight, (int, float)) and 0.0 <= self.bc_failure_weight <= 1.0
         ):
