@@ -134,6 +134,7 @@ from rescue_env.mission_config import MissionConfig
 from rescue_env.mission_layout import HAZARD_KINDS, LayoutConfig
 from rescue_env.observation import obs_bounds
 from rescue_env.rover import quat_to_matrix
+from rescue_env.sim import PhysicsConfig
 from rescue_env.tow import capture_geometry
 
 TERRAINS = ("flat", "rocky")
@@ -141,6 +142,9 @@ RESET_OPTIONS = ("hazard", "terrain", "near_start")
 #: Where the victim's hazard lies ahead of its start in the approach task (the mission's is 3.5 m).
 APPROACH_HAZARD_DISTANCE_M = 2.5
 APPROACH_HAZARD_JITTER_M = 0.3
+#: The physics rate of the task: the shipped policy (agents/policies) was trained and evaluated at
+#: 100 Hz, before the ``fast`` preset went to 50 Hz; a new rate is a new task version.
+APPROACH_PHYSICS_RATE_HZ = 100.0
 #: Distances (m) out along the docking axis of the pre-dock poses the shaping's one-cusp paths pass.
 PRE_DOCK_M = np.array([1.0, 1.75, 2.5, 3.5])
 
@@ -153,7 +157,8 @@ def _planar_pose(rover) -> np.ndarray:
 
 
 def approach_mission_config(**overrides: Any) -> MissionConfig:
-    """The mission configuration Approach-v0 runs by default: the ``fast`` fidelity preset, the
+    """The mission configuration Approach-v0 runs by default: the ``fast`` fidelity preset with its
+    physics at :data:`APPROACH_PHYSICS_RATE_HZ` (100 Hz) instead of the preset's 50 Hz, the
     simulator-fitted detector model (``detector_model="sim"``), and the hazard 2.5 m (+-0.3 m)
     ahead of the victim's start so the pre-SOS phase is short.
 
@@ -161,6 +166,7 @@ def approach_mission_config(**overrides: Any) -> MissionConfig:
     """
     base = MissionConfig(
         fidelity="fast",
+        physics=PhysicsConfig.fast(rate_hz=APPROACH_PHYSICS_RATE_HZ),
         # The model fitted on this simulator's rovers: the scripted victim drives at the nominal
         # 0.25 m/s, where the paper's model (fitted on AutoKrawler data) seldom flags a PyBullet
         # high-centring, and every Approach-v0 episode needs an SOS to start.

@@ -8,16 +8,20 @@ taken from the fidelity preset (:func:`fidelity_preset`).
 Fidelity presets:
 
 * ``"default"``: :class:`~rescue_env.sim.PhysicsConfig` defaults (200 Hz, 20
-  solver iterations, friction pyramid) and 16-lug cylinder wheels on 0.2 m
-  terrain cells: a raw rocky step of two rovers costs about 220 us, 23x real
-  time for physics (benchmarks/bench_physics.py).
-* ``"fast"``: ``PhysicsConfig.fast()`` (10 solver iterations) at 100 Hz
-  instead of 200 Hz, sphere wheels, and sensors/detector at 50 Hz: about half
-  as costly per physics step (about 105 us) and half the steps and ticks, for
-  training. Contacts and motors are softer, a rover stuck in sand barely
-  jiggles, and the detector sees half the samples (its switching rates are
-  per second, so its timing is unchanged), so detector statistics shift a
-  little.
+  solver iterations, friction pyramid) and 10-lug cylinder wheels on 0.2 m
+  terrain cells: a raw rocky step of two rovers costs about 260 us, 19x real
+  time for physics (benchmarks/bench_physics.py, quiet machine).
+* ``"fast"``: ``PhysicsConfig.fast()`` (10 solver iterations) at 50 Hz
+  (:data:`FAST_PHYSICS_RATE_HZ`) instead of 200 Hz, sphere wheels, and
+  sensors/detector at 50 Hz: a rocky physics step costs about 0.6x a default
+  one and there are a quarter as many, for training (bench_env: about 43x real
+  time against 13x for the default on a quiet machine). Contacts and motors
+  are softer, a rover stuck in sand barely jiggles, and the detector sees half
+  the samples (its switching rates are per second, so its timing is
+  unchanged), so detector statistics shift a little. The scripted team frees
+  both hazards as at the default fidelity (``bench_mission.py --fidelity
+  fast``). ``RoverRescue/Approach-v0`` runs this preset at 100 Hz, the rate its
+  shipped policy was trained at.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ from rescue_env.sim import PhysicsConfig
 from rescue_env.tow import TowConfig
 
 FIDELITIES = ("default", "fast")
+#: Physics rate of the ``fast`` preset: one physics step per 50 Hz sensor tick.
+FAST_PHYSICS_RATE_HZ = 50.0
 DETECTORS = ("hmm", "paper", "authors")
 REFERENCE_SENSORS = ("tracker", "vo")
 
@@ -43,7 +49,7 @@ def fidelity_preset(fidelity: str) -> tuple[PhysicsConfig, RoverConfig, float]:
     if fidelity == "default":
         return PhysicsConfig(), RoverConfig(), 100.0
     if fidelity == "fast":
-        return PhysicsConfig.fast(rate_hz=100.0), RoverConfig(wheel_shape="sphere"), 50.0
+        return PhysicsConfig.fast(rate_hz=FAST_PHYSICS_RATE_HZ), RoverConfig(wheel_shape="sphere"), 50.0
     raise ValueError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
 
 

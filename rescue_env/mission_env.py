@@ -18,8 +18,9 @@ in :mod:`rescue_env.mission_layout`; this module is the thin PettingZoo layer.
 
 Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default
 (20 physics substeps and 10 sensor/detector ticks per ``step``); the ``fast``
-fidelity preset runs physics at 100 Hz with 10 solver iterations and sphere
-wheels, and sensors/detector at 50 Hz (see :mod:`rescue_env.mission_config`).
+fidelity preset runs physics at 50 Hz with 10 solver iterations and sphere
+wheels, and sensors/detector at 50 Hz (5 substeps and 5 ticks per ``step``; see
+:mod:`rescue_env.mission_config`).
 
 ## Agents
 
@@ -100,7 +101,8 @@ on its lane, facing away from it, ready to back in and dock).
 
 ## Version History
 
-* v0: initial release.
+* v0: initial release. The ``fast`` preset's physics went from 100 Hz to 50 Hz
+  (the default fidelity is unchanged; ``RoverRescue/Approach-v0`` keeps 100 Hz).
 """
 
 from __future__ import annotations

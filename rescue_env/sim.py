@@ -92,16 +92,15 @@ class PhysicsConfig:
 
     @classmethod
     def fast(cls, **overrides: object) -> PhysicsConfig:
-        """A cheaper preset: 10 solver iterations instead of 20.
+        """A cheaper preset: 10 solver iterations instead of 20 (the rate stays 200 Hz unless given).
 
         With sphere wheels (``RoverConfig(wheel_shape="sphere")``), whose
-        contacts with the ground's triangles are the cheapest kind, and the
-        100 Hz rate the ``fast`` fidelity uses, a rocky step of two rovers
-        costs about half a default step and there are half as many (106 us
-        per step, 95x real time for physics alone, against 140 us with the
-        0.1 m cells and cone friction of before: benchmarks/bench_physics.py),
-        at the price of softer contacts and motors and of wheels that spin
-        without kicking (a rover stuck in sand barely jiggles).
+        contacts with the ground's triangles are the cheapest kind, a rocky step
+        of two rovers costs about 0.6x a default step (156 us at 100 Hz against 262 us
+        at 200 Hz, quiet machine, benchmarks/bench_physics.py), at the price of
+        softer contacts and motors and of wheels that spin without kicking (a
+        rover stuck in sand barely jiggles). The ``fast`` fidelity runs it at
+        50 Hz (``mission_config.FAST_PHYSICS_RATE_HZ``).
         """
         return replace(cls(solver_iterations=10), **overrides)
 

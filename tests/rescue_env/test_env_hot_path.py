@@ -144,8 +144,8 @@ def test_mission_config_resolves_its_presets_once():
         assert cfg.encoder_config == EncoderConfig(rate_hz=rate)
         assert cfg.tracker_config == TrackerConfig(rate_hz=rate)
         assert cfg.physics_config is cfg.physics_config and cfg.rover_config is cfg.rover_config
-    cfg = MissionConfig(fidelity="fast").with_overrides(sensor_rate_hz=20.0, rover=RoverConfig())
-    assert cfg.sensor_rate == 20.0 and cfg.encoder_config.rate_hz == 20.0
+    cfg = MissionConfig(fidelity="fast").with_overrides(sensor_rate_hz=10.0, rover=RoverConfig())
+    assert cfg.sensor_rate == 10.0 and cfg.encoder_config.rate_hz == 10.0
     assert cfg.rover_config == RoverConfig()
     assert MissionConfig(fidelity="fast") == MissionConfig(fidelity="fast")
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from rescue_env.kinematics import AckermannGeometry, ackermann_steer_angles
+from rescue_env.mission_config import fidelity_preset
 from rescue_env.rover import Rover, RoverConfig, rest_height_m, rover_urdf, wheel_mesh_name, wheel_obj
 from rescue_env.sim import PhysicsConfig, Sim
 from rescue_env.terrain import TerrainConfig, build_terrain
@@ -127,6 +128,25 @@ def test_turning_radius_matches_the_commanded_curvature(flat_rover, steer, drive
     v_rear, yaw_rate = rear_axle_velocity(rover)
     assert math.copysign(1.0, yaw_rate) == math.copysign(1.0, steer)
     assert np.hypot(*v_rear) / abs(yaw_rate) == pytest.approx(expected, rel=0.10)
+
+
+@pytest.mark.parametrize(("throttle", "steer"), [(1.0, 0.0), (-0.8, 0.0), (1.0, 1.0), (0.6, -0.5)])
+def test_fast_preset_drives_at_the_commanded_speed_and_radius(throttle, steer, drive, rear_axle_velocity):
+    # The fast fidelity as the env builds it (50 Hz physics, sphere wheels): softer, but the
+    # commands must still mean what they say.
+    physics, config, _ = fidelity_preset("fast")
+    with Sim(physics) as sim:
+        build_terrain(sim, TerrainConfig(kind="flat"))
+        rover = Rover(sim, "rover_0", config)
+        drive(sim, rover, throttle, steer, 3.0)
+        v_rear, yaw_rate = rear_axle_velocity(rover)
+        speed = float(np.hypot(*v_rear))
+        assert speed == pytest.approx(abs(throttle) * config.max_speed_mps, rel=0.10)
+        if steer == 0.0:
+            assert abs(yaw_rate) < 0.01
+        else:
+            assert math.copysign(1.0, yaw_rate * throttle) == math.copysign(1.0, steer)
+            assert speed / abs(yaw_rate) == pytest.approx(config.min_turn_radius_m / abs(steer), rel=0.10)
 
 
 @pytest.mark.parametrize("steer", [1.0, -0.6])
@@ -253,9 +273,7 @@ def _idle_motion(sim: Sim, rover: Rover, seconds: float) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("shape", ["cylinder", "sphere"])
-@pytest.mark.parametrize(
-    "physics", [PhysicsConfig(), PhysicsConfig.fast(rate_hz=100.0)], ids=["default", "fast"]
-)
+@pytest.mark.parametrize("physics", [PhysicsConfig(), fidelity_preset("fast")[0]], ids=["default", "fast"])
 def test_rest_height_is_where_the_rover_settles(sim, shape, physics):
     with Sim(physics) as world:
         build_terrain(world, TerrainConfig(kind="flat"))
