@@ -14,8 +14,9 @@ per physics step over the rounds, and the real-time factor of the minimum
 (simulated seconds per wall-clock second, physics alone).
 
 Targets (issues 3 and 4): rocky default floor <= ~350 us per 200 Hz step
-(10x real time with the env's overhead), fast preset floor <= ~100 us per
-step at its rate (40x real time with overhead).
+(10x real time with the env's overhead), fast preset floor <= ~250 us per
+step at its 50 Hz (40x real time with the env's ~1.2 ms overhead per 0.1 s
+control step). ``rocky fast at 100 Hz`` is the physics of RoverRescue/Approach-v0.
 
     .venv/bin/python benchmarks/bench_physics.py [--repeats 15] [--seconds 0.5] [--all]
 """
@@ -60,7 +61,7 @@ def candidates(show_all: bool) -> list[Candidate]:
     fast_physics, fast_rover, _ = fidelity_preset("fast")
     cell = TerrainConfig().cell_m
     # What the presets were before this benchmark: 50 iterations with cone friction, PyBullet's
-    # 32-facet cylinder hull, 0.1 m cells; fast: 10 iterations, spheres, 100 Hz.
+    # 32-facet cylinder hull, 0.1 m cells; fast: 10 iterations, spheres, 100 Hz, cone friction.
     old_physics = PhysicsConfig(solver_iterations=50, cone_friction=True)
     old_fast = PhysicsConfig(solver_iterations=10, cone_friction=True, rate_hz=100.0)
     out = [
@@ -70,6 +71,7 @@ def candidates(show_all: bool) -> list[Candidate]:
         Candidate("rocky default (now)", default_physics, default_rover, None),
         Candidate("rocky fast (before)", old_fast, fast_rover, 0.1),
         Candidate("rocky fast (now)", fast_physics, fast_rover, None),
+        Candidate("rocky fast at 100 Hz", replace(fast_physics, rate_hz=100.0), fast_rover, None),
     ]
     if show_all:
         it = default_physics.solver_iterations
