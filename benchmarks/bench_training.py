@@ -14,7 +14,9 @@ Prints, measured in this run (tests assert none of these):
    with 2 workers against one env in the main process (``DummyVecEnv``), in
    alternating blocks, and the median of the paired ratios (target >= 1.6x on
    2 free cores; other work on the machine lowers it, so the load average is
-   printed beside it).
+   printed beside it), then the same over a pure-CPU stand-in env with the same
+   spaces, info and mean step time: the ceiling this machine's process hand-offs
+   leave for any env of that step time.
 
 Usage::
 
@@ -32,7 +34,7 @@ import time
 import numpy as np
 
 
-def _make_venv(n_envs: int, seed: int):
+def _make_venv(n_envs: int, seed: int, env=None):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -40,15 +42,49 @@ def _make_venv(n_envs: int, seed: int):
 
     cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if n_envs > 1 else None
-    return make_vec_env(ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
+    return make_vec_env(env or ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
 
 
-def throughput(steps: int, blocks: int = 6, seed: int = 0) -> dict:
-    """Env steps per second of Approach-v0 under random actions, resets included: one env
-    (``DummyVecEnv``) against ``SubprocVecEnv`` with 2 workers, in alternating blocks of
-    ``steps / blocks`` env steps each (the idle side's workers wait on their pipes), so a
-    change of machine load hits both sides alike; the ratio is the median of the paired blocks."""
-    single, double = _make_venv(1, seed), _make_venv(2, seed + 100)
+def stand_in_env(step_s: float):
+    """A pure-CPU stand-in for Approach-v0: its spaces and its reset info dict, and a busy loop
+    of ``step_s`` per step instead of the simulation (no memory traffic, no resets).
+
+    SubprocVecEnv over it measures what this machine's process hand-offs alone leave of 2x for
+    an env of that step time: the ceiling of the real env's ratio. The class is local so that
+    cloudpickle ships it to the forkserver workers by value.
+    """
+    import gymnasium
+
+    from agents.training import ENV_ENTRY
+
+    real = gymnasium.make(ENV_ENTRY)
+    _, info = real.reset(seed=0)
+    spaces = real.observation_space, real.action_space
+    real.close()
+
+    class StandIn(gymnasium.Env):
+        observation_space, action_space = spaces
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(self.observation_space.shape, np.float32), dict(info)
+
+        def step(self, action):
+            deadline = time.perf_counter() + step_s
+            while time.perf_counter() < deadline:
+                pass
+            return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, dict(info)
+
+    return StandIn
+
+
+def throughput(steps: int, blocks: int = 6, seed: int = 0, env=None) -> dict:
+    """Env steps per second under random actions, resets included: one env (``DummyVecEnv``)
+    against ``SubprocVecEnv`` with 2 workers, in alternating blocks of ``steps / blocks`` env
+    steps each (the idle side's workers wait on their pipes), so a change of machine load hits
+    both sides alike; the ratio is the median of the paired blocks. ``env``: Approach-v0 by
+    default, or an env class (:func:`stand_in_env`)."""
+    single, double = _make_venv(1, seed, env), _make_venv(2, seed + 100, env)
     rng = np.random.default_rng(seed)
     per_block = max(2, steps // blocks)
     rates: dict[int, list[float]] = {1: [], 2: []}
@@ -107,6 +143,9 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_1min_before": round(load_before, 2),
         "cpu_count": os.cpu_count(),
     }
+    step_s = 1.0 / figures["throughput"]["dummy_1_env_steps_per_s"]
+    ceiling = throughput(args.throughput_steps, args.blocks, env=stand_in_env(step_s))
+    figures["throughput_ceiling"] = {"stand_in_step_ms": round(1e3 * step_s, 2), **ceiling}
     if args.json:
         print(json.dumps(figures))
         return 0
@@ -141,6 +180,12 @@ def main(argv: list[str] | None = None) -> int:
         f"alternating blocks of {th['steps_per_block']} steps), ratio {th['ratio']:.2f}x "
         f"(blocks {th['ratio_min']:.2f}-{th['ratio_max']:.2f}x; load average before: "
         f"{th['load_average_1min_before']}, {th['cpu_count']} CPUs)"
+    )
+    c = figures["throughput_ceiling"]
+    print(
+        f"  ceiling on this machine: a pure-CPU stand-in with Approach-v0's spaces and info and a "
+        f"{c['stand_in_step_ms']:.2f} ms busy step gives {c['ratio']:.2f}x "
+        f"(blocks {c['ratio_min']:.2f}-{c['ratio_max']:.2f}x): what SubprocVecEnv's hand-offs leave"
     )
     return 0
 
