@@ -16,7 +16,8 @@ Prints, measured in this run (tests assert none of these):
    2 free cores; other work on the machine lowers it, so the load average is
    printed beside it), then the same over a pure-CPU stand-in env with the same
    spaces, info and mean step time: the ceiling this machine's process hand-offs
-   leave for any env of that step time.
+   leave for any env of that step time, and the bound lockstep alone sets (two
+   envs stepped in turn in one process: summed step times over summed maxima).
 
 Usage::
 
@@ -76,6 +77,35 @@ def stand_in_env(step_s: float):
             return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, dict(info)
 
     return StandIn
+
+
+def lockstep_bound(steps: int, seed: int = 0) -> dict:
+    """What SubprocVecEnv's lockstep alone leaves of 2x: two Approach-v0 envs stepped in turn in
+    this process under random actions (resets included, timed as part of the step that triggers
+    them); a lockstep step of both lasts as long as the slower of the pair, so the bound is the
+    sum of both envs' step times over the sum of the pairwise maxima."""
+    import gymnasium
+
+    from agents.training import ENV_ENTRY
+
+    envs = [gymnasium.make(ENV_ENTRY) for _ in range(2)]
+    rng = np.random.default_rng(seed)
+    times = np.zeros((max(1, steps // 2), 2))
+    try:
+        for i, env in enumerate(envs):
+            env.reset(seed=seed + 200 + i)
+        for k in range(len(times)):
+            actions = rng.uniform(-1.0, 1.0, (2, 3)).astype(np.float32)
+            for i, env in enumerate(envs):
+                start = time.perf_counter()
+                _, _, terminated, truncated, _ = env.step(actions[i])
+                if terminated or truncated:
+                    env.reset()
+                times[k, i] = time.perf_counter() - start
+    finally:
+        for env in envs:
+            env.close()
+    return {"ratio": round(float(times.sum() / times.max(axis=1).sum()), 2), "pairs": len(times)}
 
 
 def throughput(steps: int, blocks: int = 6, seed: int = 0, env=None) -> dict:
@@ -146,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     step_s = 1.0 / figures["throughput"]["dummy_1_env_steps_per_s"]
     ceiling = throughput(args.throughput_steps, args.blocks, env=stand_in_env(step_s))
     figures["throughput_ceiling"] = {"stand_in_step_ms": round(1e3 * step_s, 2), **ceiling}
+    figures["lockstep_bound"] = lockstep_bound(args.throughput_steps // 2)
     if args.json:
         print(json.dumps(figures))
         return 0
@@ -186,6 +217,11 @@ def main(argv: list[str] | None = None) -> int:
         f"  ceiling on this machine: a pure-CPU stand-in with Approach-v0's spaces and info and a "
         f"{c['stand_in_step_ms']:.2f} ms busy step gives {c['ratio']:.2f}x "
         f"(blocks {c['ratio_min']:.2f}-{c['ratio_max']:.2f}x): what SubprocVecEnv's hand-offs leave"
+    )
+    b = figures["lockstep_bound"]
+    print(
+        f"  lockstep bound: two Approach-v0 envs stepped in turn in one process, {b['pairs']} pairs: "
+        f"their summed step time is {b['ratio']:.2f}x the summed slower-of-each-pair, what lockstep leaves"
     )
     return 0
 
