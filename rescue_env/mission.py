@@ -432,6 +432,7 @@ class Mission:
         for i in range(self.n):
             if inp.alarm_rose[i] and self.phase[i] in ("explore", "entrapped", "resumed"):
                 self._end_resumed_rescue_of(i)
+                self._end_resumed_rescue_for(i)
                 self.rescues[i] = _Rescue(victim=i, hazard_xy=inp.est_pose[i, :2].copy())
                 self.role[i] = "victim"
                 self.phase[i] = "sos_sent"
@@ -673,6 +674,17 @@ class Mission:
         old = self._rescue_of.pop(r, None)
         if old is not None and self.rescues.get(old.victim) is old:
             del self.rescues[old.victim]
+
+    def _end_resumed_rescue_for(self, v: int) -> None:
+        """Drop the resumed rescue of victim ``v``, as it raises a new SOS: unlink its old rescuer.
+
+        The new rescue replaces the old one in :attr:`rescues`; the old rescuer's link to the old
+        rescue would otherwise keep its tow and docking observations live on a finished rescue and
+        keep its tow rig, and it would never count as done.
+        """
+        old = self.rescues.get(v)
+        if old is not None and old.rescuer is not None and self._rescue_of.get(old.rescuer) is old:
+            del self._rescue_of[old.rescuer]
 
     def _fail(self, reason: str) -> None:
         if self.failure_reason is None:

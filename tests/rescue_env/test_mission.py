@@ -443,6 +443,26 @@ def _rescue_to_resumed(s: Scripted) -> None:
     assert m.phase == ["resumed", "resumed"] and m.role == ["explorer", "explorer"]
 
 
+def test_the_old_victim_raising_a_new_sos_before_the_rescue_ends_unlinks_its_old_rescuer():
+    # The freed victim gets stuck again before both made resume_progress_m. Its new SOS opens a
+    # new rescue; the old rescuer must not stay linked to the old one (its tow and docking
+    # observations would stay live on a finished rescue), and it answers the new SOS afresh.
+    s = Scripted(latency_s=0.2)
+    m = s.mission
+    _rescue_to_resumed(s)
+    old = m.rescue_for_victim(1)
+    assert m.rescue_for_rescuer(0) is old
+    r = s.step(rose=(False, True))
+    assert "sos_sent" in r.events["rover_1"] and m.role[1] == "victim"
+    new = m.rescue_for_victim(1)
+    assert new is not old and new.rescuer is None
+    assert m.rescue_for_rescuer(0) is None and m.role[0] == "explorer"
+    while m.role[0] != "rescuer":
+        s.step()
+    assert m.rescue_for_rescuer(0) is new and new.rescuer == 0 and m.peer_of(0) == 1
+    assert m.phase == ["approaching", "approaching"]
+
+
 def test_the_old_rescuer_raising_an_sos_before_the_rescue_ends_starts_a_fresh_rescue():
     # The rescuer of a resumed rescue gets stuck before both made resume_progress_m: its SOS opens
     # a new rescue with the old victim as the nearest free rover. The old rescue must not go on
