@@ -22,7 +22,10 @@ Definitions (times in seconds):
 - *Release delay*: for detected events that end before the episode does, time
   from the end to the first sample with the alarm down (``release_delay_s``),
   and to the first sample with the score back at or below the threshold
-  (``score_release_delay_s``); events never released are counted.
+  (``score_release_delay_s``); events never released are counted
+  (``n_unreleased``), except those whose recording ends less than
+  ``release_hold_s`` after the event, before any release could show: they are
+  censored (``n_release_censored``), neither released nor unreleased.
 - *ROC/AUC*: per sample over labelled samples, sweeping the threshold over
   every score value; AUC is the area under it (ties count half).
 - *Brier score*: mean squared difference of score and label over labelled
@@ -170,6 +173,7 @@ class EvaluationReport:
     roc_fpr: np.ndarray = field(repr=False)
     roc_tpr: np.ndarray = field(repr=False)
     roc_thresholds: np.ndarray = field(repr=False)
+    n_release_censored: int = 0
 
     @property
     def n_detected(self) -> int:
@@ -197,6 +201,7 @@ class EvaluationReport:
             "release_delay_s": self.release_delay_s.to_dict(),
             "score_release_delay_s": self.score_release_delay_s.to_dict(),
             "n_unreleased": self.n_unreleased,
+            "n_release_censored": self.n_release_censored,
             "auc": self.auc,
             "brier": self.brier,
         }
@@ -338,7 +343,7 @@ def evaluate_traces(
     )
 
     delays, release, score_release = [], [], []
-    n_events = n_missed = n_false = n_unreleased = 0
+    n_events = n_missed = n_false = n_unreleased = n_censored = 0
     nominal_s = 0.0
     for t, s, y, raised, dt in zip(times, score_list, label_list, raised_list, intervals, strict=True):
         n = t.size
@@ -361,6 +366,8 @@ def evaluate_traces(
             down = np.flatnonzero(~raised[start:])
             if down.size:
                 release.append(float(t[start + down[0]] - t[end]))
+            elif t[-1] < t[start] + release_hold_s - 1e-9:
+                n_censored += 1  # the earliest possible release lies beyond the recording
             else:
                 n_unreleased += 1
             low = np.flatnonzero(s[end:] <= threshold)
@@ -392,6 +399,7 @@ def evaluate_traces(
         release_delay_s=DelayStats(tuple(release)),
         score_release_delay_s=DelayStats(tuple(score_release)),
         n_unreleased=n_unreleased,
+        n_release_censored=n_censored,
         auc=auc,
         brier=brier,
         roc_fpr=fpr,

@@ -88,6 +88,23 @@ def test_never_released_is_counted():
     assert report.n_unreleased == 1 and report.release_delay_s.count == 0
 
 
+def test_an_event_ending_too_close_to_the_recording_end_is_censored_not_unreleased():
+    # Freed one sample before the recording ends: a release needs release_hold_s (0.2 s) of
+    # moving, so it could not show. Two samples later than the hold, the same alarm counts.
+    def stream(end):
+        t, label, score, moving = _stream()
+        label[150:end] = 1
+        score[153:] = 0.9
+        moving[:] = False
+        return t, label, score, moving
+
+    near = _report([stream(199)])
+    assert (near.n_detected, near.n_unreleased, near.n_release_censored) == (1, 0, 1)
+    far = _report([stream(196)])
+    assert (far.n_detected, far.n_unreleased, far.n_release_censored) == (1, 1, 0)
+    assert near.to_dict()["n_release_censored"] == 1
+
+
 def test_false_alarms_per_hour_of_nominal_time():
     t, label, score, moving = _detected_stream()
     score[150:160] = 0.9
