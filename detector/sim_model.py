@@ -10,7 +10,10 @@ the hazards of ae85f0e/0c187d6 (ledge and sand hollow), the 0.2 m levelled
 heightfield of d52a28a, and rovers reset at rest on their wheels (0a6f554)
 instead of dropped in. The values are the command's "preset literal" output,
 copied verbatim; rerun it after changing the rover, its sensors or the
-scenarios.
+scenarios. The fit was run on an Intel Xeon; on an AMD EPYC the same
+command prints values that differ in the fourth digit (numpy's SIMD kernels
+differ in their last bits by CPU, and a recording amplifies that) with the
+same held-out evaluation.
 
 Against the paper's AutoKrawler model (variances):
 

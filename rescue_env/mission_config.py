@@ -15,13 +15,14 @@ Fidelity presets:
   (:data:`FAST_PHYSICS_RATE_HZ`) instead of 200 Hz, sphere wheels, and
   sensors/detector at 50 Hz: a rocky physics step costs about 0.7x a default
   one (187 against 260 us) and there are a quarter as many, for training
-  (bench_env: 43-46x real time against 13x for the default on a quiet machine). Contacts and motors
-  are softer, a rover stuck in sand barely jiggles, and the detector sees half
-  the samples (its switching rates are per second, so its timing is
-  unchanged), so detector statistics shift a little. The scripted team frees
-  49/50 high-centred and 50/50 sand-trapped victims with no false SOS
-  (``bench_mission.py --fidelity fast``; 50/50 and 50/50 at the default). ``RoverRescue/Approach-v0`` runs this preset at 100 Hz, the rate its
-  shipped policy was trained at.
+  (bench_env: 43-46x real time against 13x for the default on a quiet
+  machine). Contacts and motors are softer, a rover stuck in sand barely
+  jiggles, and the detector sees half the samples (its switching rates are
+  per second, so its timing is unchanged), so detector statistics shift a
+  little. The scripted team frees 49/50 high-centred and 50/50 sand-trapped
+  victims with no false SOS (``bench_mission.py --fidelity fast``; 50/50 and
+  50/50 at the default). ``RoverRescue/Approach-v0`` runs this preset at
+  100 Hz, the rate its shipped policy was trained at.
 """
 
 from __future__ import annotations
