@@ -16,7 +16,7 @@ per physics step over the rounds, and the real-time factor of the minimum
 Targets (issues 3 and 4): rocky default floor <= ~350 us per 200 Hz step
 (10x real time with the env's overhead), fast preset floor <= ~250 us per
 step at its 50 Hz (40x real time with the env's ~1.2 ms overhead per 0.1 s
-control step). ``rocky fast at 100 Hz`` is the physics of RoverRescue/Approach-v0.
+control step). ``rocky fast, Approach-v0 rate`` is the physics of RoverRescue/Approach-v0 (100 Hz).
 
     .venv/bin/python benchmarks/bench_physics.py [--repeats 15] [--seconds 0.5] [--all]
 """
@@ -35,6 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rescue_env import rover as rover_module
+from rescue_env.approach import APPROACH_PHYSICS_RATE_HZ
 from rescue_env.mission_config import MissionConfig, fidelity_preset
 from rescue_env.mission_env import mission_terrain_config
 from rescue_env.mission_layout import make_layout
@@ -71,7 +72,12 @@ def candidates(show_all: bool) -> list[Candidate]:
         Candidate("rocky default (now)", default_physics, default_rover, None),
         Candidate("rocky fast (before)", old_fast, fast_rover, 0.1),
         Candidate("rocky fast (now)", fast_physics, fast_rover, None),
-        Candidate("rocky fast at 100 Hz", replace(fast_physics, rate_hz=100.0), fast_rover, None),
+        Candidate(
+            "rocky fast, Approach-v0 rate",
+            replace(fast_physics, rate_hz=APPROACH_PHYSICS_RATE_HZ),
+            fast_rover,
+            None,
+        ),
     ]
     if show_all:
         it = default_physics.solver_iterations

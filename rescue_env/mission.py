@@ -431,8 +431,7 @@ class Mission:
                 self._send(t, i, "position", inp)
         for i in range(self.n):
             if inp.alarm_rose[i] and self.phase[i] in ("explore", "entrapped", "resumed"):
-                self._end_resumed_rescue_of(i)
-                self._end_resumed_rescue_for(i)
+                self._end_resumed_rescues_of(i)
                 self.rescues[i] = _Rescue(victim=i, hazard_xy=inp.est_pose[i, :2].copy())
                 self.role[i] = "victim"
                 self.phase[i] = "sos_sent"
@@ -663,26 +662,21 @@ class Mission:
             rescue.progress_at_release[i] = self._progress[i]
             self._approach_dist.pop(i, None)
 
-    def _end_resumed_rescue_of(self, r: int) -> None:
-        """Drop the resumed rescue that rover ``r`` was the rescuer of, as it raises an SOS of its own.
+    def _end_resumed_rescues_of(self, i: int) -> None:
+        """Drop the resumed rescues rover ``i`` is part of, as it raises an SOS of its own.
 
         Until both rovers of a resumed rescue made ``resume_progress_m``, the rescue stays on the
         books. If its rescuer gets stuck meanwhile, its new rescue takes the pair over: the old one
         would otherwise go on judging the old victim (now a free rover, possibly the new rescuer)
-        and "free" and resume the stuck rover with the new rescue's bookkeeping unset.
+        and "free" and resume the stuck rover with the new rescue's bookkeeping unset. If its
+        victim gets stuck again, the new rescue replaces the old one in :attr:`rescues`, and the
+        old rescuer is unlinked: it would otherwise keep its tow and docking observations and its
+        rig on a finished rescue, and never count as done.
         """
-        old = self._rescue_of.pop(r, None)
+        old = self._rescue_of.pop(i, None)
         if old is not None and self.rescues.get(old.victim) is old:
             del self.rescues[old.victim]
-
-    def _end_resumed_rescue_for(self, v: int) -> None:
-        """Drop the resumed rescue of victim ``v``, as it raises a new SOS: unlink its old rescuer.
-
-        The new rescue replaces the old one in :attr:`rescues`; the old rescuer's link to the old
-        rescue would otherwise keep its tow and docking observations live on a finished rescue and
-        keep its tow rig, and it would never count as done.
-        """
-        old = self.rescues.get(v)
+        old = self.rescues.get(i)
         if old is not None and old.rescuer is not None and self._rescue_of.get(old.rescuer) is old:
             del self._rescue_of[old.rescuer]
 

@@ -90,7 +90,8 @@ def test_never_released_is_counted():
 
 def test_an_event_ending_too_close_to_the_recording_end_is_censored_not_unreleased():
     # Freed one sample before the recording ends: a release needs release_hold_s (0.2 s) of
-    # moving, so it could not show. Two samples later than the hold, the same alarm counts.
+    # moving, so it could not show. Freed four samples before the end, it had room to show,
+    # and the same alarm still up counts as unreleased.
     def stream(end):
         t, label, score, moving = _stream()
         label[150:end] = 1
