@@ -19,7 +19,7 @@ evaluator and Mission-v0 users can swap one for the other::
 The policy was trained for the approach only (an Approach-v0 episode ends when
 the claw latches): in the full mission the scripted team runs it as its
 rescuer behaviour until the latch and then tows and releases with the scripted
-rescuer (:class:`agents.scripted.team.ScriptedTeam`, ``rescuer_factory``).
+rescuer (:class:`agents.scripted.behaviours.team.ScriptedTeam`, ``rescuer_factory``).
 
 The shipped policy lives in ``agents/policies/`` (package data):
 ``approach_ppo.zip``, ``approach_ppo_vecnormalize.pkl`` and
@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from rescue_env.observation import OBS_SIZE
+from rescue_env.mission.observation import OBS_SIZE
 
 #: Folder of the shipped policies (package data).
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
@@ -165,7 +165,7 @@ class LearnedRescuer:
             raise ValueError(f"observation must have shape ({OBS_SIZE},), got {obs.shape}")
         return self.act_batch(obs[None])[0]
 
-    #: ``agents.scripted.team.RolePolicy``'s name for the same call.
+    #: ``agents.scripted.behaviours.team.RolePolicy``'s name for the same call.
     act = __call__
 
 

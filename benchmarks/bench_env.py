@@ -54,8 +54,8 @@ from collections.abc import Callable
 import numpy as np
 
 import rescue_env
-from rescue_env import mission_env
-from rescue_env.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
+from rescue_env.envs import mission_env
+from rescue_env.sim.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 TARGET_RTF = {"default": 10.0, "fast": 40.0}
 #: ``--clock``: wall time, or the process's CPU time (robust to other load; the RTF is then CPU-bound).
@@ -233,7 +233,7 @@ TRAJECTORY_CASES = [
 def _trajectory_policy(env, policy: str, seed: int) -> Callable[[dict], dict]:
     """The actions of a ``--trajectories`` policy, from the observations."""
     if policy == "scripted":
-        from agents.scripted.team import ScriptedTeam
+        from agents.scripted.behaviours.team import ScriptedTeam
 
         team = ScriptedTeam.for_env(env)
         team.reset(env.known_map())

@@ -35,8 +35,8 @@ TARGET_MEDIAN_DELAY_S = 1.5
 def run_case(case: tuple[str, int, dict]) -> dict:
     """One episode in a worker: ``(scenario, seed, env overrides)`` -> its summary plus wall time."""
     import rescue_env
+    from agents.scripted.behaviours.team import ScriptedTeam
     from agents.scripted.episode import run_episode, summarize
-    from agents.scripted.team import ScriptedTeam
 
     scenario, seed, overrides = case
     env = rescue_env.parallel_env(scenario=scenario, **overrides)
@@ -169,9 +169,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from dataclasses import replace
 
-    from rescue_env.mission import MissionRules
-    from rescue_env.mission_config import MissionConfig
-    from rescue_env.tow import TowConfig
+    from rescue_env.mission.config import MissionConfig
+    from rescue_env.mission.mission import MissionRules
+    from rescue_env.mission.tow_line import TowConfig
 
     base: dict = {"fidelity": args.fidelity}
     if args.detector_model is not None:

@@ -34,14 +34,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rescue_env import rover as rover_module
-from rescue_env.approach import APPROACH_PHYSICS_RATE_HZ
-from rescue_env.mission_config import MissionConfig, fidelity_preset
-from rescue_env.mission_env import mission_terrain_config
-from rescue_env.mission_layout import make_layout
-from rescue_env.rover import Rover, RoverConfig
-from rescue_env.sim import PhysicsConfig, Sim
-from rescue_env.terrain import TerrainConfig, build_terrain
+from rescue_env.envs.approach import APPROACH_PHYSICS_RATE_HZ
+from rescue_env.envs.mission_env import mission_terrain_config
+from rescue_env.mission.config import MissionConfig, fidelity_preset
+from rescue_env.mission.layout import make_layout
+from rescue_env.sim import rover as rover_module
+from rescue_env.sim.bullet import PhysicsConfig, Sim
+from rescue_env.sim.rover import Rover, RoverConfig
+from rescue_env.sim.terrain import TerrainConfig, build_terrain
 
 TERRAIN_SEED = 3
 STEER = 0.35  # circles of about 3 m radius: the rovers stay on their lanes' ground

@@ -28,11 +28,11 @@ import timeit
 
 import numpy as np
 
-from agents.scripted.costmap import build_cost_grid
-from agents.scripted.docking import DockingConfig, DockingController, pre_dock_pose
-from agents.scripted.geometry import RoverSpec, reference_to_chassis
-from agents.scripted.planner import HybridAStarPlanner, NoPathError, PlannerConfig
-from agents.scripted.pure_pursuit import PurePursuitFollower
+from agents.scripted.control.costmap import build_cost_grid
+from agents.scripted.control.docking import DockingConfig, DockingController, pre_dock_pose
+from agents.scripted.control.geometry import RoverSpec, reference_to_chassis
+from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig
+from agents.scripted.control.pure_pursuit import PurePursuitFollower
 
 SPEC = RoverSpec()
 SIZE_M = 30.0

@@ -16,14 +16,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rescue_env.kinematics import (
+from rescue_env.data.logs import LogRecorder
+from rescue_env.sim.kinematics import (
     AckermannGeometry,
     ackermann_steer_angles,
     ackermann_wheel_speeds,
     forward_kinematics,
 )
-from rescue_env.logs import LogRecorder
-from rescue_env.sensors import (
+from rescue_env.sim.sensors import (
     EncoderConfig,
     Encoders,
     GroundTruth,

@@ -4,7 +4,7 @@ Scene: the ``rocky`` scenario with 2 rovers, physics 200 Hz, sensors 100 Hz,
 control 10 Hz; every sensor tick reads both rovers' joints and base state and
 converts them with the encoders, the tracker and ground truth of both (one
 windowed call per sensor and control step), and keeps the samples for the
-logs (:class:`rescue_env.recording.ScenarioSimulation`).
+logs (:class:`rescue_env.data.recording.ScenarioSimulation`).
 
 * step: one control step of the simulator, against the floor: the same
   world driven by the same commands with plain ``stepSimulation`` calls for
@@ -39,8 +39,8 @@ import time
 import numpy as np
 import psutil
 
-from rescue_env.recording import RecordingConfig, ScenarioSimulation
-from rescue_env.scenarios import make_scenario
+from rescue_env.data.recording import RecordingConfig, ScenarioSimulation
+from rescue_env.data.scenarios import make_scenario
 
 TERRAIN_SEED = 11  # one ground for every reset that keeps the terrain
 N_ROVERS = 2

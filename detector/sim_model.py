@@ -2,7 +2,7 @@
 
 Produced by ``rover-rescue detect fit --eval-seeds 12`` (seeds 0-3 of
 ``flat``, ``rocky``, ``high_centered`` and ``jiggling`` for fitting, the
-default; see :mod:`rescue_env.fitting` for the labelling and the held-out
+default; see :mod:`rescue_env.data.fitting` for the labelling and the held-out
 evaluation), with the authors' weight R = diag(1, 0.05), after the recorder
 settled its rovers one physics step at a time (``recording.SETTLE_CHECK_STEPS``
 = 1, so a log starts 9 steps earlier than with the former 10-step chunks):

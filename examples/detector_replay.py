@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from detector import paper_like_trace
-from rescue_env.replay import run_replay, write_figure
+from rescue_env.data.replay import run_replay, write_figure
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    # Any mapping with the log schema works here, e.g. rescue_env.logs.load_log("run.npz").
+    # Any mapping with the log schema works here, e.g. rescue_env.data.logs.load_log("run.npz").
     trace = paper_like_trace(np.random.default_rng(args.seed))
     result = run_replay(trace)
     print(result.table())

@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rescue_env.recording import format_summary, log_summary, record
-from rescue_env.scenarios import SCENARIO_NAMES
+from rescue_env.data.recording import format_summary, log_summary, record
+from rescue_env.data.scenarios import SCENARIO_NAMES
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,8 +28,8 @@ from dataclasses import asdict, fields
 import numpy as np
 
 from agents.learned import LearnedRescuer
-from agents.training import TrainConfig, run_episode, train
-from rescue_env.approach import ApproachConfig
+from agents.training.train import TrainConfig, run_episode, train
+from rescue_env.envs.approach import ApproachConfig
 
 
 def mission_with_learned_rescuer(rescuer: LearnedRescuer, seed: int, max_cycles: int, **config) -> dict:
@@ -39,8 +39,8 @@ def mission_with_learned_rescuer(rescuer: LearnedRescuer, seed: int, max_cycles:
     whichever rover answers the SOS; the team's own behaviours drive everything else.
     """
     import rescue_env
-    from agents.scripted.team import ScriptedTeam
-    from rescue_env.approach import approach_mission_config
+    from agents.scripted.behaviours.team import ScriptedTeam
+    from rescue_env.envs.approach import approach_mission_config
 
     mission = approach_mission_config(max_cycles=max_cycles, **config)
     env = rescue_env.parallel_env(config=mission)

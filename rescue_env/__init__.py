@@ -7,7 +7,7 @@ at import time as ``RoverRescue/Mission-v0``::
     import pettingzoo, rescue_env
     env = pettingzoo.make("parallel", "RoverRescue/Mission-v0")
 
-The environment module (:mod:`rescue_env.mission_env`) is imported only when
+The environment module (:mod:`rescue_env.envs.mission_env`) is imported only when
 an environment is built, so importing the package (and the detector-only CLI
 commands) never loads PyBullet. It is not called ``rescue_env/env.py`` because
 importing such a submodule would replace the ``rescue_env.env`` function with
@@ -24,20 +24,20 @@ import pettingzoo
 __version__ = "0.1.0"
 
 MISSION_ENV_ID = "RoverRescue/Mission-v0"
-#: The rescuer's single-agent view, see :mod:`rescue_env.approach`.
+#: The rescuer's single-agent view, see :mod:`rescue_env.envs.approach`.
 APPROACH_ENV_ID = "RoverRescue/Approach-v0"
 
 
 def parallel_env(render_mode: str | None = None, **config: Any):
     """The rescue mission as a PettingZoo ``ParallelEnv``; keywords are ``MissionConfig`` fields."""
-    from rescue_env.mission_env import parallel_env as make
+    from rescue_env.envs.mission_env import parallel_env as make
 
     return make(render_mode=render_mode, **config)
 
 
 def env(render_mode: str | None = None, **config: Any):
     """The AEC form of :func:`parallel_env`."""
-    from rescue_env.mission_env import env as make
+    from rescue_env.envs.mission_env import env as make
 
     return make(render_mode=render_mode, **config)
 
@@ -45,11 +45,13 @@ def env(render_mode: str | None = None, **config: Any):
 def _register() -> None:
     # Importing the package twice (e.g. a spawned SubprocVecEnv worker) must not warn about overrides.
     if MISSION_ENV_ID not in pettingzoo.parallel_registry:
-        pettingzoo.register("parallel", MISSION_ENV_ID, entry_point="rescue_env.mission_env:parallel_env")
+        pettingzoo.register(
+            "parallel", MISSION_ENV_ID, entry_point="rescue_env.envs.mission_env:parallel_env"
+        )
     if MISSION_ENV_ID not in pettingzoo.aec_registry:
-        pettingzoo.register("aec", MISSION_ENV_ID, entry_point="rescue_env.mission_env:env")
+        pettingzoo.register("aec", MISSION_ENV_ID, entry_point="rescue_env.envs.mission_env:env")
     if APPROACH_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=APPROACH_ENV_ID, entry_point="rescue_env.approach:ApproachEnv")
+        gymnasium.register(id=APPROACH_ENV_ID, entry_point="rescue_env.envs.approach:ApproachEnv")
 
 
 _register()

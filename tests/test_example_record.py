@@ -6,8 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from rescue_env.logs import load_log
-from rescue_env.scenarios import SCENARIO_NAMES
+from rescue_env.data.logs import load_log
+from rescue_env.data.scenarios import SCENARIO_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,13 +7,13 @@ action); the behaviours it switches between are :class:`ExplorerPolicy`,
 benchmark do.
 """
 
+from agents.scripted.behaviours.explorer import ExplorerConfig, ExplorerPolicy
+from agents.scripted.behaviours.rescuer import RescuerConfig, RescuerPolicy
+from agents.scripted.behaviours.team import RolePolicy, ScriptedTeam, TeamConfig
+from agents.scripted.behaviours.victim import VictimConfig, VictimPolicy
+from agents.scripted.behaviours.view import RoverView
+from agents.scripted.control.team_map import MapConfig, TeamMap
 from agents.scripted.episode import EpisodeRecord, run_episode, summarize
-from agents.scripted.explorer import ExplorerConfig, ExplorerPolicy
-from agents.scripted.rescuer import RescuerConfig, RescuerPolicy
-from agents.scripted.team import RolePolicy, ScriptedTeam, TeamConfig
-from agents.scripted.team_map import MapConfig, TeamMap
-from agents.scripted.victim import VictimConfig, VictimPolicy
-from agents.scripted.view import RoverView
 
 __all__ = [
     "EpisodeRecord",

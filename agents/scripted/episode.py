@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rescue_env.observation import OBS_INDEX
+from rescue_env.mission.observation import OBS_INDEX
 
 #: Events of the environment shown on a timeline (collisions and retries are left out).
 TIMELINE_EVENTS = (
@@ -105,7 +105,7 @@ def run_episode(
     """Reset ``env`` with ``seed``, run ``team`` to the end, and return the record.
 
     ``team`` needs ``reset(known_map)``, ``act(observations)`` and an ``events``
-    list of ``(agent, event)`` after each act (:class:`~agents.scripted.team.ScriptedTeam`).
+    list of ``(agent, event)`` after each act (:class:`~agents.scripted.behaviours.team.ScriptedTeam`).
     ``on_step(env, step)`` is called after every step, and once after the reset
     with step 0 (to grab video frames). The rovers' true poses are read from the
     simulator for the summary and the plots (the team never sees them);

@@ -14,8 +14,8 @@ from agents.learned import (
     resolve_policy_path,
     shipped_metadata,
 )
-from rescue_env.approach import ApproachConfig, ApproachEnv
-from rescue_env.observation import OBS_INDEX, OBS_SIZE, obs_bounds
+from rescue_env.envs.approach import ApproachConfig, ApproachEnv
+from rescue_env.mission.observation import OBS_INDEX, OBS_SIZE, obs_bounds
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from stream_helpers import TWISTS, first, stack_traces, stream, truth_onset_and_end
 
 from detector import (
     AUTHORS_WEIGHT,
@@ -26,6 +25,7 @@ from detector import (
     paper_like_trace,
     synthetic_trace,
 )
+from tests.detector.stream_helpers import TWISTS, first, stack_traces, stream, truth_onset_and_end
 
 VA, WA, VM, WM = [0.3, 0.0, 0.01], [0.0, 0.0, 0.1], [0.1, 0.02, 0.0], [0.01, 0.0, 0.05]
 

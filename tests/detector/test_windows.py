@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from stream_helpers import TWISTS
 
 from detector import EntrapmentAlarm, NaiveBayesEntrapmentDetector
 from detector.alarm import AlarmTrace
+from tests.detector.stream_helpers import TWISTS
 
 FIELDS = ("q", "speed_mps", "p_diverged", "p_stationary", "p_entrapped")
 # Window lengths of one run: windows start and end at arbitrary samples.

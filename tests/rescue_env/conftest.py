@@ -7,9 +7,9 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from rescue_env.rover import Rover, RoverConfig
-from rescue_env.sim import Sim
-from rescue_env.terrain import TerrainConfig, build_terrain
+from rescue_env.sim.bullet import Sim
+from rescue_env.sim.rover import Rover, RoverConfig
+from rescue_env.sim.terrain import TerrainConfig, build_terrain
 
 
 @pytest.fixture

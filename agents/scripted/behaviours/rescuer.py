@@ -1,0 +1,435 @@
+"""The rescuer: plans to the victim around hazards, docks its claw on the victim's hook, tows, releases.
+
+Stages (:attr:`RescuerPolicy.stage`), driven by the observation alone:
+
+``plan``
+    The victim's pose is its last comms report (the observation's peer block).
+    Which of its tow points to hook is the mission's choice; the observation's
+    waypoint is the docking goal derived from it, so the side is the one whose
+    docking pose lies nearest that waypoint. The rescuer plans a Hybrid A*
+    path (:mod:`agents.scripted.control.planner`) on the team's prior map, with the
+    victim's body as a keep-out, to the pre-dock pose: out along the victim's
+    tow axis, already aligned, ready to back in (:mod:`agents.scripted.control.docking`).
+    If that pose is blocked (a rover stuck deep in a sand trap), a pre-dock
+    pose further out is tried. A start pose inside an inflated obstacle is
+    left first by driving away from the victim (``escape``).
+``approach``
+    Pure pursuit along the path, with stall back-off. It replans when it falls
+    off the path, when a stall back-off ends, or when the victim reports a pose
+    that moved.
+``dock``
+    :class:`~agents.scripted.control.docking.DockingController`: a slow straight
+    reverse along the docking axis into the capture region, pulling out and
+    trying again if misaligned. Within range the docking sensor's offset from
+    the claw to the hook replaces the comms report as the victim's position
+    (centimetre-accurate, smoothed).
+``latch``
+    Stopped in the capture region, the claw closes (tow command in the latch
+    band, 0.5 s). If the hook leaves the jaws or nothing latches in time, back
+    to ``dock``.
+``tow``
+    Latched: drive away along the docking axis, i.e. straight out through the
+    victim's hook: for the usual rear hook, back along the track the victim
+    came in on, ground it has just crossed safely. The winch holds the line;
+    the victim helps by driving its wheels the same way (:mod:`.victim`).
+    If the line breaks and a spare is left, dock again.
+``release``
+    The mission declared the victim free: tow on for ``release_after_freed_m``
+    (its wheels onto firm ground: the freed test passes while a rover pulled
+    out of a sand hollow is still on the lip), then open the claw (release
+    band). The team then hands the rover back to its explorer behaviour.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from agents.scripted.behaviours.explorer import drive_time_s
+from agents.scripted.behaviours.view import RoverView, action
+from agents.scripted.control.docking import DockingConfig, DockingController, docking_pose, pre_dock_pose
+from agents.scripted.control.geometry import (
+    RoverSpec,
+    body_point_world,
+    chassis_to_reference,
+    command_from_motion,
+    reference_to_chassis,
+    world_to_body,
+)
+from agents.scripted.control.path import Path
+from agents.scripted.control.planner import NoPathError
+from agents.scripted.control.pure_pursuit import (
+    PurePursuitFollower,
+    PursuitConfig,
+    StallRecovery,
+    StallRecoveryConfig,
+)
+from agents.scripted.control.team_map import TeamMap
+
+#: Tow command values inside the env's release / hold / latch-or-retract bands.
+TOW_RELEASE, TOW_HOLD, TOW_LATCH = -1.0, 0.0, 1.0
+
+
+@dataclass(frozen=True)
+class RescuerConfig:
+    """Planning, docking and towing parameters of the scripted rescuer."""
+
+    pre_dock_distances_m: tuple[float, ...] = (1.75, 2.25, 2.75)
+    """Pre-dock distances tried in turn until the pose and a path to it are free."""
+    approach: PursuitConfig = field(
+        default_factory=lambda: PursuitConfig(
+            cruise_speed_mps=0.3, reverse_speed_mps=0.2, turn_slowdown=0.1, stop_distance_m=0.5
+        )
+    )
+    """Path following on the way to the victim: top speed on the straights (it is on call)."""
+    stall: StallRecoveryConfig = field(
+        default_factory=lambda: StallRecoveryConfig(stall_time_s=3.0, backoff_time_s=2.0, max_retries=20)
+    )
+    victim_keep_out_m: float = 0.5
+    """Radius of the disc around the victim's centre that the planned path keeps out of."""
+    replan_victim_moved_m: float = 0.8
+    """Replan when the victim's reported position moves more than this from the planned one (a
+    rover in a sand trap slides back slowly; the docking stage follows small moves anyway)."""
+    docking_speed_mps: float = 0.12
+    """Final-approach speed of the docking reverse (``DockingConfig.approach_speed_mps``)."""
+    near_pre_dock_m: float = 0.3
+    near_pre_dock_rad: float = math.radians(15.0)
+    """Close enough to the pre-dock pose to start docking without a path."""
+    escape_s: float = 2.0
+    escape_speed_mps: float = 0.15
+    no_path_wait_s: float = 2.0
+    latch_timeout_s: float = 2.0
+    target_smoothing: float = 0.3
+    """Weight of each new docking-sensor fix in the running estimate of the victim's hook."""
+    tow_speed_mps: float = 0.2
+    """Above the victim's assist speed, so the line stays taut while it helps."""
+    release_after_freed_m: float = 0.8
+    """After the mission declares the victim freed, tow on this far (its wheels onto firm ground)..."""
+    release_after_freed_s: float = 4.0
+    """...or this long, whichever comes first; below ``MissionRules.release_grace_s`` (5 s), after
+    which the claw opens by itself."""
+    tow_distance_m: float = 4.0
+    """Length of the straight tow run; the mission frees the victim long before it ends."""
+
+    def __post_init__(self) -> None:
+        dists = tuple(self.pre_dock_distances_m)
+        if not dists or not all(math.isfinite(d) and d > 0 for d in dists):
+            raise ValueError(
+                "RescuerConfig.pre_dock_distances_m must be positive distances, "
+                f"got {self.pre_dock_distances_m!r}"
+            )
+        for name in (
+            "victim_keep_out_m",
+            "replan_victim_moved_m",
+            "docking_speed_mps",
+            "near_pre_dock_m",
+            "near_pre_dock_rad",
+            "escape_s",
+            "escape_speed_mps",
+            "no_path_wait_s",
+            "latch_timeout_s",
+            "tow_speed_mps",
+            "release_after_freed_m",
+            "release_after_freed_s",
+            "tow_distance_m",
+        ):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"RescuerConfig.{name} must be positive and finite, got {value!r}")
+        if not 0.0 < self.target_smoothing <= 1.0:
+            raise ValueError(
+                f"RescuerConfig.target_smoothing must be in (0, 1], got {self.target_smoothing!r}"
+            )
+
+
+class RescuerPolicy:
+    """One rover's rescuer behaviour; call :meth:`reset` when it answers an SOS.
+
+    Args:
+        spec: the rover's geometry and limits.
+        docking: per victim tow side (``front`` / ``rear``), the docking geometry
+            (:meth:`DockingConfig.from_configs` with the env's rover and tow configs).
+        team_map: the prior map to plan on.
+    """
+
+    def __init__(
+        self,
+        spec: RoverSpec,
+        docking: dict[str, DockingConfig],
+        team_map: TeamMap,
+        config: RescuerConfig | None = None,
+    ) -> None:
+        missing = {"front", "rear"} - set(docking)
+        if missing:
+            raise ValueError(
+                f"docking must hold a DockingConfig for 'front' and 'rear', missing {sorted(missing)}"
+            )
+        self.spec = spec
+        self.config = config or RescuerConfig()
+        self.docking = {
+            side: replace(dc, approach_speed_mps=self.config.docking_speed_mps)
+            for side, dc in docking.items()
+        }
+        self.team_map = team_map
+        self._stall = StallRecovery(spec, self.config.stall)
+        self.reset()
+
+    def reset(self, team_map: TeamMap | None = None) -> None:
+        if team_map is not None:
+            self.team_map = team_map
+        self.stage = "plan"
+        self.side: str | None = None
+        self.events: list[str] = []
+        self._t = 0.0
+        self._follower: PurePursuitFollower | None = None
+        self._dock_config: DockingConfig | None = None
+        self._controller: DockingController | None = None
+        self._planned_victim: np.ndarray | None = None
+        self._hook_fix: np.ndarray | None = None
+        self._escape_gear = 1
+        self._freed_xy: np.ndarray | None = None
+        self._freed_t = 0.0
+        self._stall.reset()
+        self.tow_gear = 1
+
+    # -- the step ---------------------------------------------------------------------------------
+
+    def act(self, view: RoverView, dt_s: float) -> np.ndarray:
+        self.events = []
+        self._t += dt_s
+        ref = view.reference_pose(self.spec)
+        if view.phase == "freed" and view.tow_latched and self.stage == "tow":
+            # The freed test passes as soon as the victim moves under its own wheels, which in a
+            # sand hollow is while it is still on the lip: pull it a little further, onto firm
+            # ground, before letting go (within the mission's release grace).
+            if self._freed_xy is None:
+                self._freed_xy, self._freed_t = ref[:2].copy(), 0.0
+            self._freed_t += dt_s
+            moved = float(np.hypot(*(ref[:2] - self._freed_xy)))
+            cfg = self.config
+            if moved < cfg.release_after_freed_m and self._freed_t < cfg.release_after_freed_s:
+                return self._tow(ref)
+        if view.phase in ("freed", "resumed", "done", "failed"):
+            self._set("release")
+            return action(0.0, 0.0, TOW_RELEASE)
+        if view.tow_latched:
+            if self.stage != "tow":
+                self._start_tow(ref)
+            return self._tow(ref)
+        if self.stage == "tow":
+            # Latched no more and not freed: the line broke; hook up again with a spare.
+            self.events.append("line_lost")
+            self._start_dock(view, ref)
+        if view.peer_pose is None:
+            return action(0.0, 0.0)
+        if self.side is None:
+            self.side = self._infer_side(view)
+        victim = self._victim_reference(view)
+        if self.stage == "escape":
+            if self._t < self.config.escape_s:
+                return action(
+                    *command_from_motion(self._escape_gear * self.config.escape_speed_mps, 0.0, self.spec)
+                )
+            self._set("plan")
+        if self.stage == "wait":
+            if self._t < self.config.no_path_wait_s:
+                return action(0.0, 0.0)
+            self._set("plan")
+        if self.stage == "plan":
+            self._plan(view, ref, victim)
+        if self.stage == "approach":
+            out = self._approach(view, ref, victim, dt_s)
+            if out is not None:
+                return out
+        if self.stage == "dock":
+            out = self._dock(view, ref, victim)
+            if out is not None:
+                return out
+        if self.stage == "latch":
+            return self._latch(view, ref)
+        return action(0.0, 0.0)
+
+    def _set(self, stage: str) -> None:
+        if stage != self.stage:
+            self.stage = stage
+            self._t = 0.0
+            self.events.append(stage)
+
+    # -- the victim -------------------------------------------------------------------------------
+
+    def _infer_side(self, view: RoverView) -> str:
+        """The victim tow point whose docking pose is nearest the mission's docking goal (the waypoint)."""
+        victim = chassis_to_reference(view.peer_pose, self.spec)
+
+        def miss(side: str) -> float:
+            dock = reference_to_chassis(docking_pose(victim, self.spec, self.docking[side]), self.spec)
+            return float(np.hypot(*(dock[:2] - view.waypoint)))
+
+        return min(("rear", "front"), key=miss)
+
+    def _victim_reference(self, view: RoverView) -> np.ndarray:
+        """The victim's reference pose: its report, or the docking sensor's fix once in range."""
+        reported = view.peer_pose
+        if view.target is None or self.stage not in ("dock", "latch"):
+            self._hook_fix = None
+            return chassis_to_reference(reported, self.spec)
+        cfg = self.docking[self.side]
+        claw = body_point_world(view.pose, cfg.rescuer_tow_offset_m)
+        c, s = math.cos(view.pose[2]), math.sin(view.pose[2])
+        tx, ty = view.target
+        hook = claw + np.array([c * tx - s * ty, s * tx + c * ty])
+        if self._hook_fix is None:
+            self._hook_fix = hook
+        else:
+            a = self.config.target_smoothing
+            self._hook_fix = (1.0 - a) * self._hook_fix + a * hook
+        yaw = float(reported[2])
+        centre = self._hook_fix - cfg.victim_tow_offset_m * np.array([math.cos(yaw), math.sin(yaw)])
+        return chassis_to_reference(np.array([centre[0], centre[1], yaw]), self.spec)
+
+    # -- plan and approach ------------------------------------------------------------------------
+
+    def _plan(self, view: RoverView, ref: np.ndarray, victim: np.ndarray) -> None:
+        cfg = self.config
+        centre = view.peer_pose
+        disc = (float(centre[0]), float(centre[1]), cfg.victim_keep_out_m)
+        planner = self.team_map.planner([disc])
+        self._planned_victim = centre[:2].copy()
+        if not planner.is_pose_free(ref):
+            # Too close to the victim or a hazard to plan from: move away from the victim first.
+            ahead = world_to_body(view.pose, centre[:2])[0]
+            self._escape_gear = -1 if ahead > 0 else 1
+            self._set("escape")
+            self.events.append("escape")
+            return
+        candidates = []
+        for distance in cfg.pre_dock_distances_m:
+            dock_config = replace(self.docking[self.side], pre_dock_distance_m=distance)
+            goal = pre_dock_pose(victim, self.spec, dock_config)
+            if not planner.is_pose_free(goal):
+                continue
+            if _near(ref, goal, cfg.near_pre_dock_m, cfg.near_pre_dock_rad):
+                self._dock_config = dock_config
+                self._start_dock(view, ref)
+                return
+            candidates.append((goal, dock_config))
+        paths = self.team_map.plan_each(
+            ref, [goal for goal, _ in candidates], [disc], cost=lambda p: drive_time_s(p, cfg.approach)
+        )
+        error: NoPathError | None = None
+        best: tuple[float, Path, DockingConfig] | None = None
+        for (_, dock_config), path in zip(candidates, paths, strict=True):
+            if isinstance(path, NoPathError):
+                error = path
+                continue
+            # A pre-dock pose further out is easier to reach but leaves a longer slow reverse.
+            reverse_s = dock_config.pre_dock_distance_m / dock_config.approach_speed_mps
+            duration = drive_time_s(path, cfg.approach) + reverse_s
+            if best is None or duration < best[0]:
+                best = (duration, path, dock_config)
+        if best is None:
+            self.events.append(
+                f"no_path: {error.reason}" if error is not None else "no_path: pre-dock poses blocked"
+            )
+            self._set("wait")
+            return
+        _, path, self._dock_config = best
+        self._follower = PurePursuitFollower(path, self.spec, cfg.approach)
+        self._stall.reset()
+        self._set("approach")
+        self.events.append("planned")
+
+    def _approach(
+        self, view: RoverView, ref: np.ndarray, victim: np.ndarray, dt_s: float
+    ) -> np.ndarray | None:
+        cfg = self.config
+        moved = float(np.hypot(*(view.peer_pose[:2] - self._planned_victim)))
+        if moved > cfg.replan_victim_moved_m:
+            self.events.append("victim_moved")
+            self._set("plan")
+            self._plan(view, ref, victim)
+            return None if self.stage != "approach" else self._approach(view, ref, victim, dt_s)
+        cmd = self._follower.command(ref)
+        if cmd.done:
+            # The victim may have slid since the plan: dock only from near the current pre-dock pose.
+            goal = pre_dock_pose(victim, self.spec, self._dock_config)
+            if not _near(ref, goal, 2 * cfg.near_pre_dock_m, 2 * cfg.near_pre_dock_rad):
+                self.events.append("replan_at_end")
+                self._set("plan")
+                return action(0.0, 0.0)
+            self._start_dock(view, ref)
+            return None
+        if cmd.off_path:
+            self.events.append("off_path")
+            self._set("plan")
+            return action(0.0, 0.0)
+        decision = self._stall.update(cmd.throttle, cmd.steer, view.measured_speed_mps, dt_s)
+        if decision.event == "retry":
+            self._set("plan")
+            return action(0.0, 0.0)
+        if decision.event is not None:
+            self.events.append(decision.event)
+        return action(decision.throttle, decision.steer)
+
+    # -- dock and latch ---------------------------------------------------------------------------
+
+    def _start_dock(self, view: RoverView, ref: np.ndarray) -> None:
+        dock_config = self._dock_config or self.docking[self.side or "rear"]
+        victim = chassis_to_reference(view.peer_pose, self.spec) if view.peer_pose is not None else ref
+        self._controller = DockingController(victim, self.spec, dock_config)
+        self._set("dock")
+
+    def _dock(self, view: RoverView, ref: np.ndarray, victim: np.ndarray) -> np.ndarray | None:
+        ctrl = self._controller
+        ctrl.update_victim(victim)
+        cmd = ctrl.command(ref)
+        standoff = ctrl.config.standoff_m
+        if cmd.phase == "captured" or (view.tow_in_capture and cmd.error.along_m - standoff < 0.05):
+            self.events.append("docked")
+            self._set("latch")
+            return None
+        if cmd.phase == "failed":
+            self.events.append("dock_failed")
+            self._set("plan")
+            return action(0.0, 0.0)
+        return action(cmd.throttle, cmd.steer)
+
+    def _latch(self, view: RoverView, ref: np.ndarray) -> np.ndarray:
+        if self._t > self.config.latch_timeout_s or (self._t > 0.3 and not view.tow_in_capture):
+            self.events.append("latch_retry")
+            self._start_dock(view, ref)
+            return action(0.0, 0.0)
+        return action(0.0, 0.0, TOW_LATCH)
+
+    # -- tow --------------------------------------------------------------------------------------
+
+    def _start_tow(self, ref: np.ndarray) -> None:
+        dock_config = self._dock_config or self.docking[self.side or "rear"]
+        # A rear claw faces away from the victim, so the tow is a forward drive (and the reverse
+        # for a front claw); the run starts where the rescuer is, along its current heading.
+        self.tow_gear = -dock_config.approach_gear
+        path = Path.from_segments(ref, [(0.0, self.tow_gear * self.config.tow_distance_m)], spacing_m=0.05)
+        speed = self.config.tow_speed_mps
+        pursuit = PursuitConfig(
+            cruise_speed_mps=speed,
+            reverse_speed_mps=speed,
+            min_speed_mps=min(0.04, speed),
+            lookahead_min_m=0.8,
+            lookahead_time_s=0.0,
+            lookahead_max_m=0.8,
+        )
+        self._follower = PurePursuitFollower(path, self.spec, pursuit)
+        self._set("tow")
+
+    def _tow(self, ref: np.ndarray) -> np.ndarray:
+        cmd = self._follower.command(ref)
+        if cmd.done:
+            return action(0.0, 0.0, TOW_HOLD)
+        return action(cmd.throttle, cmd.steer, TOW_HOLD)
+
+
+def _near(pose: np.ndarray, goal: np.ndarray, tol_m: float, tol_rad: float) -> bool:
+    dyaw = abs((pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= tol_m and dyaw <= tol_rad

@@ -1,0 +1,574 @@
+"""Pure-pursuit path following, a waypoint follower and stall recovery for a car-like rover.
+
+All poses are rear-axle reference poses (see ``agents.scripted.control.geometry``);
+outputs are the normalized ``(throttle, steer)`` the mission environment takes.
+
+Pure pursuit steers the rear axle onto the circle through a lookahead point on
+the path: ``curvature = 2 y / (x^2 + y^2)`` with ``(x, y)`` the point in the
+body frame. The same circle serves in reverse (the rover runs along it
+backward), so reverse segments need no special geometry. The curvature is
+saturated at the rover's ``1 / min_turn_radius_m``; paths planned at a larger
+radius leave the follower that margin to correct errors.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.scripted.control.geometry import (
+    RoverSpec,
+    as_points,
+    as_pose,
+    command_from_motion,
+    require_finite,
+    world_to_body,
+)
+from agents.scripted.control.path import Path
+
+
+def pursuit_curvature(pose: np.ndarray, target_xy: np.ndarray) -> float:
+    """Curvature (1/m, positive left) of the arc from ``pose`` through ``target_xy``."""
+    lx, ly = world_to_body(pose, np.asarray(target_xy, dtype=float))
+    d2 = lx * lx + ly * ly
+    if d2 < 1e-12:
+        return 0.0
+    return float(2.0 * ly / d2)
+
+
+def _check_positive(cls_name: str, obj: object, names: Sequence[str], allow_zero: bool = False) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+        if not ok:
+            kind = ">= 0" if allow_zero else "positive"
+            raise ValueError(f"{cls_name}.{name} must be {kind} and finite, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PursuitConfig:
+    """Speeds, lookahead and slow-down rules of the path follower."""
+
+    cruise_speed_mps: float = 0.25
+    """Forward speed on straight path (the AutoKrawler's nominal speed)."""
+    reverse_speed_mps: float = 0.12
+    """Reverse is slower: the rover backs up blind."""
+    min_speed_mps: float = 0.04
+    """Floor of every slow-down, so the rover still creeps onto the goal."""
+    lookahead_min_m: float = 0.45
+    lookahead_time_s: float = 2.0
+    """Lookahead = lookahead_min_m + lookahead_time_s * target speed, up to lookahead_max_m."""
+    lookahead_max_m: float = 1.2
+    turn_slowdown: float = 0.5
+    """Fraction of speed shed at full-lock curvature (scaled linearly below it)."""
+    curvature_preview_m: float = 0.8
+    """How far ahead the path's curvature is inspected for the turn slow-down."""
+    stop_distance_m: float = 0.8
+    """Speed ramps down linearly over this distance before the goal and before each cusp."""
+    goal_tolerance_m: float = 0.08
+    """A run (and the path) is finished once less than this remains, or it has been passed."""
+    off_path_m: float = 1.0
+    """Cross-track error beyond which the command reports ``off_path`` (time to replan)."""
+    search_window_m: float = 1.5
+    """The nearest path point is looked for this far ahead of the last progress, so a
+    path that crosses itself never makes progress jump."""
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            "PursuitConfig",
+            self,
+            (
+                "cruise_speed_mps",
+                "reverse_speed_mps",
+                "min_speed_mps",
+                "lookahead_min_m",
+                "lookahead_max_m",
+                "goal_tolerance_m",
+                "off_path_m",
+                "search_window_m",
+                "stop_distance_m",
+            ),
+        )
+        _check_positive("PursuitConfig", self, ("lookahead_time_s", "curvature_preview_m"), allow_zero=True)
+        if not 0.0 <= self.turn_slowdown < 1.0:
+            raise ValueError(f"PursuitConfig.turn_slowdown must be in [0, 1), got {self.turn_slowdown!r}")
+        if self.lookahead_max_m < self.lookahead_min_m:
+            raise ValueError(
+                f"PursuitConfig.lookahead_max_m ({self.lookahead_max_m}) must be >= lookahead_min_m "
+                f"({self.lookahead_min_m})"
+            )
+        if self.min_speed_mps > min(self.cruise_speed_mps, self.reverse_speed_mps):
+            raise ValueError(
+                f"PursuitConfig.min_speed_mps ({self.min_speed_mps}) must not exceed the cruise and "
+                f"reverse speeds"
+            )
+
+
+@dataclass(frozen=True)
+class PursuitCommand:
+    """One control decision of the path follower, with its progress report."""
+
+    throttle: float
+    steer: float
+    gear: int
+    """+1 forward, -1 reverse: the gear of the run being followed."""
+    progress_m: float
+    """Arc length along the path of the rover's projection."""
+    remaining_m: float
+    """Path length still to go (negative once the goal has been overshot)."""
+    cross_track_m: float
+    """Signed distance from the path (positive = rover left of the path)."""
+    heading_error_rad: float
+    """Rover yaw minus path yaw at the projection, wrapped."""
+    done: bool
+    off_path: bool
+
+    @property
+    def progress_fraction(self) -> float:
+        total = self.progress_m + max(self.remaining_m, 0.0)
+        return 1.0 if total <= 0 else min(1.0, self.progress_m / total)
+
+
+class PurePursuitFollower:
+    """Follows one :class:`Path`, run by run (stopping at cusps); one instance per path."""
+
+    def __init__(self, path: Path, spec: RoverSpec | None = None, config: PursuitConfig | None = None):
+        if not isinstance(path, Path):
+            raise ValueError(f"path must be an agents.scripted.control.path.Path, got {type(path).__name__}")
+        self.path = path
+        self.spec = spec or RoverSpec()
+        self.config = config or PursuitConfig()
+        self._runs = path.runs()
+        self._run = 0
+        self._segment = self._runs[0][0]  # index of the polyline segment holding the projection
+        self._localised = False  # until the first command, the rover may be anywhere along the run
+        self._done = len(path.poses) < 2
+
+    @property
+    def done(self) -> bool:
+        return self._done
+
+    @property
+    def run_index(self) -> int:
+        return self._run
+
+    def command(self, pose: object) -> PursuitCommand:
+        """The command for the rover at ``pose``; advances the follower's progress."""
+        p = as_pose(pose, "pose")
+        if self._done:
+            return self._report(p, 0.0, 0.0, *self._project(p, final=True))
+        while True:
+            first, last, gear = self._runs[self._run]
+            s, seg, lateral, heading_err, overshoot = self._project(p, final=False)
+            run_end_s = float(self.path.s_m[last])
+            remaining_run = run_end_s - s - overshoot
+            if remaining_run > self.config.goal_tolerance_m:
+                break
+            if self._run == len(self._runs) - 1:
+                self._done = True
+                return self._report(p, 0.0, 0.0, s, seg, lateral, heading_err, overshoot)
+            # Cusp reached: the next run starts here, in the other gear.
+            self._run += 1
+            self._segment = self._runs[self._run][0]
+            self._localised = True
+        self._segment = seg
+        self._localised = True
+        speed = self._target_speed(s, gear, remaining_run)
+        lookahead = float(
+            np.clip(
+                self.config.lookahead_min_m + self.config.lookahead_time_s * speed,
+                self.config.lookahead_min_m,
+                self.config.lookahead_max_m,
+            )
+        )
+        target = self._point_at(s + lookahead, first, last, gear)
+        curvature = pursuit_curvature(p, target)
+        throttle, steer = command_from_motion(gear * speed, curvature, self.spec)
+        return self._report(p, throttle, steer, s, seg, lateral, heading_err, overshoot)
+
+    # -- geometry along the path -----------------------------------------------------
+
+    def _project(self, p: np.ndarray, final: bool) -> tuple[float, int, float, float, float]:
+        """(s, segment, signed lateral, heading error, overshoot past the run end) of the projection."""
+        path = self.path
+        first, last, gear = self._runs[-1 if final else self._run]
+        if last == first:
+            pose = path.poses[last]
+            lat = float(world_to_body(pose, p[:2])[1])
+            return float(path.s_m[last]), last, lat, _wrap(p[2] - pose[2]), 0.0
+        lo = max(first, min(self._segment, last - 1))
+        if self._localised:
+            s_limit = path.s_m[lo] + self.config.search_window_m
+            hi = int(np.searchsorted(path.s_m, s_limit, side="right"))
+            hi = max(lo + 1, min(hi, last))
+        else:
+            hi = last
+        a = path.poses[lo:hi, :2]
+        b = path.poses[lo + 1 : hi + 1, :2]
+        ab = b - a
+        seg_len2 = np.einsum("ij,ij->i", ab, ab)
+        t = np.clip(np.einsum("ij,ij->i", p[:2] - a, ab) / np.maximum(seg_len2, 1e-12), 0.0, 1.0)
+        closest = a + t[:, None] * ab
+        d2 = np.sum((closest - p[:2]) ** 2, axis=1)
+        j = int(np.argmin(d2))
+        seg = lo + j
+        s = float(path.s_m[seg] + t[j] * math.sqrt(seg_len2[j]))
+        ref = path.poses[seg + 1] if t[j] > 0.5 else path.poses[seg]
+        lat = float(world_to_body(np.array([*closest[j], ref[2]]), p[:2])[1])
+        overshoot = 0.0
+        if seg == last - 1 and t[j] >= 1.0:
+            # Past the run's end: how far, along the direction of travel there.
+            end = path.poses[last]
+            overshoot = max(0.0, gear * float(world_to_body(end, p[:2])[0]))
+        return s, seg, lat, _wrap(p[2] - ref[2]), overshoot
+
+    def _point_at(self, s: float, first: int, last: int, gear: int) -> np.ndarray:
+        """The path point at arc length ``s`` within the run; beyond its end, straight on."""
+        path = self.path
+        end_s = float(path.s_m[last])
+        if s >= end_s:
+            end = path.poses[last]
+            # Extending along the final heading makes the rover line up with it at the goal.
+            extra = s - end_s
+            return end[:2] + gear * extra * np.array([math.cos(end[2]), math.sin(end[2])])
+        i = int(np.searchsorted(path.s_m, s, side="right")) - 1
+        i = min(max(i, first), last - 1)
+        span = path.s_m[i + 1] - path.s_m[i]
+        t = 0.0 if span <= 0 else (s - path.s_m[i]) / span
+        return path.poses[i, :2] + t * (path.poses[i + 1, :2] - path.poses[i, :2])
+
+    def _target_speed(self, s: float, gear: int, remaining_run: float) -> float:
+        cfg = self.config
+        path = self.path
+        v = cfg.cruise_speed_mps if gear > 0 else cfg.reverse_speed_mps
+        v = min(v, self.spec.max_speed_mps)
+        i0 = int(np.searchsorted(path.s_m, s, side="left"))
+        i1 = int(np.searchsorted(path.s_m, s + cfg.curvature_preview_m, side="right"))
+        if i1 > i0:
+            k = float(np.max(np.abs(path.curvatures_1pm[i0:i1])))
+            v *= 1.0 - cfg.turn_slowdown * min(1.0, k / self.spec.max_curvature_1pm)
+        v = min(v, v * remaining_run / cfg.stop_distance_m)
+        return max(v, cfg.min_speed_mps)
+
+    def _report(
+        self,
+        p: np.ndarray,
+        throttle: float,
+        steer: float,
+        s: float,
+        seg: int,
+        lateral: float,
+        heading_err: float,
+        overshoot: float,
+    ) -> PursuitCommand:
+        remaining = self.path.length_m - s - overshoot
+        return PursuitCommand(
+            throttle=throttle,
+            steer=steer,
+            gear=self._runs[self._run][2],
+            progress_m=s + overshoot,
+            remaining_m=remaining,
+            cross_track_m=lateral,
+            heading_error_rad=heading_err,
+            done=self._done,
+            off_path=abs(lateral) > self.config.off_path_m,
+        )
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+# -- stall recovery -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StallRecoveryConfig:
+    """When a forward command counts as "not progressing", and how the rover backs off."""
+
+    stall_speed_ratio: float = 0.3
+    """Measured speed below this fraction of the commanded speed counts as not progressing."""
+    min_command_mps: float = 0.04
+    """Below this commanded forward speed nothing is judged (the rover is meant to be slow)."""
+    stall_time_s: float = 2.0
+    """How long the rover must fail to progress before it backs off."""
+    backoff_time_s: float = 3.0
+    backoff_speed_mps: float = 0.15
+    backoff_steer: float = 0.6
+    """Normalized steer while reversing; its sign alternates between retries so the rover
+    comes back at the obstacle from a different angle."""
+    max_retries: int = 3
+    """Back-offs allowed for one target before :class:`StallRecovery` reports ``gave_up``."""
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            "StallRecoveryConfig",
+            self,
+            ("stall_speed_ratio", "min_command_mps", "stall_time_s", "backoff_time_s", "backoff_speed_mps"),
+        )
+        if not self.stall_speed_ratio < 1.0:
+            raise ValueError(
+                f"StallRecoveryConfig.stall_speed_ratio must be in (0, 1), got {self.stall_speed_ratio!r}"
+            )
+        if not (math.isfinite(self.backoff_steer) and -1.0 <= self.backoff_steer <= 1.0):
+            raise ValueError(
+                f"StallRecoveryConfig.backoff_steer must be in [-1, 1], got {self.backoff_steer!r}"
+            )
+        if not isinstance(self.max_retries, int) or self.max_retries < 0:
+            raise ValueError(
+                f"StallRecoveryConfig.max_retries must be an integer >= 0, got {self.max_retries!r}"
+            )
+
+
+@dataclass(frozen=True)
+class RecoveryAction:
+    """What :meth:`StallRecovery.update` decided: pass the drive command through, or override it."""
+
+    throttle: float
+    steer: float
+    backing_off: bool
+    retries: int
+    gave_up: bool
+    event: str | None
+    """``"stall"`` when a back-off starts, ``"retry"`` when it ends, ``"gave_up"`` once."""
+
+
+class StallRecovery:
+    """The back-off-and-retry state machine.
+
+    ``drive`` -> (forward command, measured speed below ``stall_speed_ratio`` of it,
+    for ``stall_time_s``) -> ``backoff`` (reverse at ``backoff_speed_mps`` with some
+    steer for ``backoff_time_s``) -> ``drive`` again. The input is the measured
+    speed the policy reads from its observation, against the speed it commanded.
+    """
+
+    def __init__(self, spec: RoverSpec | None = None, config: StallRecoveryConfig | None = None):
+        self.spec = spec or RoverSpec()
+        self.config = config or StallRecoveryConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stall history (call when the target changes)."""
+        self._stalled_s = 0.0
+        self._backoff_left_s = 0.0
+        self._retries = 0
+        self._gave_up = False
+
+    @property
+    def backing_off(self) -> bool:
+        return self._backoff_left_s > 0.0
+
+    @property
+    def retries(self) -> int:
+        return self._retries
+
+    def update(self, throttle: float, steer: float, measured_speed_mps: float, dt_s: float) -> RecoveryAction:
+        """Judge one control step; returns the command to send."""
+        throttle = require_finite("throttle", throttle)
+        steer = require_finite("steer", steer)
+        v_meas = require_finite("measured_speed_mps", measured_speed_mps)
+        dt = require_finite("dt_s", dt_s)
+        if dt <= 0:
+            raise ValueError(f"dt_s must be positive, got {dt_s!r}")
+        cfg = self.config
+        if self._backoff_left_s > 0.0:
+            self._backoff_left_s -= dt
+            if self._backoff_left_s > 0.0:
+                return self._backoff_action(None)
+            self._backoff_left_s = 0.0
+            return RecoveryAction(throttle, steer, False, self._retries, self._gave_up, "retry")
+        v_cmd = throttle * self.spec.max_speed_mps
+        if v_cmd >= cfg.min_command_mps and v_meas < cfg.stall_speed_ratio * v_cmd:
+            self._stalled_s += dt
+        else:
+            self._stalled_s = 0.0
+        if self._stalled_s >= cfg.stall_time_s and not self._gave_up:
+            self._stalled_s = 0.0
+            if self._retries >= cfg.max_retries:
+                self._gave_up = True
+                return RecoveryAction(throttle, steer, False, self._retries, True, "gave_up")
+            self._retries += 1
+            self._backoff_left_s = cfg.backoff_time_s
+            return self._backoff_action("stall")
+        return RecoveryAction(throttle, steer, False, self._retries, self._gave_up, None)
+
+    def _backoff_action(self, event: str | None) -> RecoveryAction:
+        cfg = self.config
+        sign = 1.0 if self._retries % 2 else -1.0
+        throttle = -min(1.0, cfg.backoff_speed_mps / self.spec.max_speed_mps)
+        return RecoveryAction(throttle, sign * cfg.backoff_steer, True, self._retries, self._gave_up, event)
+
+
+# -- waypoint following ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WaypointConfig:
+    """Speed, lookahead and acceptance of the explorer's waypoint follower."""
+
+    cruise_speed_mps: float = 0.25
+    min_speed_mps: float = 0.08
+    lookahead_m: float = 0.9
+    acceptance_radius_m: float = 0.5
+    turn_slowdown: float = 0.4
+    """Fraction of speed shed when the steering is at full lock."""
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            "WaypointConfig",
+            self,
+            ("cruise_speed_mps", "min_speed_mps", "lookahead_m", "acceptance_radius_m"),
+        )
+        if not 0.0 <= self.turn_slowdown < 1.0:
+            raise ValueError(f"WaypointConfig.turn_slowdown must be in [0, 1), got {self.turn_slowdown!r}")
+        if self.min_speed_mps > self.cruise_speed_mps:
+            raise ValueError(
+                f"WaypointConfig.min_speed_mps ({self.min_speed_mps}) must not exceed cruise_speed_mps "
+                f"({self.cruise_speed_mps})"
+            )
+
+
+@dataclass(frozen=True)
+class WaypointCommand:
+    throttle: float
+    steer: float
+    waypoint_index: int
+    """Index of the waypoint being driven to (after any advance this step)."""
+    laps: int
+    backing_off: bool
+    retries: int
+    done: bool
+    events: tuple[str, ...]
+    """This step's events: ``waypoint_reached``, ``waypoint_skipped``, ``stall``, ``retry``, ``done``."""
+
+
+class WaypointFollower:
+    """Drives through (x, y) waypoints with pure pursuit, looped or not, backing off when stuck.
+
+    Steering aims at a lookahead point on the leg from the previous waypoint to
+    the current one (then onto the next leg), so the rover tracks the legs
+    rather than cutting toward each point. A waypoint counts as reached inside
+    ``acceptance_radius_m`` or once the rover has passed it along its leg (a
+    point inside the turning circle could otherwise be circled forever). After
+    ``max_retries`` failed back-offs on one waypoint it is skipped.
+    """
+
+    def __init__(
+        self,
+        waypoints: object,
+        spec: RoverSpec | None = None,
+        config: WaypointConfig | None = None,
+        recovery: StallRecoveryConfig | None = None,
+        loop: bool = False,
+    ):
+        self.waypoints = as_points(waypoints, "waypoints")
+        self.waypoints.setflags(write=False)
+        self.spec = spec or RoverSpec()
+        self.config = config or WaypointConfig()
+        self.loop = bool(loop)
+        if self.loop and len(self.waypoints) < 2:
+            raise ValueError("a looped waypoint list needs at least 2 waypoints")
+        self._recovery = StallRecovery(self.spec, recovery)
+        self._index = 0
+        self._laps = 0
+        self._anchor: np.ndarray | None = None  # start of the current leg
+        self._done = False
+
+    @property
+    def index(self) -> int:
+        return self._index
+
+    @property
+    def done(self) -> bool:
+        return self._done
+
+    def command(self, pose: object, measured_speed_mps: float, dt_s: float) -> WaypointCommand:
+        """The command at ``pose`` given the speed measured over the last step."""
+        p = as_pose(pose, "pose")
+        events: list[str] = []
+        if self._anchor is None:
+            self._anchor = p[:2].copy()
+        if not self._done:
+            self._advance(p, events)
+        if self._done:
+            return WaypointCommand(
+                0.0, 0.0, self._index, self._laps, False, self._recovery.retries, True, tuple(events)
+            )
+        target = self._lookahead_point(p)
+        curvature = pursuit_curvature(p, target)
+        k_frac = min(1.0, abs(curvature) / self.spec.max_curvature_1pm)
+        cfg = self.config
+        speed = max(cfg.min_speed_mps, cfg.cruise_speed_mps * (1.0 - cfg.turn_slowdown * k_frac))
+        throttle, steer = command_from_motion(speed, curvature, self.spec)
+        action = self._recovery.update(throttle, steer, measured_speed_mps, dt_s)
+        if action.event is not None:
+            events.append(action.event)
+        if action.gave_up:
+            events.append("waypoint_skipped")
+            self._next_waypoint(p, events, reached=False)
+            if self._done:
+                return WaypointCommand(0.0, 0.0, self._index, self._laps, False, 0, True, tuple(events))
+        return WaypointCommand(
+            action.throttle,
+            action.steer,
+            self._index,
+            self._laps,
+            action.backing_off,
+            action.retries,
+            False,
+            tuple(events),
+        )
+
+    def _advance(self, p: np.ndarray, events: list[str]) -> None:
+        # Several waypoints can be passed in one step when they are close together.
+        for _ in range(len(self.waypoints)):
+            wp = self.waypoints[self._index]
+            leg = wp - self._anchor
+            leg_len = float(np.hypot(*leg))
+            dist = float(np.hypot(*(wp - p[:2])))
+            passed = leg_len > 1e-9 and float(np.dot(p[:2] - self._anchor, leg)) >= leg_len * leg_len
+            if dist > self.config.acceptance_radius_m and not passed:
+                return
+            events.append("waypoint_reached")
+            self._next_waypoint(p, events, reached=True)
+            if self._done:
+                return
+
+    def _next_waypoint(self, p: np.ndarray, events: list[str], reached: bool) -> None:
+        self._anchor = self.waypoints[self._index].copy() if reached else p[:2].copy()
+        self._recovery.reset()
+        self._index += 1
+        if self._index == len(self.waypoints):
+            if self.loop:
+                self._index = 0
+                self._laps += 1
+            else:
+                self._index = len(self.waypoints) - 1
+                self._done = True
+                events.append("done")
+
+    def _lookahead_point(self, p: np.ndarray) -> np.ndarray:
+        """The point ``lookahead_m`` ahead of the rover's projection on the current leg and beyond."""
+        remaining = self.config.lookahead_m
+        a = self._anchor
+        idx = self._index
+        for _ in range(len(self.waypoints) + 1):
+            b = self.waypoints[idx]
+            leg = b - a
+            leg_len = float(np.hypot(*leg))
+            if leg_len > 1e-9:
+                u = leg / leg_len
+                along = float(np.clip(np.dot(p[:2] - a, u), 0.0, leg_len)) if idx == self._index else 0.0
+                if along + remaining <= leg_len:
+                    return a + (along + remaining) * u
+                remaining -= leg_len - along
+            nxt = idx + 1
+            if nxt == len(self.waypoints):
+                if not self.loop:
+                    return b  # last waypoint: aim at it
+                nxt = 0
+            a, idx = b, nxt
+        return self.waypoints[self._index]

@@ -1,0 +1,616 @@
+"""Recording the paper's scenarios from physics: rovers driven through a scenario, logged at the sensor rate.
+
+:class:`ScenarioSimulation` owns one :class:`~rescue_env.sim.bullet.Sim` with a
+scenario's ground, hazard and ``n_rovers`` rovers, and the real sensors of
+every rover (:class:`~rescue_env.sim.sensors.Encoders`, a velocity reference,
+:class:`~rescue_env.sim.sensors.GroundTruth`), all batched over the rovers. One
+:meth:`~ScenarioSimulation.step` is one control period: the commands (the
+scenario's scripted profile unless given) are applied, then the physics runs
+in sensor periods, the raw state of every rover is read at every sensor tick,
+and the sensors convert the period's ticks in one windowed call each
+(``measure_window``: the same readings and random draws as one call per
+tick, a tenth of the numpy call overhead).
+
+Rates: physics 200 Hz, sensors 100 Hz (the paper's 10 ms samples), control
+10 Hz by default; each divides the one above it. A log's sample ``k`` (from 1)
+is taken at ``t = k / sensor_rate_hz`` after the start.
+
+Resets. The world is rebuilt only when the ground or the hazard changes
+(:attr:`ScenarioInstance.world_key`); otherwise the snapshot saved right after
+the build is restored. Either way every rover is then placed with
+:meth:`~rescue_env.sim.rover.Rover.reset_pose` (a body spawned by ``loadURDF`` and
+one moved by ``resetBasePositionAndOrientation`` differ in the last bits) and
+settles, motors holding still, until it rests (at most ``settle_s``); when the
+same starts come back the settled state is restored instead. The clock then
+restarts at zero: the same seed gives a bit-identical log whatever ran before.
+
+Labels. ``entrapped_truth`` is the paper's formal criterion on ground truth
+(:func:`detector.criteria.entrapment_truth`: true speed below ``eps0`` while
+the odometry exceeds it by more than ``eps_ag``), computed over the whole log
+at the end (it depends on each sample alone); the tolerances are stored in the
+log's metadata.
+
+:func:`record` is the one-call form for one rover; :func:`cli_record` serves
+``rover-rescue record``; :func:`record_paper_trace` serves the paper replay's
+``--source sim`` (flat driving, then high-centered).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from detector.criteria import CriterionThresholds, entrapment_truth
+from rescue_env.data.logs import LogMetadata, RoverLog
+from rescue_env.data.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
+from rescue_env.sim.bullet import PhysicsConfig, Sim
+from rescue_env.sim.rover import Rover, RoverConfig, criterion_for
+from rescue_env.sim.sensors import (
+    EncoderConfig,
+    EncoderReading,
+    Encoders,
+    GroundTruth,
+    MeasuredVelocitySensor,
+    TrackerConfig,
+    TruthReading,
+    VelocityMeasurement,
+    VisualOdometryConfig,
+    make_velocity_reference,
+)
+from rescue_env.sim.terrain import Terrain, build_terrain
+
+__all__ = [
+    "RecordingConfig",
+    "RoverStates",
+    "ScenarioSimulation",
+    "cli_record",
+    "log_summary",
+    "record",
+    "record_paper_trace",
+]
+
+
+# A rover counts as settled below these speeds; they are far below any sensor's noise floor.
+REST_SPEED_MPS = 1e-3
+REST_RATE_RADPS = 1e-2
+# Rover.reset_pose places a rover at its resting height, so it rests after one physics step;
+# checking less often would make every new-start reset pay for steps it does not need.
+SETTLE_CHECK_STEPS = 1
+
+
+@dataclass(frozen=True)
+class RecordingConfig:
+    """How a scenario is simulated and sensed.
+
+    Attributes:
+        physics: engine settings (200 Hz, 50 solver iterations by default).
+        rover: every rover's body and drive.
+        sensor_rate_hz: log rate; the encoders sample at it and the reference
+            at its own rate (at most this).
+        control_rate_hz: how often commands change.
+        settle_s: longest time the rovers settle on the ground, motors holding
+            still, before the clock starts; settling ends early once every
+            rover rests (checked after every physics step).
+        encoder: wheel encoder configuration (its ``rate_hz`` must equal ``sensor_rate_hz``).
+        reference: the velocity reference (a tracker by default, like the paper's HTC Vive).
+        criterion: tolerances of the formal criterion that labels ``entrapped_truth``.
+            Default: :data:`detector.criteria.DEFAULT_THRESHOLDS` with the angular
+            scale set to half the rover's length (see :func:`criterion_for`).
+    """
+
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    rover: RoverConfig = field(default_factory=RoverConfig)
+    sensor_rate_hz: float = 100.0
+    control_rate_hz: float = 10.0
+    settle_s: float = 0.3
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    reference: TrackerConfig | VisualOdometryConfig = field(default_factory=TrackerConfig)
+    criterion: CriterionThresholds | None = None
+
+    def __post_init__(self) -> None:
+        if self.criterion is None and isinstance(self.rover, RoverConfig):
+            object.__setattr__(self, "criterion", criterion_for(self.rover))
+        for name, kind in (
+            ("physics", PhysicsConfig),
+            ("rover", RoverConfig),
+            ("encoder", EncoderConfig),
+            ("reference", (TrackerConfig, VisualOdometryConfig)),
+            ("criterion", CriterionThresholds),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"RecordingConfig.{name} has the wrong type: {getattr(self, name)!r}")
+        self.physics.substeps_per(self.sensor_rate_hz, "RecordingConfig.sensor_rate_hz")
+        self.physics.substeps_per(self.control_rate_hz, "RecordingConfig.control_rate_hz")
+        ratio = self.sensor_rate_hz / self.control_rate_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(
+                f"RecordingConfig.control_rate_hz={self.control_rate_hz!r} must divide "
+                f"sensor_rate_hz={self.sensor_rate_hz!r} evenly"
+            )
+        if self.encoder.rate_hz != self.sensor_rate_hz:
+            raise ValueError(
+                f"RecordingConfig.encoder.rate_hz={self.encoder.rate_hz!r} must equal "
+                f"sensor_rate_hz={self.sensor_rate_hz!r}: the log samples at the encoders' rate"
+            )
+        if self.reference.rate_hz > self.sensor_rate_hz:
+            raise ValueError(
+                f"RecordingConfig.reference.rate_hz={self.reference.rate_hz!r} must not exceed "
+                f"sensor_rate_hz={self.sensor_rate_hz!r}"
+            )
+        if not (math.isfinite(self.settle_s) and self.settle_s >= 0):
+            raise ValueError(f"RecordingConfig.settle_s must be finite and >= 0, got {self.settle_s!r}")
+
+    @classmethod
+    def fast(cls, **overrides: Any) -> RecordingConfig:
+        """The cheaper physics preset: 10 solver iterations and sphere wheels (REFERENCE.md §4)."""
+        base = dict(physics=PhysicsConfig.fast(), rover=RoverConfig(wheel_shape="sphere"))
+        base.update(overrides)
+        return cls(**base)
+
+    @property
+    def velocity_reference_name(self) -> str:
+        return "tracker" if isinstance(self.reference, TrackerConfig) else "visual_odometry"
+
+
+class RoverStates(NamedTuple):
+    """All rovers' state at one instant, a row per rover (world frame; joints as ``Rover.read_joints``)."""
+
+    wheel_angle_rad: np.ndarray  # (N, 4) cumulative, FL FR RL RR
+    steer_angle_rad: np.ndarray  # (N, 2) FL FR
+    position_m: np.ndarray  # (N, 3) base origin (its centre of mass)
+    quaternion: np.ndarray  # (N, 4) x y z w
+    linear_velocity_mps: np.ndarray  # (N, 3)
+    angular_velocity_radps: np.ndarray  # (N, 3)
+
+
+# Columns of one rover's raw state row, in the order of RoverStates' fields.
+_STATE_PARTS = (slice(0, 4), slice(4, 6), slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 19))
+_STATE_WIDTH = 19
+
+
+class _Samples:
+    """All rovers' sensor readings, one window (control period) at a time, joined on demand.
+
+    Windows are kept as the sensors return them (read-only arrays with a
+    leading time axis), so appending costs nothing but a list entry.
+    """
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self._windows: list[tuple] = []
+        self._count = 0
+
+    def __len__(self) -> int:
+        return self._count
+
+    def append(
+        self,
+        times: list[float],
+        enc: EncoderReading,
+        ref: VelocityMeasurement,
+        tru: TruthReading,
+        throttle: np.ndarray,
+        steer: np.ndarray,
+    ) -> None:
+        ticks = len(times)
+        commands = np.stack([np.tile(throttle, (ticks, 1)), np.tile(steer, (ticks, 1))])
+        self._windows.append((times, enc, ref, tru, commands))
+        self._count += ticks
+
+    def arrays(self, rover: int) -> dict[str, np.ndarray]:
+        """Rover ``rover``'s samples as the log schema's arrays (all but ``entrapped_truth``)."""
+        ticks = len(self._windows[0][0])
+
+        def joined(pick) -> np.ndarray:
+            return np.concatenate([pick(w) for w in self._windows])
+
+        def truth(field: str, width: int) -> np.ndarray:
+            # Ground truth converts a window as one (ticks * n_rovers) batch, tick-major.
+            return joined(lambda w: getattr(w[3], field).reshape(ticks, -1, width)[:, rover])
+
+        return {
+            "t": joined(lambda w: np.asarray(w[0])),
+            "v_assumed": joined(lambda w: w[1].v_body_mps[:, rover]),
+            "w_assumed": joined(lambda w: w[1].w_body_radps[:, rover]),
+            "wheel_speed": joined(lambda w: w[1].wheel_speed_radps[:, rover]),
+            "steer_angle": joined(lambda w: w[1].steer_angle_rad[:, rover]),
+            "v_measured": joined(lambda w: w[2].v_body_mps[:, rover]),
+            "w_measured": joined(lambda w: w[2].w_body_radps[:, rover]),
+            "measured_valid": joined(lambda w: w[2].valid[:, rover]),
+            "v_true": truth("v_body_mps", 3),
+            "w_true": truth("w_body_radps", 3),
+            "position": truth("position_m", 3),
+            "yaw": truth("pose_xyyaw", 3)[:, 2],
+            "throttle": joined(lambda w: w[4][0, :, rover]),
+            "steer": joined(lambda w: w[4][1, :, rover]),
+        }
+
+
+class ScenarioSimulation:
+    """``n_rovers`` rovers in one scenario world, with all their sensors and their logs.
+
+    Rover 0 drives the scenario's route (onto its hazard, if any); rover ``i``
+    starts in lane ``i`` (:meth:`ScenarioInstance.start_pose`). Use it as a
+    context manager or call :meth:`close`.
+
+    Args:
+        n_rovers: how many rovers.
+        config: simulation and sensor settings.
+        gui: open the PyBullet GUI (one per process at most).
+    """
+
+    def __init__(self, n_rovers: int = 1, config: RecordingConfig | None = None, gui: bool = False) -> None:
+        if isinstance(n_rovers, bool) or not isinstance(n_rovers, (int, np.integer)) or n_rovers < 1:
+            raise ValueError(f"n_rovers must be a positive integer, got {n_rovers!r}")
+        self.n_rovers = int(n_rovers)
+        self.config = config if config is not None else RecordingConfig()
+        if not isinstance(self.config, RecordingConfig):
+            raise ValueError(f"config must be a RecordingConfig, got {self.config!r}")
+        cfg = self.config
+        self.sim = Sim(cfg.physics, gui=gui)
+        self._substeps_per_tick = cfg.physics.substeps_per(cfg.sensor_rate_hz)
+        self._ticks_per_control = round(cfg.sensor_rate_hz / cfg.control_rate_hz)
+        self._settle_steps = round(cfg.settle_s * cfg.physics.rate_hz)
+        self._world_key: tuple[Any, ...] | None = None
+        self._built_snapshot: int | None = None
+        self._settled_snapshot: int | None = None
+        self._settled_key: tuple[Any, ...] | None = None
+        self._last_start_key: tuple[Any, ...] | None = None
+        self.terrain: Terrain | None = None
+        self.rovers: list[Rover] = []
+        self.instance: ScenarioInstance | None = None
+        self._samples = _Samples()
+        n = self.n_rovers
+        self._window_truth = GroundTruth(self._ticks_per_control * n)  # a window's ticks as one batch
+        self._throttle = np.zeros(n)
+        self._steer = np.zeros(n)
+        self._tick = 0
+        self._cycle = 0
+
+    # -- lifecycle --------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Disconnect the physics; calling it again does nothing."""
+        self.sim.close()
+        self.rovers = []
+
+    def __enter__(self) -> ScenarioSimulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def time_s(self) -> float:
+        """Time since the last reset (s), counted in sensor ticks."""
+        return self._tick / self.config.sensor_rate_hz
+
+    @property
+    def control_period_s(self) -> float:
+        return 1.0 / self.config.control_rate_hz
+
+    @property
+    def sensors(self) -> tuple[Encoders, MeasuredVelocitySensor, GroundTruth]:
+        """The batched ``(encoders, velocity reference, ground truth)`` of the current episode."""
+        if self.instance is None:
+            raise RuntimeError("no episode yet: call reset(instance) first")
+        return self._encoders, self._reference, self._truth
+
+    @property
+    def n_samples(self) -> int:
+        """Sensor samples logged since the last reset."""
+        return len(self._samples)
+
+    def _build(self, instance: ScenarioInstance) -> None:
+        sim, cfg = self.sim, self.config
+        sim.reset()
+        self.terrain = build_terrain(sim, instance.terrain, seed=instance.terrain_seed)
+        if instance.hazard is not None:
+            instance.hazard.build(sim, self.terrain)
+        self.rovers = []
+        for i in range(self.n_rovers):
+            (x, y), yaw = instance.start_pose(i)
+            self.rovers.append(Rover(sim, f"rover_{i}", cfg.rover, (x, y, 0.0), yaw))
+        # Bind the per-tick reads once (REFERENCE.md §4: a BulletClient call costs ~1 us extra).
+        self._bodies = [(r.body_id, list(r.wheel_joints + r.steer_joints)) for r in self.rovers]
+        self._joint_states, self._base_pose = sim.get_joint_states, sim.get_base_pose
+        self._base_velocity = sim.get_base_velocity
+        self._built_snapshot = sim.save_snapshot()
+        self._world_key = instance.world_key
+        self._settled_snapshot = None
+        self._settled_key = None
+        self._last_start_key = None
+
+    def reset(self, instance: ScenarioInstance) -> None:
+        """Start ``instance``: build or restore its world, place and settle the rovers, reset the sensors.
+
+        When the same world and start poses come back (the same instance
+        again, or seeds whose ground and starts coincide), the settled state is
+        snapshotted and later resets restore it instead of settling again. The
+        log is bit-identical on every path (tests hold them equal).
+        """
+        if not isinstance(instance, ScenarioInstance):
+            raise ValueError(f"instance must be a ScenarioInstance, got {instance!r}")
+        if self.sim.closed:
+            raise RuntimeError("ScenarioSimulation is closed")
+        sim, cfg = self.sim, self.config
+        starts = tuple(instance.start_pose(i) for i in range(self.n_rovers))
+        if instance.world_key != self._world_key:
+            self._build(instance)
+        start_key = (instance.world_key, starts)
+        if start_key != self._settled_key:
+            sim.restore_snapshot(self._built_snapshot)  # type: ignore[arg-type]
+            terrain = self.terrain
+            assert terrain is not None
+            for rover, ((x, y), yaw) in zip(self.rovers, starts, strict=True):
+                rover.reset_pose((x, y, terrain.max_height_near(x, y, 0.5)), yaw)
+            self._settle()
+            # saveState costs about as much as the settling on rocky ground (~10 ms), so
+            # the settled state is kept only once the same starts come back.
+            if start_key == self._last_start_key:
+                if self._settled_snapshot is not None:
+                    sim.remove_snapshot(self._settled_snapshot)
+                self._settled_snapshot = sim.save_snapshot()
+                self._settled_key = start_key
+                sim.restore_snapshot(self._settled_snapshot)
+        else:
+            sim.restore_snapshot(self._settled_snapshot)  # type: ignore[arg-type]
+        self._last_start_key = start_key
+        for rover in self.rovers:
+            rover.command(0.0, 0.0)  # motor targets are not part of a snapshot
+        self.instance = instance
+        self._tick = 0
+        self._cycle = 0
+
+        _, _, sensor_seq = seed_streams(instance.seed)
+        encoder_seq, reference_seq = sensor_seq.spawn(2)
+        n = self.n_rovers
+        self._encoders = Encoders(cfg.encoder, cfg.rover.geometry, n, np.random.default_rng(encoder_seq))
+        self._reference = make_velocity_reference([cfg.reference] * n, np.random.default_rng(reference_seq))
+        self._truth = GroundTruth(n)
+        state = self.read_state()
+        # The sensors start from the settled rover, at rest.
+        self._encoders.reset(0.0, state.wheel_angle_rad, state.steer_angle_rad)
+        self._reference.reset(0.0, state.position_m, state.quaternion)
+        self._samples.clear()
+        self._throttle[:] = 0.0
+        self._steer[:] = 0.0
+
+    def _settle(self) -> None:
+        """Step with the motors holding until every rover rests (or ``settle_s`` has passed)."""
+        sim = self.sim
+        remaining = self._settle_steps
+        while remaining > 0:
+            chunk = min(SETTLE_CHECK_STEPS, remaining)
+            sim.step(chunk)
+            remaining -= chunk
+            x = self.read_state()
+            speed = np.sqrt((x.linear_velocity_mps**2).sum(axis=1)).max()
+            spin = np.sqrt((x.angular_velocity_radps**2).sum(axis=1)).max()
+            if speed < REST_SPEED_MPS and spin < REST_RATE_RADPS:
+                break
+
+    # -- stepping ---------------------------------------------------------------------------------
+
+    def _read_into(self, out: np.ndarray) -> None:
+        """Every rover's raw state into ``out`` (n_rovers, 19): the layout of :class:`RoverStates`."""
+        joint_states, base_pose, base_velocity = self._joint_states, self._base_pose, self._base_velocity
+        for i, (body, joints) in enumerate(self._bodies):
+            s = joint_states(body, joints)
+            (px, py, pz), (qx, qy, qz, qw) = base_pose(body)
+            (vx, vy, vz), (wx, wy, wz) = base_velocity(body)
+            out[i] = (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw) + (
+                vx,
+                vy,
+                vz,
+                wx,
+                wy,
+                wz,
+            )
+
+    def read_state(self) -> RoverStates:
+        """Every rover's joint and base state now, from the physics (one row per rover)."""
+        a = np.empty((self.n_rovers, _STATE_WIDTH))
+        self._read_into(a)
+        return RoverStates(*(a[..., part] for part in _STATE_PARTS))
+
+    def step(self, commands: np.ndarray | Sequence[Sequence[float]] | None = None) -> None:
+        """Advance one control period.
+
+        Args:
+            commands: ``(n_rovers, 2)`` normalised ``(throttle, steer)``; None
+                applies the scenario's profile at the current time to every rover.
+        """
+        if self.instance is None:
+            raise RuntimeError("call reset(instance) before step()")
+        if commands is None:
+            throttle, steer = self.instance.profile.command_at(self._cycle * self.control_period_s)
+            for rover in self.rovers:
+                rover.command(throttle, steer)
+        else:
+            array = np.asarray(commands, dtype=float)
+            if array.shape != (self.n_rovers, 2):
+                raise ValueError(f"commands must have shape ({self.n_rovers}, 2), got {array.shape}")
+            for rover, (throttle, steer) in zip(self.rovers, array.tolist(), strict=True):
+                rover.command(throttle, steer)  # raises on NaN/inf, clips to [-1, 1]
+        for i, rover in enumerate(self.rovers):
+            self._throttle[i], self._steer[i] = rover.last_command
+        self._cycle += 1
+
+        sim, rate, n, ticks = self.sim, self.config.sensor_rate_hz, self.n_rovers, self._ticks_per_control
+        raw = np.empty((ticks, n, _STATE_WIDTH))
+        substeps, read_into = self._substeps_per_tick, self._read_into
+        for k in range(ticks):
+            sim.step(substeps)
+            read_into(raw[k])
+        times = [(self._tick + k) / rate for k in range(1, ticks + 1)]
+        self._tick += ticks
+        wheel_angle, steer_angle, position, quaternion = (raw[..., part] for part in _STATE_PARTS[:4])
+        enc = self._encoders.measure_window(times, wheel_angle, steer_angle)
+        ref = self._reference.measure_window(times, position, quaternion)
+        flat = raw.reshape(ticks * n, _STATE_WIDTH)
+        tru = self._window_truth.measure(*(flat[:, part] for part in _STATE_PARTS[2:]))
+        self._samples.append(times, enc, ref, tru, self._throttle, self._steer)
+
+    def run(self, duration_s: float) -> None:
+        """Step until ``duration_s`` has passed since the reset (whole control periods)."""
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise ValueError(f"duration_s must be positive and finite, got {duration_s!r}")
+        cycles = math.ceil(duration_s / self.control_period_s - 1e-9)
+        for _ in range(cycles - self._cycle):
+            self.step()
+
+    # -- logs -------------------------------------------------------------------------------------
+
+    def _metadata(self, rover: int) -> LogMetadata:
+        cfg = self.config
+        instance = self.instance
+        assert instance is not None
+        extra = {
+            "scenario": instance.to_dict(),
+            "n_rovers": self.n_rovers,
+            "rover_config": _fields(cfg.rover),
+            "solver_iterations": cfg.physics.solver_iterations,
+            "settle_s": cfg.settle_s,
+            "encoder": _fields(cfg.encoder),
+            "reference": _fields(cfg.reference),
+        }
+        return LogMetadata(
+            scenario=instance.name,
+            seed=instance.seed,
+            physics_rate_hz=cfg.physics.rate_hz,
+            sensor_rate_hz=cfg.sensor_rate_hz,
+            control_rate_hz=cfg.control_rate_hz,
+            criterion=dataclasses.asdict(cfg.criterion),
+            rover=f"rover_{rover}",
+            velocity_reference=cfg.velocity_reference_name,
+            extra=extra,
+        )
+
+    def log(self, rover: int = 0) -> RoverLog:
+        """Rover ``rover``'s log since the reset, labelled with the formal criterion on ground truth."""
+        if self.instance is None or len(self._samples) == 0:
+            raise ValueError("nothing recorded yet: reset(instance) and step() first")
+        if (
+            isinstance(rover, bool)
+            or not isinstance(rover, (int, np.integer))
+            or not 0 <= rover < self.n_rovers
+        ):
+            raise ValueError(f"rover must be in [0, {self.n_rovers}), got {rover!r}")
+        arrays = self._samples.arrays(int(rover))
+        label = entrapment_truth(
+            arrays["v_assumed"],
+            arrays["w_assumed"],
+            arrays["v_true"],
+            arrays["w_true"],
+            self.config.criterion,
+        )
+        return RoverLog(**arrays, entrapped_truth=label.astype(bool), metadata=self._metadata(rover))
+
+    def logs(self) -> list[RoverLog]:
+        """Every rover's log."""
+        return [self.log(i) for i in range(self.n_rovers)]
+
+
+def _fields(obj: Any) -> dict[str, Any]:
+    """A frozen configuration's fields as JSON-ready values."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def record(
+    scenario: str,
+    seed: int = 0,
+    duration_s: float | None = None,
+    *,
+    config: RecordingConfig | None = None,
+    simulation: ScenarioSimulation | None = None,
+) -> RoverLog:
+    """Drive one rover through ``scenario`` with its scripted profile and return its log.
+
+    Args:
+        scenario: one of :data:`rescue_env.data.scenarios.SCENARIO_NAMES`.
+        seed: scenario seed (placement, terrain, sensor noise).
+        duration_s: recording length (default: the scenario's).
+        config: simulation and sensor settings (ignored when ``simulation`` is given).
+        simulation: reuse this one-rover simulation (its world is kept when
+            the next scenario's ground and hazard are the same).
+    """
+    if scenario not in SCENARIO_NAMES:
+        raise ValueError(f"scenario must be one of {SCENARIO_NAMES}, got {scenario!r}")
+    if simulation is not None and simulation.n_rovers != 1:
+        raise ValueError(f"record drives one rover; simulation has {simulation.n_rovers}")
+    owned = simulation is None
+    sim = ScenarioSimulation(1, config) if owned else simulation
+    try:
+        instance = make_scenario(scenario, seed, duration_s, rover=sim.config.rover)
+        sim.reset(instance)
+        sim.run(instance.duration_s)
+        return sim.log(0)
+    finally:
+        if owned:
+            sim.close()
+
+
+def record_paper_trace(seed: int = 0) -> RoverLog:
+    """The paper's experiment from physics: about 6 s of flat driving, then high-centered on a ridge."""
+    return record("high_centered", seed)
+
+
+def log_summary(log: Mapping[str, np.ndarray], tail_s: float = 2.0) -> dict[str, Any]:
+    """A few figures that say what happened in a log (JSON-ready).
+
+    ``tail_*`` figures are means over the last ``tail_s`` seconds: where the
+    rover ended up (driving, or stuck with its wheels turning).
+    """
+    t = np.asarray(log["t"])
+    truth = np.asarray(log["entrapped_truth"], dtype=bool)
+    tail = t >= t[-1] - tail_s + 1e-9
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    xy = np.asarray(log["position"])[:, :2]
+    onset = np.flatnonzero(truth)
+    return {
+        "n_samples": int(t.size),
+        "tail_s": float(tail_s),
+        "duration_s": float(t[-1] - t[0] + dt),
+        "entrapped_fraction": float(truth.mean()),
+        "first_entrapped_s": float(t[onset[0]]) if onset.size else None,
+        "path_m": float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))),
+        "tail_true_speed_mps": float(np.linalg.norm(np.asarray(log["v_true"])[tail], axis=1).mean()),
+        "tail_assumed_speed_mps": float(np.linalg.norm(np.asarray(log["v_assumed"])[tail], axis=1).mean()),
+        "tail_measured_speed_mps": float(np.linalg.norm(np.asarray(log["v_measured"])[tail], axis=1).mean()),
+        "tail_entrapped_fraction": float(truth[tail].mean()),
+    }
+
+
+def format_summary(name: str, summary: Mapping[str, Any]) -> str:
+    """One line for a log summary."""
+    first = summary["first_entrapped_s"]
+    return (
+        f"{name:<14} {summary['n_samples']:>5} samples {summary['duration_s']:6.1f} s  "
+        f"path {summary['path_m']:5.2f} m  entrapped {100 * summary['entrapped_fraction']:5.1f}% "
+        f"(from {'-' if first is None else f'{first:.2f} s'})  last {summary['tail_s']:g} s: true "
+        f"{summary['tail_true_speed_mps']:.3f} m/s, odometry {summary['tail_assumed_speed_mps']:.3f} m/s"
+    )
+
+
+def cli_record(args: argparse.Namespace) -> int:
+    """``rover-rescue record --scenario NAME --seed N [--duration S] --out FILE.npz [--csv FILE]``."""
+    log = record(args.scenario, args.seed, args.duration)
+    path = log.save_npz(args.out)
+    print(format_summary(args.scenario, log_summary(log)))
+    print(f"log: {path}")
+    if args.csv:
+        print(f"csv: {log.to_csv(args.csv)}")
+    return 0

@@ -1,0 +1,243 @@
+"""The mission observation: its layout (names, units, bounds) and the builder.
+
+Every agent gets a float32 vector with the same layout, so parameter sharing
+and the single-agent approach view can reuse it. Index it by name, never by a
+magic number: ``obs[OBS_LAYOUT["peer"]]`` is the peer block and
+``obs[OBS_INDEX["peer_dx_m"]]`` one component. With a non-default height patch
+size use :func:`obs_layout` / :func:`obs_component_names`.
+
+Components (own body frame = REP-103, x forward, y left; "estimated" means the
+rover's own reference sensor, tracker or visual odometry):
+
+==================  ====================================================================
+``odom_twist``      ``odom_vx_mps, odom_vy_mps, odom_wz_radps``: what the wheel encoders
+                    assume (the paper's x_a), body frame
+``meas_twist``      ``meas_vx_mps, meas_vy_mps, meas_wz_radps``: the reference sensor's
+                    measured twist (x_m), body frame
+``pose``            ``x_m, y_m, cos_yaw, sin_yaw``: estimated pose in the world frame
+``detector``        ``p_diverged, p_stationary, p_entrapped, alarm`` (alarm 0/1)
+``role``            one-hot over ``explorer, victim, rescuer``
+``phase``           one-hot over the mission phases (:data:`rescue_env.mission.mission.PHASES`)
+``peer``            ``peer_dx_m, peer_dy_m, peer_cos_dyaw, peer_sin_dyaw, peer_age_s,
+                    peer_valid``: the peer (the victim for a rescuer, the rescuer for a
+                    victim, the nearest rover for an explorer) from its last comms
+                    report (its estimated pose), relative to the own estimated pose;
+                    age = now - send time; zeros and valid 0 when nothing was heard
+``tow``             ``tow_latched, tow_in_capture, tow_line_length_m, tow_tension``:
+                    claw closed, claw within capture distance and angle of the
+                    target tow point, line paid out, tension / winch force limit
+``target``          ``target_dx_m, target_dy_m, target_valid``: the docking sensor, a
+                    short-range relative measurement (range ``docking_sensor_range_m``)
+                    from the own tow point in use to the peer's tow point in use
+                    (rescuer: claw -> victim's hook; victim: hook -> claw)
+``waypoint``        ``waypoint_dx_m, waypoint_dy_m, waypoint_distance_m``: the current
+                    goal relative to the own estimated pose; for a rescuer the
+                    docking pose derived from the victim's last report, otherwise
+                    the route waypoint
+``height_patch``    ``height_i_j``: ground height (m) minus the height under the own
+                    centre on a square grid in the own frame (``i`` along x from
+                    behind to ahead, ``j`` along y from right to left); rocks and
+                    hazards count at their top height
+==================  ====================================================================
+
+Every component is clipped to the finite bounds of :func:`obs_bounds`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rescue_env.mission.mission import PHASES, ROLES
+
+TWIST_LIMIT_MPS = 2.0
+YAW_RATE_LIMIT_RADPS = 4.0
+POSITION_LIMIT_M = 100.0
+RELATIVE_LIMIT_M = 50.0
+AGE_LIMIT_S = 60.0
+LINE_LIMIT_M = 10.0
+TENSION_LIMIT = 10.0
+HEIGHT_LIMIT_M = 2.0
+
+
+def obs_component_names(patch_size: int = 7) -> tuple[str, ...]:
+    names = [
+        "odom_vx_mps",
+        "odom_vy_mps",
+        "odom_wz_radps",
+        "meas_vx_mps",
+        "meas_vy_mps",
+        "meas_wz_radps",
+        "x_m",
+        "y_m",
+        "cos_yaw",
+        "sin_yaw",
+        "p_diverged",
+        "p_stationary",
+        "p_entrapped",
+        "alarm",
+    ]
+    names += [f"role_{r}" for r in ROLES]
+    names += [f"phase_{p}" for p in PHASES]
+    names += ["peer_dx_m", "peer_dy_m", "peer_cos_dyaw", "peer_sin_dyaw", "peer_age_s", "peer_valid"]
+    names += ["tow_latched", "tow_in_capture", "tow_line_length_m", "tow_tension"]
+    names += ["target_dx_m", "target_dy_m", "target_valid"]
+    names += ["waypoint_dx_m", "waypoint_dy_m", "waypoint_distance_m"]
+    names += [f"height_{i}_{j}" for i in range(patch_size) for j in range(patch_size)]
+    return tuple(names)
+
+
+def obs_layout(patch_size: int = 7) -> dict[str, slice]:
+    """Block name -> slice of the observation vector."""
+    sizes = [
+        ("odom_twist", 3),
+        ("meas_twist", 3),
+        ("pose", 4),
+        ("detector", 4),
+        ("role", len(ROLES)),
+        ("phase", len(PHASES)),
+        ("peer", 6),
+        ("tow", 4),
+        ("target", 3),
+        ("waypoint", 3),
+        ("height_patch", patch_size * patch_size),
+    ]
+    out, start = {}, 0
+    for name, size in sizes:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def obs_bounds(patch_size: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) float32 bounds of every component."""
+    names = obs_component_names(patch_size)
+    high = np.ones(len(names), dtype=np.float32)
+    low = np.zeros(len(names), dtype=np.float32)
+    limits = {
+        "odom_vx_mps": TWIST_LIMIT_MPS,
+        "odom_vy_mps": TWIST_LIMIT_MPS,
+        "odom_wz_radps": YAW_RATE_LIMIT_RADPS,
+        "meas_vx_mps": TWIST_LIMIT_MPS,
+        "meas_vy_mps": TWIST_LIMIT_MPS,
+        "meas_wz_radps": YAW_RATE_LIMIT_RADPS,
+        "x_m": POSITION_LIMIT_M,
+        "y_m": POSITION_LIMIT_M,
+        "cos_yaw": 1.0,
+        "sin_yaw": 1.0,
+        "peer_dx_m": RELATIVE_LIMIT_M,
+        "peer_dy_m": RELATIVE_LIMIT_M,
+        "peer_cos_dyaw": 1.0,
+        "peer_sin_dyaw": 1.0,
+        "target_dx_m": RELATIVE_LIMIT_M,
+        "target_dy_m": RELATIVE_LIMIT_M,
+        "waypoint_dx_m": RELATIVE_LIMIT_M,
+        "waypoint_dy_m": RELATIVE_LIMIT_M,
+    }
+    for k, name in enumerate(names):
+        if name in limits:
+            low[k], high[k] = -limits[name], limits[name]
+        elif name.startswith("height_"):
+            low[k], high[k] = -HEIGHT_LIMIT_M, HEIGHT_LIMIT_M
+    for name, limit in (
+        ("peer_age_s", AGE_LIMIT_S),
+        ("tow_line_length_m", LINE_LIMIT_M),
+        ("tow_tension", TENSION_LIMIT),
+        ("waypoint_distance_m", 2 * RELATIVE_LIMIT_M),
+    ):
+        high[names.index(name)] = limit
+    return low, high
+
+
+OBS_NAMES = obs_component_names()
+OBS_LAYOUT = obs_layout()
+OBS_INDEX = {name: i for i, name in enumerate(OBS_NAMES)}
+OBS_SIZE = len(OBS_NAMES)
+
+
+def rotate_into(yaw: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World offsets expressed in a frame with heading ``yaw`` (vectorised)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+class HeightPatch:
+    """Local height samples around a rover from a terrain's ``height_at`` and obstacle footprints.
+
+    Obstacles (rocks, hazards) are convex footprints with a top height; a sample
+    inside one reads the larger of the ground and the obstacle's top.
+    """
+
+    def __init__(self, terrain, size: int, spacing_m: float, profiles=(), skip_body_ids=()) -> None:
+        """``profiles``: callables ``(x, y) -> height above the terrain (m)`` of bodies whose
+        shape a flat-topped footprint would misrepresent (a trap's floor and walls); their
+        obstacles (``skip_body_ids``) are then not rasterised as footprints."""
+        self.terrain = terrain
+        self._profiles = tuple(profiles)
+        offsets = (np.arange(size) - (size - 1) / 2) * spacing_m
+        gx, gy = np.meshgrid(offsets, offsets, indexing="ij")
+        self._gx = np.append(gx.ravel(), 0.0)
+        self._gy = np.append(gy.ravel(), 0.0)
+        self._reach = float(math.hypot(offsets[-1], offsets[-1]))
+        self._obstacles = []
+        centres, radii = [], []
+        for ob in terrain.obstacles:
+            poly = np.asarray(ob.footprint_m, dtype=float)
+            if ob.body_id in skip_body_ids or poly.ndim != 2 or len(poly) < 3:
+                continue
+            base = float(terrain.height_at(ob.center_m[0], ob.center_m[1]))
+            edges = np.roll(poly, -1, axis=0) - poly
+            self._obstacles.append((poly, edges, base + float(ob.height_m)))
+            centres.append(ob.center_m)
+            radii.append(ob.radius_m)
+        n = len(self._obstacles)
+        self._centres = np.asarray(centres, dtype=float).reshape(n, 2)
+        # Only obstacles whose circle reaches the patch are tested point by point.
+        self._radii = np.asarray(radii, dtype=float).reshape(n) + self._reach
+        self._radii2 = self._radii**2
+        self._cx = np.ascontiguousarray(self._centres[:, 0])
+        self._cy = np.ascontiguousarray(self._centres[:, 1])
+        # Every footprint padded to the most corners: the padding edges are (0, 0), whose cross
+        # product is zero, so they pass the inside test and change nothing. (K, E) arrays let all
+        # nearby obstacles be tested in one pass.
+        corners = max((len(poly) for poly, _, _ in self._obstacles), default=0)
+        self._corners = np.zeros((n, corners, 2))
+        self._edges = np.zeros((n, corners, 2))
+        for k, (poly, edges, _) in enumerate(self._obstacles):
+            self._corners[k, : len(poly)] = poly
+            self._edges[k, : len(poly)] = edges
+        self._tops = np.array([top for _, _, top in self._obstacles], dtype=float)
+
+    def sample(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """The patch (size * size,) of one rover at pose (x, y, yaw)."""
+        return self.sample_many(np.array([[x, y, yaw]], dtype=float))[0]
+
+    def sample_many(self, poses: np.ndarray) -> np.ndarray:
+        """Patches (N, size * size) of N rovers at poses (N, 3), in one vectorised pass."""
+        x, y, yaw = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
+        c, s = np.cos(yaw), np.sin(yaw)
+        # The last sample of each row is the rover's own centre, the patch's zero.
+        w = np.empty((2, len(poses), len(self._gx)))
+        wx, wy = w
+        np.subtract(x + c * self._gx, s * self._gy, out=wx)
+        np.add(y + s * self._gx, c * self._gy, out=wy)
+        ground = self.terrain.heights_at_points(w)
+        h = ground
+        if len(self._obstacles):
+            d2 = (self._cx - x) ** 2 + (self._cy - y) ** 2
+            # Obstacles whose circle reaches any rover's patch.
+            near = (np.minimum.reduce(d2, axis=0) <= self._radii2).nonzero()[0]
+            if near.size:
+                # Inside a counter-clockwise convex polygon: left of every edge. (K, E, N, P) at once.
+                corners, edges = self._corners[near], self._edges[near]
+                cross = edges[..., 0, None, None] * (wy - corners[..., 1, None, None])
+                cross -= edges[..., 1, None, None] * (wx - corners[..., 0, None, None])
+                inside = (cross >= 0.0).all(axis=1)
+                # The highest top each sample is inside of: max is exact, so the order of the
+                # obstacles does not matter.
+                tops = np.where(inside, self._tops[near, None, None], -np.inf).max(axis=0)
+                h = np.maximum(h, tops)
+        for profile in self._profiles:
+            h = np.maximum(h, ground + profile(wx, wy))
+        return h[:, :-1] - ground[:, -1:]

@@ -1,0 +1,363 @@
+"""The rescuer's claw and winch, and the tow line between two rovers.
+
+The rescue hardware follows the authors' tow controller: a claw (states
+``open``, ``closing``, ``closed``) at the end of a winch line (states
+``extending``, ``holding``, ``retracting``) mounted at the rescuer's rear tow
+point. The victim is hooked at its front or rear tow point.
+
+The line is a physical tether, not a kinematic link: every physics substep a
+unilateral spring-damper along the segment between the two tow points gives a
+tension ``T = k (d - L) + c d_dot`` (``d`` the distance between the tow points,
+``L`` the line length, ``d_dot`` the separation rate), zero while the line is
+slack (``d <= L``) and never negative (a rope cannot push). The tension is
+applied as equal and opposite external forces at the two tow points; PyBullet
+clears external forces after each ``stepSimulation``, so :class:`TowRig`
+re-applies them before every substep.
+
+Bounds that keep the line physical:
+
+* the winch holds at most ``winch_force_limit_n``: above it the drum slips and
+  pays line out, so the tension stays at the limit (unless the line is already
+  at ``max_length_m``, where nothing can pay out and the spring takes it);
+* retracting shortens the line at ``retract_rate_mps`` at most;
+* a tension above ``breaking_force_n`` breaks the line. The rescuer carries
+  ``spare_lines`` replacements: after a break the claw is open again and a new
+  latch is possible until the spares run out (:attr:`TowLine.exhausted`).
+
+The tow command (third action component, in [-1, 1]) is read in three bands,
+see :func:`tow_band`: below -1/3 release (open the claw, drop the line),
+between -1/3 and +1/3 hold, above +1/3 latch (when not latched and the tow
+points are within the capture distance and angle) or retract the winch (when
+latched).
+
+:class:`TowLine` is pure arithmetic (testable without PyBullet);
+:class:`TowRig` binds one line to two rovers and applies its forces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+#: Command bands of the tow action component; values exactly on a boundary hold.
+RELEASE_BELOW = -1.0 / 3.0
+LATCH_ABOVE = 1.0 / 3.0
+
+
+class TowCommand(Enum):
+    """What the tow action component asks for this control step."""
+
+    RELEASE = "release"
+    HOLD = "hold"
+    LATCH_OR_RETRACT = "latch_or_retract"
+
+
+class ClawState(Enum):
+    OPEN = "open"
+    CLOSING = "closing"
+    CLOSED = "closed"
+
+
+class WinchState(Enum):
+    EXTENDING = "extending"
+    HOLDING = "holding"
+    RETRACTING = "retracting"
+
+
+def tow_band(value: float) -> TowCommand:
+    """Map the tow action component (already clipped to [-1, 1]) to its command band."""
+    if not math.isfinite(value):
+        raise ValueError(f"tow command must be finite, got {value!r}")
+    if value < RELEASE_BELOW:
+        return TowCommand.RELEASE
+    if value > LATCH_ABOVE:
+        return TowCommand.LATCH_OR_RETRACT
+    return TowCommand.HOLD
+
+
+@dataclass(frozen=True)
+class TowConfig:
+    """Claw, winch and line parameters (SI units in the names).
+
+    Defaults suit two ~5 kg rovers (``RoverConfig``'s default): the winch
+    limit is above what the rescuer's tyres can pull (about 0.9 x its 50 N
+    weight) and a few times what a hazard needs to be escaped, the line breaks
+    well above it, and the spring-damper is stiff enough to pull yet stable at
+    the 200 Hz physics rate (``sqrt(k / m_eff) * dt`` is about 0.1, far below 2).
+    """
+
+    capture_distance_m: float = 0.3
+    capture_angle_rad: float = math.radians(45.0)
+    claw_close_time_s: float = 0.5
+    stiffness_n_per_m: float = 800.0
+    damping_n_s_per_m: float = 40.0
+    winch_force_limit_n: float = 60.0
+    breaking_force_n: float = 150.0
+    max_length_m: float = 3.0
+    min_length_m: float = 0.05
+    retract_rate_mps: float = 0.1
+    spare_lines: int = 1
+    rescuer_side: str = "rear"
+    #: Victim tow point: "front", "rear", or "auto" (see ``rescue_env.mission.mission.Mission``).
+    victim_side: str = "auto"
+
+    def __post_init__(self) -> None:
+        positive = (
+            "capture_distance_m",
+            "claw_close_time_s",
+            "stiffness_n_per_m",
+            "winch_force_limit_n",
+            "breaking_force_n",
+            "max_length_m",
+            "min_length_m",
+            "retract_rate_mps",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"TowConfig.{name} must be positive and finite, got {value!r}")
+        if not math.isfinite(self.damping_n_s_per_m) or self.damping_n_s_per_m < 0:
+            raise ValueError(
+                f"TowConfig.damping_n_s_per_m must be >= 0 and finite, got {self.damping_n_s_per_m!r}"
+            )
+        if not (math.isfinite(self.capture_angle_rad) and 0 < self.capture_angle_rad <= math.pi):
+            raise ValueError(
+                f"TowConfig.capture_angle_rad must be in (0, pi], got {self.capture_angle_rad!r}"
+            )
+        if self.min_length_m >= self.max_length_m:
+            raise ValueError(
+                f"TowConfig.min_length_m ({self.min_length_m!r}) must be below "
+                f"max_length_m ({self.max_length_m!r})"
+            )
+        if not isinstance(self.spare_lines, int) or self.spare_lines < 0:
+            raise ValueError(f"TowConfig.spare_lines must be a non-negative int, got {self.spare_lines!r}")
+        if self.rescuer_side not in ("front", "rear"):
+            raise ValueError(f"TowConfig.rescuer_side must be 'front' or 'rear', got {self.rescuer_side!r}")
+        if self.victim_side not in ("front", "rear", "auto"):
+            raise ValueError(
+                f"TowConfig.victim_side must be 'front', 'rear' or 'auto', got {self.victim_side!r}"
+            )
+
+
+def capture_geometry(
+    rescuer_point: np.ndarray,
+    rescuer_outward: np.ndarray,
+    victim_point: np.ndarray,
+    victim_outward: np.ndarray,
+) -> tuple[float, float]:
+    """Distance (m) between the tow points and their misalignment angle (rad).
+
+    ``*_outward`` are unit vectors (world, 2-D or 3-D) pointing out of each
+    rover through its tow point. The claw can grip when the two points face
+    each other: the misalignment is the angle between the rescuer's outward
+    axis and the reverse of the victim's (0 = perfectly facing).
+    """
+    distance = float(np.linalg.norm(np.asarray(victim_point) - np.asarray(rescuer_point)))
+    a = np.asarray(rescuer_outward, dtype=float)[:2]
+    b = -np.asarray(victim_outward, dtype=float)[:2]
+    cos = float(np.dot(a, b) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+    return distance, math.acos(max(-1.0, min(1.0, cos)))
+
+
+class TowLine:
+    """State of one claw, winch and line; pure arithmetic, no PyBullet.
+
+    Call :meth:`command` once per control step with the band of the tow action
+    and the current capture geometry, and :meth:`tension` once per physics
+    substep with the distance and separation rate of the tow points. Events
+    (``latched``, ``released``, ``line_broken``, ``latch_missed``) accumulate
+    until :meth:`drain_events`.
+    """
+
+    def __init__(self, config: TowConfig) -> None:
+        self.config = config
+        self.reset()
+
+    def reset(self) -> None:
+        """Open claw, no line out, all spares back."""
+        self.claw = ClawState.OPEN
+        self.winch = WinchState.HOLDING
+        self.length_m = 0.0
+        self.tension_n = 0.0
+        self.peak_tension_n = 0.0
+        self.lines_left = self.config.spare_lines + 1
+        self._closing_s = 0.0
+        self._retract = False
+        self._events: list[str] = []
+
+    @property
+    def latched(self) -> bool:
+        return self.claw is ClawState.CLOSED
+
+    @property
+    def exhausted(self) -> bool:
+        """True when the last line broke: no further tow is possible."""
+        return self.lines_left <= 0
+
+    def in_capture(self, distance_m: float, misalignment_rad: float) -> bool:
+        return (
+            distance_m <= self.config.capture_distance_m and misalignment_rad <= self.config.capture_angle_rad
+        )
+
+    def drain_events(self) -> list[str]:
+        events, self._events = self._events, []
+        return events
+
+    def command(self, band: TowCommand, distance_m: float, misalignment_rad: float, dt_s: float) -> None:
+        """Apply one control step's tow command; ``dt_s`` is the control period."""
+        if self.exhausted:
+            return
+        capture = self.in_capture(distance_m, misalignment_rad)
+        if band is TowCommand.RELEASE:
+            if self.claw is not ClawState.OPEN:
+                if self.claw is ClawState.CLOSED:
+                    self._events.append("released")
+                self._open()
+            return
+        if self.claw is ClawState.OPEN:
+            if band is TowCommand.LATCH_OR_RETRACT and capture:
+                self.claw = ClawState.CLOSING
+                self._closing_s = 0.0
+            return
+        if self.claw is ClawState.CLOSING:
+            # The claw only grips if the hook stays in its jaws while it closes.
+            if not capture:
+                self._events.append("latch_missed")
+                self._open()
+                return
+            self._closing_s += dt_s
+            if self._closing_s + 1e-9 >= self.config.claw_close_time_s:
+                self.claw = ClawState.CLOSED
+                self.length_m = min(max(distance_m, self.config.min_length_m), self.config.max_length_m)
+                self._events.append("latched")
+            return
+        self._retract = band is TowCommand.LATCH_OR_RETRACT
+        self.winch = WinchState.RETRACTING if self._retract else WinchState.HOLDING
+
+    def tension(self, distance_m: float, separation_rate_mps: float, dt_s: float) -> float:
+        """Advance the winch by one physics substep and return the line tension (N, >= 0)."""
+        cfg = self.config
+        if self.claw is not ClawState.CLOSED:
+            self.tension_n = 0.0
+            return 0.0
+        if self._retract:
+            self.length_m = max(cfg.min_length_m, self.length_m - cfg.retract_rate_mps * dt_s)
+            self.winch = WinchState.RETRACTING
+        elif self.winch is WinchState.EXTENDING:
+            self.winch = WinchState.HOLDING
+        stretch = distance_m - self.length_m
+        if stretch <= 0.0:
+            self.tension_n = 0.0
+            return 0.0
+        damping = cfg.damping_n_s_per_m * separation_rate_mps
+        tension = max(0.0, cfg.stiffness_n_per_m * stretch + damping)
+        if tension > cfg.winch_force_limit_n and self.length_m < cfg.max_length_m:
+            # The drum slips: pay out just enough line to bring the tension down to the limit.
+            paid = distance_m - (cfg.winch_force_limit_n - damping) / cfg.stiffness_n_per_m
+            self.length_m = min(cfg.max_length_m, max(self.length_m, paid))
+            self.winch = WinchState.EXTENDING
+            tension = max(0.0, cfg.stiffness_n_per_m * (distance_m - self.length_m) + damping)
+        self.peak_tension_n = max(self.peak_tension_n, tension)
+        if tension > cfg.breaking_force_n:
+            self.lines_left -= 1
+            self._events.append("line_broken")
+            self._open()
+            return 0.0
+        self.tension_n = tension
+        return tension
+
+    def _open(self) -> None:
+        self.claw = ClawState.OPEN
+        self.winch = WinchState.HOLDING
+        self.length_m = 0.0
+        self.tension_n = 0.0
+        self._closing_s = 0.0
+        self._retract = False
+
+
+def _rotation(quat_xyzw: tuple[float, float, float, float]) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class TowRig:
+    """One rescuer's claw and winch, bound to a victim's tow point in a running Sim.
+
+    Args:
+        line: the line's state (owned by the rig's caller, reset per episode).
+        rescuer, victim: :class:`rescue_env.sim.rover.Rover` handles.
+        victim_side: the victim's tow point used ("front" or "rear").
+    """
+
+    def __init__(self, line: TowLine, rescuer, victim, victim_side: str) -> None:
+        if victim_side not in ("front", "rear"):
+            raise ValueError(f"victim_side must be 'front' or 'rear', got {victim_side!r}")
+        self.line = line
+        self.rescuer = rescuer
+        self.victim = victim
+        self.victim_side = victim_side
+        self.rescuer_side = line.config.rescuer_side
+        self._r_local = rescuer.config.tow_point_m(self.rescuer_side)
+        self._v_local = victim.config.tow_point_m(victim_side)
+        sim = rescuer.sim
+        self._pose = sim.get_base_pose
+        self._vel = sim.get_base_velocity
+        self._force = sim.apply_external_force
+        self._world_frame = sim.client.WORLD_FRAME
+        self.last_force_n = 0.0
+
+    def _point_state(self, body: int, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pos, quat = self._pose(body)
+        lin, (wx, wy, wz) = self._vel(body)
+        rot = _rotation(quat)
+        ax, ay, az = arm = rot @ local
+        point = np.asarray(pos) + arm
+        # The tow point's velocity v + w x r, written out (np.cross costs ~10 us a call).
+        velocity = np.array(
+            [lin[0] + wy * az - wz * ay, lin[1] + wz * ax - wx * az, lin[2] + wx * ay - wy * ax]
+        )
+        outward = rot[:, 0] * (1.0 if local[0] > 0 else -1.0)
+        return point, velocity, outward
+
+    def geometry(self) -> tuple[float, float]:
+        """(distance m, misalignment rad) between the claw and the victim's tow point now."""
+        rp, _, ro = self._point_state(self.rescuer.body_id, self._r_local)
+        vp, _, vo = self._point_state(self.victim.body_id, self._v_local)
+        return capture_geometry(rp, ro, vp, vo)
+
+    def command(self, band: TowCommand, dt_s: float) -> None:
+        """Pass one control step's tow command to the claw and winch."""
+        distance, misalignment = self.geometry()
+        self.line.command(band, distance, misalignment, dt_s)
+
+    def apply(self, dt_s: float) -> float:
+        """Compute the tension for the coming substep and apply it at both tow points.
+
+        Must be called before every ``stepSimulation`` while latched: PyBullet
+        clears external forces after each step. Returns the tension (N).
+        """
+        if not self.line.latched:
+            self.last_force_n = 0.0
+            return 0.0
+        rp, rv, _ = self._point_state(self.rescuer.body_id, self._r_local)
+        vp, vv, _ = self._point_state(self.victim.body_id, self._v_local)
+        delta = rp - vp
+        distance = float(math.sqrt(delta @ delta))
+        unit = delta / distance if distance > 1e-9 else np.zeros(3)
+        rate = float((rv - vv) @ unit)
+        tension = self.line.tension(distance, rate, dt_s)
+        self.last_force_n = tension
+        if tension > 0.0:
+            f = unit * tension
+            self._force(self.victim.body_id, -1, f.tolist(), vp.tolist(), self._world_frame)
+            self._force(self.rescuer.body_id, -1, (-f).tolist(), rp.tolist(), self._world_frame)
+        return tension

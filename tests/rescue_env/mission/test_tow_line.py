@@ -1,0 +1,216 @@
+"""The claw, winch and tow line: latch rule, unilateral spring, force limit, break, physics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rescue_env.mission.tow_line import (
+    ClawState,
+    TowCommand,
+    TowConfig,
+    TowLine,
+    WinchState,
+    capture_geometry,
+    tow_band,
+)
+
+DT_CONTROL = 0.1
+DT_PHYSICS = 0.005
+
+
+def latched_line(config: TowConfig | None = None, distance_m: float = 0.2) -> TowLine:
+    line = TowLine(config or TowConfig())
+    steps = math.ceil(line.config.claw_close_time_s / DT_CONTROL) + 1
+    for _ in range(steps):
+        line.command(TowCommand.LATCH_OR_RETRACT, distance_m, 0.0, DT_CONTROL)
+        if line.latched:
+            break
+    assert line.latched
+    return line
+
+
+def test_bands():
+    assert tow_band(-1.0) is TowCommand.RELEASE
+    assert tow_band(-0.34) is TowCommand.RELEASE
+    assert tow_band(-1 / 3) is TowCommand.HOLD
+    assert tow_band(0.0) is TowCommand.HOLD
+    assert tow_band(1 / 3) is TowCommand.HOLD
+    assert tow_band(0.34) is TowCommand.LATCH_OR_RETRACT
+    with pytest.raises(ValueError, match="tow command"):
+        tow_band(float("nan"))
+
+
+def test_capture_geometry_facing_and_misaligned():
+    d, a = capture_geometry(np.zeros(2), np.array([1.0, 0.0]), np.array([0.2, 0.0]), np.array([-1.0, 0.0]))
+    assert d == pytest.approx(0.2)
+    assert a == pytest.approx(0.0, abs=1e-9)
+    _, a = capture_geometry(np.zeros(2), np.array([1.0, 0.0]), np.array([0.2, 0.0]), np.array([0.0, 1.0]))
+    assert a == pytest.approx(math.pi / 2)
+
+
+def test_latch_needs_capture_distance_and_angle_and_time():
+    cfg = TowConfig()
+    line = TowLine(cfg)
+    line.command(TowCommand.LATCH_OR_RETRACT, cfg.capture_distance_m + 0.01, 0.0, DT_CONTROL)
+    assert line.claw is ClawState.OPEN
+    line.command(TowCommand.LATCH_OR_RETRACT, 0.1, cfg.capture_angle_rad + 0.01, DT_CONTROL)
+    assert line.claw is ClawState.OPEN
+    line.command(TowCommand.LATCH_OR_RETRACT, 0.1, 0.0, DT_CONTROL)
+    assert line.claw is ClawState.CLOSING and not line.latched
+    # The hook leaves the jaws while closing: the latch is missed.
+    line.command(TowCommand.HOLD, 0.5, 0.0, DT_CONTROL)
+    assert line.claw is ClawState.OPEN
+    assert line.drain_events() == ["latch_missed"]
+    line = latched_line(cfg, 0.15)
+    assert line.length_m == pytest.approx(0.15)
+    assert line.drain_events() == ["latched"]
+
+
+def test_line_is_unilateral_and_stiff():
+    cfg = TowConfig()
+    line = latched_line(cfg, 0.2)
+    assert line.tension(0.15, 0.0, DT_PHYSICS) == 0.0  # slack: a rope cannot push
+    assert line.tension(0.2, -1.0, DT_PHYSICS) == 0.0  # never negative from damping
+    t = line.tension(0.22, 0.0, DT_PHYSICS)
+    assert t == pytest.approx(cfg.stiffness_n_per_m * 0.02)
+
+
+def test_winch_slips_at_force_limit_and_breaks_above_breaking_force():
+    cfg = TowConfig()
+    line = latched_line(cfg, 0.2)
+    t = line.tension(1.0, 0.0, DT_PHYSICS)
+    assert t == pytest.approx(cfg.winch_force_limit_n)
+    assert line.winch is WinchState.EXTENDING
+    assert line.length_m > 0.2
+    # Keep pulling: once all line is out nothing pays out, the spring takes it and the line breaks.
+    broke_at = None
+    for d in np.arange(1.0, 5.0, 0.01):
+        t = line.tension(float(d), 0.0, DT_PHYSICS)
+        if not line.latched:
+            broke_at = float(d)
+            break
+        if line.length_m < cfg.max_length_m:
+            assert t <= cfg.winch_force_limit_n + 1e-9
+    expected = cfg.max_length_m + cfg.breaking_force_n / cfg.stiffness_n_per_m
+    assert broke_at == pytest.approx(expected, abs=0.02)
+    assert "line_broken" in line.drain_events()
+    assert line.claw is ClawState.OPEN and not line.exhausted  # one spare left by default
+
+
+def test_weak_line_breaks_and_spares_run_out():
+    cfg = TowConfig(breaking_force_n=20.0, spare_lines=1)
+    line = latched_line(cfg, 0.2)
+    for expected_left in (1, 0):
+        if not line.latched:  # the spare line: latch again
+            for _ in range(10):
+                line.command(TowCommand.LATCH_OR_RETRACT, 0.2, 0.0, DT_CONTROL)
+        assert line.latched
+        line.tension(0.5, 0.0, DT_PHYSICS)
+        assert "line_broken" in line.drain_events()
+        assert line.lines_left == expected_left
+    assert line.exhausted
+    line.command(TowCommand.LATCH_OR_RETRACT, 0.1, 0.0, DT_CONTROL)
+    assert line.claw is ClawState.OPEN
+
+
+def test_retract_rate_is_limited_and_release_drops_line():
+    cfg = TowConfig()
+    line = latched_line(cfg, 0.25)
+    line.command(TowCommand.LATCH_OR_RETRACT, 0.25, 0.0, DT_CONTROL)
+    for _ in range(100):  # 0.5 s, the victim held in place
+        line.tension(0.25, 0.0, DT_PHYSICS)
+    assert line.length_m == pytest.approx(0.25 - cfg.retract_rate_mps * 0.5)
+    assert line.winch is WinchState.RETRACTING
+    assert line.tension_n == pytest.approx(cfg.stiffness_n_per_m * cfg.retract_rate_mps * 0.5)
+    line.command(TowCommand.HOLD, 0.25, 0.0, DT_CONTROL)
+    length = line.length_m
+    line.tension(0.25, 0.0, DT_PHYSICS)
+    assert line.length_m == pytest.approx(length)
+    line.command(TowCommand.RELEASE, 0.25, 0.0, DT_CONTROL)
+    assert not line.latched and line.tension(0.25, 0.0, DT_PHYSICS) == 0.0
+    assert line.drain_events() == ["latched", "released"]
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("capture_distance_m", 0.0),
+        ("stiffness_n_per_m", float("nan")),
+        ("damping_n_s_per_m", -1.0),
+        ("capture_angle_rad", 4.0),
+        ("min_length_m", 5.0),
+        ("spare_lines", -1),
+        ("victim_side", "left"),
+    ],
+)
+def test_bad_config_rejected(field, value):
+    with pytest.raises(ValueError, match=field):
+        replace(TowConfig(), **{field: value})
+
+
+# -- physics: the line pulls a real rover through contacts and bounded forces ----------------------
+
+
+@pytest.fixture()
+def two_rovers():
+    from rescue_env.sim.bullet import Sim
+    from rescue_env.sim.rover import Rover, RoverConfig
+    from rescue_env.sim.terrain import TerrainConfig, build_terrain
+
+    sim = Sim()
+    build_terrain(sim, TerrainConfig(kind="flat"))
+    cfg = RoverConfig()
+    # Rescuer ahead of the victim, both facing +x: the rescuer's rear claw meets the victim's front hook.
+    gap = cfg.tow_point_front_m[0] - cfg.tow_point_rear_m[0] + 0.15
+    victim = Rover(sim, "victim", cfg, (0.0, 0.0), 0.0)
+    rescuer = Rover(sim, "rescuer", cfg, (gap, 0.0), 0.0)
+    sim.step(100)
+    yield sim, rescuer, victim
+    sim.close()
+
+
+def test_rig_latches_and_driving_away_pulls_the_victim(two_rovers):
+    from rescue_env.mission.tow_line import TowRig
+
+    sim, rescuer, victim = two_rovers
+    line = TowLine(TowConfig())
+    rig = TowRig(line, rescuer, victim, "front")
+    distance, misalignment = rig.geometry()
+    assert distance < 0.2 and misalignment < 0.1
+    for _ in range(10):
+        rig.command(TowCommand.LATCH_OR_RETRACT, DT_CONTROL)
+    assert line.latched
+    x0 = victim.read_base()[0][0]
+    rescuer.command(1.0, 0.0)
+    victim.command(0.3, 0.0)  # the victim helps under its own wheels, slower than the rescuer
+    peak = 0.0
+    for _ in range(600):  # 3 s
+        peak = max(peak, rig.apply(sim.timestep_s))
+        sim.step(1)
+    dx = victim.read_base()[0][0] - x0
+    # Without the line the victim would cover 0.3 * 0.3 m/s * 3 s = 0.27 m. Its own speed-controlled
+    # motors brake against the pull with about the winch's 60 N, so how far past that it gets swings
+    # (0.40-0.82 m) with small changes of contact; any clear excess shows the line pulling.
+    assert dx > 0.35
+    assert 0 < peak <= line.config.winch_force_limit_n + 1e-6
+
+
+def test_rig_weak_line_breaks_under_load(two_rovers):
+    from rescue_env.mission.tow_line import TowRig
+
+    sim, rescuer, victim = two_rovers
+    line = TowLine(TowConfig(breaking_force_n=5.0, spare_lines=0))
+    rig = TowRig(line, rescuer, victim, "front")
+    for _ in range(10):
+        rig.command(TowCommand.LATCH_OR_RETRACT, DT_CONTROL)
+    assert line.latched
+    rescuer.command(1.0, 0.0)  # the victim's wheels are held at zero speed: it resists
+    for _ in range(400):
+        rig.apply(sim.timestep_s)
+        sim.step(1)
+    assert "line_broken" in line.drain_events()
+    assert line.exhausted and not line.latched
