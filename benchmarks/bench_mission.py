@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from rescue_env.mission.config import MissionConfig
     from rescue_env.mission.mission import MissionRules
-    from rescue_env.mission.tow_line import TowConfig
+    from rescue_env.sim.tow_line import TowConfig
 
     base: dict = {"fidelity": args.fidelity}
     if args.detector_model is not None:

@@ -39,8 +39,10 @@ from rescue_env.envs.mission_env import mission_terrain_config
 from rescue_env.mission.config import MissionConfig, fidelity_preset
 from rescue_env.mission.layout import make_layout
 from rescue_env.sim import rover as rover_module
-from rescue_env.sim.bullet import PhysicsConfig, Sim
-from rescue_env.sim.rover import Rover, RoverConfig
+from rescue_env.sim.bullet import Sim
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
 
 TERRAIN_SEED = 3

@@ -30,9 +30,9 @@ import numpy as np
 
 from agents.scripted.control.costmap import build_cost_grid
 from agents.scripted.control.docking import DockingConfig, DockingController, pre_dock_pose
-from agents.scripted.control.geometry import RoverSpec, reference_to_chassis
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig
 from agents.scripted.control.pure_pursuit import PurePursuitFollower
+from rescue_env.mission.geometry import RoverSpec, reference_to_chassis
 
 SPEC = RoverSpec()
 SIZE_M = 30.0

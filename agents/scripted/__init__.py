@@ -10,10 +10,10 @@ benchmark do.
 from agents.scripted.behaviours.explorer import ExplorerConfig, ExplorerPolicy
 from agents.scripted.behaviours.rescuer import RescuerConfig, RescuerPolicy
 from agents.scripted.behaviours.team import RolePolicy, ScriptedTeam, TeamConfig
-from agents.scripted.behaviours.victim import VictimConfig, VictimPolicy
-from agents.scripted.behaviours.view import RoverView
 from agents.scripted.control.team_map import MapConfig, TeamMap
 from agents.scripted.episode import EpisodeRecord, run_episode, summarize
+from rescue_env.mission.drivers import VictimConfig, VictimPolicy
+from rescue_env.mission.rover_view import RoverView
 
 __all__ = [
     "EpisodeRecord",

@@ -40,7 +40,7 @@ executes and records the tow command in the latch band, where the scripted
 rescuer holds the claw until it has stopped in the capture region. The claw
 closes only on a hook inside the capture distance and angle, and the latch
 still needs the hook to stay there for the claw's closing time
-(:class:`rescue_env.mission.tow_line.TowLine`), so this is the same latch rule; what it
+(:class:`rescue_env.sim.tow_line.TowLine`), so this is the same latch rule; what it
 removes is a label the clone cannot learn: the scripted latch is a few steps
 of ~470 in an episode, and a mean-squared-error clone of it never reaches
 the latch band (the policy shipped before this change reached the capture

@@ -49,8 +49,10 @@ import numpy as np
 from detector.criteria import CriterionThresholds, entrapment_truth
 from rescue_env.data.logs import LogMetadata, RoverLog
 from rescue_env.data.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
-from rescue_env.sim.bullet import PhysicsConfig, Sim
-from rescue_env.sim.rover import Rover, RoverConfig, criterion_for
+from rescue_env.sim.bullet import Sim
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig, criterion_for
 from rescue_env.sim.sensors import (
     EncoderConfig,
     EncoderReading,

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from rescue_env.sim.hazards import Hazard, HighCenteringRidge, SandTrap
-from rescue_env.sim.rover import RoverConfig
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.terrain import TerrainConfig
 
 __all__ = [

@@ -6,12 +6,14 @@ One episode is the rescuer's part of a rescue mission (:mod:`rescue_env.envs.mis
 from the moment it receives the SOS to the moment its claw latches on the
 victim's tow point. Everything before that runs through the mission's own
 machinery at every reset, with real physics and the real detector: the victim,
-driven by the scripted team (:class:`agents.scripted.behaviours.team.ScriptedTeam`),
-explores its lane at the nominal speed, drives onto the hazard and gets stuck
-through contacts and friction; its onboard detector raises the alarm; the SOS
-crosses the lossy, delayed radio channel; the nearest free rover receives it
-and becomes the rescuer. That rover is the agent. Every other rover stays
-scripted for the whole episode (the victim stops, rocks briefly, then waits).
+driven by the environment's own traffic drivers
+(:class:`rescue_env.mission.drivers.TrafficDrivers`), explores its lane at the
+nominal speed, drives onto the hazard and gets stuck through contacts and
+friction; its onboard detector raises the alarm; the SOS crosses the lossy,
+delayed radio channel; the nearest free rover receives it and becomes the
+rescuer. That rover is the agent. Every other rover is driven by the
+environment for the whole episode (the victim stops, rocks briefly, then
+waits).
 
 ## Action and Observation Spaces
 
@@ -86,7 +88,7 @@ tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
 The success criterion is the mission's latch rule, untouched: the claw
 closes only after the tow command stayed in the latch band for the claw's
 0.5 s closing time with the hook within the capture distance (0.3 m) and
-angle (45 deg) (:class:`rescue_env.mission.tow_line.TowLine`).
+angle (45 deg) (:class:`rescue_env.sim.tow_line.TowLine`).
 
 ## Episode End
 
@@ -121,7 +123,6 @@ one episode's hazard kind, terrain or start.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -130,12 +131,14 @@ import numpy as np
 
 from rescue_env import APPROACH_ENV_ID
 from rescue_env.mission.config import MissionConfig
+from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
+from rescue_env.mission.dubins import dubins_length_m
 from rescue_env.mission.layout import HAZARD_KINDS, LayoutConfig
 from rescue_env.mission.mission import docking_goal_pose
 from rescue_env.mission.observation import obs_bounds
-from rescue_env.mission.tow_line import capture_geometry
-from rescue_env.sim.bullet import PhysicsConfig
-from rescue_env.sim.rover import quat_to_matrix
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rotations import quat_to_matrix
+from rescue_env.sim.tow_line import capture_geometry
 
 TERRAINS = ("flat", "rocky")
 RESET_OPTIONS = ("hazard", "terrain", "near_start")
@@ -296,34 +299,6 @@ class ApproachConfig:
         return replace(self, **overrides)
 
 
-class _HoldStill:
-    """The scripted team's rescuer behaviour for the rover the agent drives: the agent's action
-    replaces it, so the team need not plan for that rover."""
-
-    def reset(self) -> None:
-        pass
-
-    def act(self, observation: np.ndarray) -> np.ndarray:
-        return np.zeros(3, dtype=np.float32)
-
-
-class ScriptedDrivers:
-    """Every rover but the agent's, driven by :class:`agents.scripted.behaviours.team.ScriptedTeam`
-    from its own observation and the env's prior map (the explorer follows its route; the victim stops on its
-    alarm, rocks briefly, then waits for the rescuer)."""
-
-    def __init__(self, env) -> None:
-        from agents.scripted.behaviours.team import ScriptedTeam
-
-        self.team = ScriptedTeam.for_env(env, rescuer_factory=lambda agent: _HoldStill())
-
-    def reset(self, env) -> None:
-        self.team.reset(env.known_map())
-
-    def actions(self, observations: Mapping[str, np.ndarray], infos: Mapping[str, dict]) -> dict:
-        return {a: np.asarray(v, dtype=np.float32).copy() for a, v in self.team.act(observations).items()}
-
-
 class ApproachEnv(gymnasium.Env):
     __doc__ = __doc__
 
@@ -343,8 +318,8 @@ class ApproachEnv(gymnasium.Env):
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self._missions: dict[str, Any] = {}  # terrain kind -> RoverRescueEnv, built lazily
         self._env = None
-        self._teams: dict[str, ScriptedDrivers] = {}  # per mission env, like _missions
-        self._team = None
+        self._drivers: dict[str, TrafficDrivers] = {}  # per mission env, like _missions
+        self._traffic: TrafficDrivers | None = None
         self._rescuer: str | None = None
         self._closed = False
         self._ready = False
@@ -376,12 +351,6 @@ class ApproachEnv(gymnasium.Env):
         if self._rescuer is None:
             raise RuntimeError("rescuer needs a reset() first")
         return self._rescuer
-
-    @staticmethod
-    def scripted_team_for(env) -> ScriptedDrivers:
-        """The scripted drivers of the other rovers of mission env ``env``: an object with
-        ``reset(env)`` and ``actions(observations, infos) -> {agent: action}``."""
-        return ScriptedDrivers(env)
 
     # -- reset ------------------------------------------------------------------------------------
 
@@ -437,28 +406,20 @@ class ApproachEnv(gymnasium.Env):
             seed=mission_seed,
             options={"scenario": hazard, "start": "behind_victim" if near else "lanes"},
         )
-        team = self._teams.get(terrain)
-        if team is None:
-            team = self._teams[terrain] = self.scripted_team_for(env)
-        self._team = team
-        team.reset(env)
+        traffic = self._drivers.get(terrain)
+        if traffic is None:
+            traffic = self._drivers[terrain] = TrafficDrivers.for_config(env.config)
+        self._traffic = traffic
+        traffic.reset()
         victim = env.layout.victim
         drivers = [a for a in env.possible_agents if a != victim]
-        lo, hi = cfg.start_drive_segment_s
         dt = 1.0 / env.config.control_rate_hz
         scale = cfg.near_start_throttle_scale if near else 1.0
-        segment = {a: (0.0, np.zeros(3, dtype=np.float32)) for a in drivers}
+        random_drive = RandomDrive(drivers, drive_rng, cfg.start_drive_segment_s, dt, scale)
         limit = int(math.ceil(cfg.sos_timeout_s / dt))
         for _ in range(limit):
-            actions = self._team.actions(obs, infos)
-            for a in drivers:
-                left, command = segment[a]
-                if left <= 0.0:
-                    throttle, steer = drive_rng.uniform(-1.0, 1.0, 2)
-                    command = np.array([throttle * scale, steer, 0.0], dtype=np.float32)
-                    left = float(drive_rng.uniform(lo, hi))
-                segment[a] = (left - dt, command)
-                actions[a] = command
+            actions = traffic.act(obs)
+            actions.update(random_drive.act())
             obs, rewards, terms, truncs, infos = env.step(actions)
             if any(terms.values()) or any(truncs.values()):
                 return None
@@ -485,7 +446,7 @@ class ApproachEnv(gymnasium.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         env = self._env
-        actions = self._team.actions(self._obs, self._infos)
+        actions = self._traffic.act(self._obs)
         actions[self._rescuer] = np.clip(a, -1.0, 1.0).astype(np.float32)
         obs, rewards, terms, truncs, infos = env.step(actions)
         self._steps += 1
@@ -546,7 +507,6 @@ class ApproachEnv(gymnasium.Env):
 
     def _docking_potential(self) -> float:
         """The shaping potential (see the module docstring), from ground-truth poses."""
-        from agents.scripted.control.dubins import dubins_length_m
 
         env = self._env
         mission = env.config
@@ -621,7 +581,7 @@ class ApproachEnv(gymnasium.Env):
         for env in self._missions.values():
             env.close()
         self._missions = {}
-        self._teams = {}
+        self._drivers = {}
         self._env = None
         self._ready = False
         self._closed = True

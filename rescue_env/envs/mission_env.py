@@ -13,7 +13,7 @@ becomes the rescuer: it must drive to the victim, bring the claw on its rear
 tow point to the victim's tow point, latch, and pull the victim free with the
 winch or by driving away. Once the victim moves again under its own wheels,
 the line is released and both resume exploring. The mission logic lives in
-:mod:`rescue_env.mission.mission`, the tow line in :mod:`rescue_env.mission.tow_line`, the layout
+:mod:`rescue_env.mission.mission`, the tow line in :mod:`rescue_env.sim.tow_line`, the layout
 in :mod:`rescue_env.mission.layout`; this module is the thin PettingZoo layer.
 
 Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default
@@ -135,18 +135,16 @@ from rescue_env.mission.mission import (
     moving_freely,
     tow_point_xy,
 )
-from rescue_env.mission.observation import (
-    OBS_INDEX,
-    HeightPatch,
-    obs_bounds,
-    obs_layout,
-)
-from rescue_env.mission.tow_line import TowCommand, TowLine, TowRig, tow_band
+from rescue_env.mission.observation import OBS_INDEX, obs_bounds, obs_layout
 from rescue_env.sim.bullet import Sim
+from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.render import MissionRenderer, RenderConfig
-from rescue_env.sim.rover import FLIP_TILT_RAD, Rover, criterion_for, tilt_from_quaternion
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import FLIP_TILT_RAD, criterion_for, tilt_from_quaternion
 from rescue_env.sim.sensors import Encoders, GroundTruth, make_velocity_reference
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
+from rescue_env.sim.tow_line import TowCommand, TowLine, tow_band
+from rescue_env.sim.tow_rig import TowRig
 
 ENV_ID = "RoverRescue/Mission-v0"
 RESET_OPTIONS = ("scenario", "victim", "start")

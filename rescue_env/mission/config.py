@@ -33,10 +33,10 @@ from dataclasses import dataclass, field, replace
 from rescue_env.mission.comms import ChannelConfig
 from rescue_env.mission.layout import SCENARIO_KINDS, LayoutConfig
 from rescue_env.mission.mission import MissionRules, RewardConfig
-from rescue_env.mission.tow_line import TowConfig
-from rescue_env.sim.bullet import PhysicsConfig
-from rescue_env.sim.rover import RoverConfig
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.sensors import EncoderConfig, TrackerConfig, VisualOdometryConfig
+from rescue_env.sim.tow_line import TowConfig
 
 FIDELITIES = ("default", "fast")
 #: Physics rate of the ``fast`` preset: one physics step per 50 Hz sensor tick.

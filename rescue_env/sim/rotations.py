@@ -13,6 +13,7 @@ with row vectors, ``v_body = v_world @ R``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -126,3 +127,20 @@ def exp_rotations(rotvec: np.ndarray) -> np.ndarray:
 def yaw_from_matrices(matrices: np.ndarray) -> np.ndarray:
     """Heading (rad, in (-pi, pi]) of the body x axis projected on the world xy plane."""
     return np.arctan2(matrices[:, 1, 0], matrices[:, 0, 0])
+
+
+def yaw_quaternion(yaw_rad: float) -> tuple[float, float, float, float]:
+    """The (x, y, z, w) quaternion of a turn by ``yaw_rad`` about z."""
+    return (0.0, 0.0, math.sin(yaw_rad / 2), math.cos(yaw_rad / 2))
+
+
+def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion in PyBullet's (x, y, z, w) order."""
+    x, y, z, w = (float(v) for v in quat_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from rescue_env.sim.bullet import Sim
-from rescue_env.sim.rover import Rover, RoverConfig
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
 
 

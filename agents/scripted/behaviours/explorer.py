@@ -1,18 +1,4 @@
-"""The explorer: drives its route's legs with pure pursuit, backs off and retries when it stalls.
-
-The route is the mission's: the observation carries the current waypoint
-(relative to the estimated pose), and the mission advances it as the rover
-comes within ``MissionRules.waypoint_reached_m``. The explorer follows the leg
-from the previous waypoint to the current one, aiming at a lookahead point on
-it (pure pursuit on the rear-axle reference pose, curvature saturated at the
-Ackermann limit, speed shed in turns). The first leg starts where the rover is.
-
-Minor slip: when the reference sensor's speed stays below a fraction of the
-commanded speed (:class:`~agents.scripted.control.pure_pursuit.StallRecovery`), the
-rover backs off with some steer and tries again. The stall time is kept
-longer than the entrapment detector's delay, so a real entrapment is left to
-the detector and its SOS rather than to the back-off, which is for the
-transient stalls of rocky ground.
+"""The explorer: a lane driver (:mod:`rescue_env.mission.lane_driving`) plus the post-rescue choreography.
 
 After a rescue (phase ``resumed``) both rovers sit next to each other and to
 a known hazard, off their routes. :meth:`ExplorerPolicy.resume` runs a short
@@ -30,30 +16,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.scripted.behaviours.view import RoverView, action
-from agents.scripted.control.geometry import RoverSpec, command_from_motion, world_to_body
 from agents.scripted.control.path import Path
-from agents.scripted.control.pure_pursuit import (
-    PurePursuitFollower,
-    PursuitConfig,
-    StallRecovery,
-    StallRecoveryConfig,
-    WaypointConfig,
-    pursuit_curvature,
-)
+from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig
 from agents.scripted.control.team_map import TeamMap
+from rescue_env.mission.geometry import RoverSpec, command_from_motion
+from rescue_env.mission.lane_driving import LaneDriver, LaneDriverConfig
+from rescue_env.mission.rover_view import RoverView, action
 
 
 @dataclass(frozen=True)
-class ExplorerConfig:
+class ExplorerConfig(LaneDriverConfig):
     """Leg following, stall back-off and the post-rescue choreography."""
 
-    legs: WaypointConfig = field(default_factory=WaypointConfig)
-    """Cruise speed, lookahead and turn slow-down of leg following."""
-    recovery: StallRecoveryConfig = field(default_factory=lambda: StallRecoveryConfig(stall_time_s=6.0))
-    """Back-off on a stall. 6 s of stall is well beyond the alarm's delay on a real entrapment."""
-    waypoint_change_m: float = 0.05
-    """A waypoint that moved more than this is a new one (the mission advanced the route)."""
     separation_distance_m: float = 1.2
     """After a rescue, how far the former rescuer drives away from the victim before planning."""
     separation_speed_mps: float = 0.2
@@ -84,18 +58,15 @@ class ExplorerConfig:
     replans_per_waypoint: int = 3
     """After a rescue, plans to one waypoint after a re-join path ended short of it, or for a
     waypoint inside the turning circle (legs would drive on past it)."""
-    yield_distance_m: float = 1.3
-    """Centre distance below which a peer ahead makes the rover stop and wait (bodies are 0.8 m long)."""
-    yield_max_s: float = 5.0
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not isinstance(self.replans_per_waypoint, int) or self.replans_per_waypoint < 0:
             raise ValueError(
                 "ExplorerConfig.replans_per_waypoint must be an integer >= 0, "
                 f"got {self.replans_per_waypoint!r}"
             )
         for name in (
-            "waypoint_change_m",
             "separation_distance_m",
             "separation_speed_mps",
             "peer_clear_m",
@@ -106,39 +77,30 @@ class ExplorerConfig:
             "peer_keep_out_m",
             "rejoin_tolerance_m",
             "rejoin_tolerance_rad",
-            "yield_distance_m",
-            "yield_max_s",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"ExplorerConfig.{name} must be positive and finite, got {value!r}")
 
 
-class ExplorerPolicy:
+class ExplorerPolicy(LaneDriver):
     """One rover's explorer behaviour; keeps its own leg, stall and resume state."""
 
     def __init__(
         self, spec: RoverSpec, config: ExplorerConfig | None = None, team_map: TeamMap | None = None
     ):
-        self.spec = spec
-        self.config = config or ExplorerConfig()
         self.team_map = team_map
-        self._recovery = StallRecovery(spec, self.config.recovery)
-        self.reset()
+        super().__init__(spec, config or ExplorerConfig())
 
     def reset(self, team_map: TeamMap | None = None) -> None:
         if team_map is not None:
             self.team_map = team_map
-        self._waypoint: np.ndarray | None = None
-        self._anchor: np.ndarray | None = None
-        self._recovery.reset()
+        super().reset()
         self._plan: PurePursuitFollower | None = None
         self._resume: _Resume | None = None
-        self._yield_s = 0.0
         self._replans_left = self.config.replans_per_waypoint
         self._after_rescue = False
         self._route_heading: float | None = None
-        self.events: list[str] = []
 
     @property
     def stage(self) -> str:
@@ -157,12 +119,6 @@ class ExplorerPolicy:
         self._after_rescue = True
         self._replans_left = self.config.replans_per_waypoint
         self._resume = _Resume(former_role, gear, self.config.exit_margin_m)
-
-    def act(self, view: RoverView, dt_s: float) -> np.ndarray:
-        self.events = []
-        ref = view.reference_pose(self.spec)
-        self._track_waypoint(view, ref)
-        return self._yield_to_peer(view, self._drive(view, ref, dt_s), dt_s)
 
     def _drive(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
         if self._resume is not None:
@@ -192,85 +148,20 @@ class ExplorerPolicy:
             return self._drive(view, ref, dt_s)
         return self._leg_step(view, ref, dt_s)
 
-    def _yield_to_peer(self, view: RoverView, out: np.ndarray, dt_s: float) -> np.ndarray:
-        """Stop while the peer's reported centre is close ahead in the direction of travel.
-
-        After a rescue the two rovers start side by side and their ways back may cross. A
-        rover waits at most ``yield_max_s`` per encounter, so two rovers facing each other
-        cannot block each other for ever.
-        """
-        cfg = self.config
-        peer = view.peer_pose
-        if peer is None or abs(float(out[0])) < 1e-3:
-            self._yield_s = 0.0
-            return out
-        lx, ly = world_to_body(view.pose, peer[:2])
-        lx *= 1.0 if out[0] > 0 else -1.0
-        ahead = (
-            lx > 0
-            and math.hypot(lx, ly) < cfg.yield_distance_m
-            and abs(math.atan2(ly, lx)) < math.radians(50)
-        )
-        if not ahead or self._yield_s >= cfg.yield_max_s:
-            if not ahead:
-                self._yield_s = 0.0
-            return out
-        if self._yield_s == 0.0:
-            self.events.append("yield")
-        self._yield_s += dt_s
-        return action(0.0, float(out[1]))
-
     # -- leg following ----------------------------------------------------------------------------
 
-    def _track_waypoint(self, view: RoverView, ref: np.ndarray) -> None:
-        wp = view.waypoint
-        if self._waypoint is None:
+    def _on_new_waypoint(self, ref: np.ndarray) -> None:
+        self._replans_left = self.config.replans_per_waypoint
+        if self._plan is not None:
+            self._plan = None
             self._anchor = ref[:2].copy()
-        elif float(np.hypot(*(wp - self._waypoint))) > self.config.waypoint_change_m:
-            # The mission advanced the route: the new leg starts at the waypoint just reached.
-            self._anchor = self._waypoint.copy()
-            self._recovery.reset()
-            self._replans_left = self.config.replans_per_waypoint
-            if self._plan is not None:
-                self._plan = None
-                self._anchor = ref[:2].copy()
-        self._waypoint = wp.copy()
+
+    def _track_waypoint(self, view: RoverView, ref: np.ndarray) -> None:
+        super()._track_waypoint(view, ref)
         if self._resume is None and not self._after_rescue:
             leg = self._waypoint - self._anchor
             if float(np.hypot(*leg)) > 0.5:
                 self._route_heading = math.atan2(leg[1], leg[0])
-
-    def _leg_step(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
-        cfg = self.config.legs
-        target = self._lookahead(ref)
-        curvature = pursuit_curvature(ref, target)
-        if self._inside_turning_circle(ref, self._waypoint):
-            # A waypoint inside the turning circle would be circled for ever: drive on until it is not.
-            curvature = 0.0
-        k_frac = min(1.0, abs(curvature) / self.spec.max_curvature_1pm)
-        speed = max(cfg.min_speed_mps, cfg.cruise_speed_mps * (1.0 - cfg.turn_slowdown * k_frac))
-        throttle, steer = command_from_motion(speed, curvature, self.spec)
-        decision = self._recovery.update(throttle, steer, view.measured_speed_mps, dt_s)
-        if decision.event is not None:
-            self.events.append(decision.event)
-        return action(decision.throttle, decision.steer)
-
-    def _lookahead(self, ref: np.ndarray) -> np.ndarray:
-        """A point ``lookahead_m`` ahead of the rover's projection on the leg; the waypoint when near."""
-        wp, a = self._waypoint, self._anchor
-        lookahead = self.config.legs.lookahead_m
-        leg = wp - a
-        length = float(np.hypot(*leg))
-        if length < 1e-6 or float(np.hypot(*(wp - ref[:2]))) <= lookahead:
-            return wp
-        u = leg / length
-        along = float(np.clip(np.dot(ref[:2] - a, u), 0.0, length))
-        return a + min(along + lookahead, length) * u
-
-    def _inside_turning_circle(self, ref: np.ndarray, point: np.ndarray) -> bool:
-        lx, ly = world_to_body(ref, point)
-        r = self.spec.min_turn_radius_m
-        return math.hypot(lx, abs(ly) - r) < 0.9 * r
 
     # -- after a rescue ---------------------------------------------------------------------------
 

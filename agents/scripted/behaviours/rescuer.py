@@ -48,16 +48,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from agents.scripted.behaviours.explorer import drive_time_s
-from agents.scripted.behaviours.view import RoverView, action
 from agents.scripted.control.docking import DockingConfig, DockingController, docking_pose, pre_dock_pose
-from agents.scripted.control.geometry import (
-    RoverSpec,
-    body_point_world,
-    chassis_to_reference,
-    command_from_motion,
-    reference_to_chassis,
-    world_to_body,
-)
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import NoPathError
 from agents.scripted.control.pure_pursuit import (
@@ -67,6 +58,15 @@ from agents.scripted.control.pure_pursuit import (
     StallRecoveryConfig,
 )
 from agents.scripted.control.team_map import TeamMap
+from rescue_env.mission.geometry import (
+    RoverSpec,
+    body_point_world,
+    chassis_to_reference,
+    command_from_motion,
+    reference_to_chassis,
+    world_to_body,
+)
+from rescue_env.mission.rover_view import RoverView, action
 
 #: Tow command values inside the env's release / hold / latch-or-retract bands.
 TOW_RELEASE, TOW_HOLD, TOW_LATCH = -1.0, 0.0, 1.0

@@ -40,12 +40,12 @@ import numpy as np
 
 from agents.scripted.behaviours.explorer import ExplorerConfig, ExplorerPolicy
 from agents.scripted.behaviours.rescuer import RescuerConfig, RescuerPolicy
-from agents.scripted.behaviours.victim import VictimConfig, VictimPolicy
-from agents.scripted.behaviours.view import RoverView, hold_action, observation_size
 from agents.scripted.control.docking import DockingConfig
-from agents.scripted.control.geometry import RoverSpec
 from agents.scripted.control.planner import PlannerConfig
 from agents.scripted.control.team_map import MapConfig, TeamMap
+from rescue_env.mission.drivers import VictimConfig, VictimPolicy
+from rescue_env.mission.geometry import RoverSpec
+from rescue_env.mission.rover_view import RoverView, hold_action, observation_size
 
 
 class RolePolicy(Protocol):

@@ -18,7 +18,7 @@ most precise (for the kinematic rear-axle model reverse and forward tracking
 are the same geometry). If the rescuer arrives misaligned it pulls forward to
 the pre-dock pose and tries again, rather than forcing a bad latch.
 
-Poses are rear-axle reference poses (``agents.scripted.control.geometry``); the tow
+Poses are rear-axle reference poses (``rescue_env.mission.geometry``); the tow
 offsets are measured from the chassis centre, as a rover description gives them.
 """
 
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.scripted.control.geometry import RoverSpec, as_pose, body_point_world, world_to_body
 from agents.scripted.control.path import Path
 from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig
+from rescue_env.mission.geometry import RoverSpec, as_pose, body_point_world, world_to_body
 
 
 @dataclass(frozen=True)

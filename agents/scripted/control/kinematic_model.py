@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.scripted.control.geometry import (
+from rescue_env.mission.geometry import (
     RoverSpec,
     as_pose,
     integrate_arc,

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.scripted.control.geometry import as_pose, integrate_arc
+from rescue_env.mission.geometry import as_pose, integrate_arc
 
 
 @dataclass(frozen=True, eq=False)

@@ -37,9 +37,9 @@ from agents.scripted.control.costmap import (
     build_cost_grid,
     distance_to_blocked_m,
 )
-from agents.scripted.control.dubins import dubins_length_m, dubins_paths
-from agents.scripted.control.geometry import RoverSpec, as_pose, integrate_arc, require_finite
 from agents.scripted.control.path import Path
+from rescue_env.mission.dubins import dubins_length_m, dubins_paths
+from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, require_finite
 
 __all__ = [
     "CostGrid",

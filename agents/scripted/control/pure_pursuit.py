@@ -1,6 +1,6 @@
-"""Pure-pursuit path following, a waypoint follower and stall recovery for a car-like rover.
+"""Pure-pursuit path following and a waypoint follower for a car-like rover.
 
-All poses are rear-axle reference poses (see ``agents.scripted.control.geometry``);
+All poses are rear-axle reference poses (see ``rescue_env.mission.geometry``);
 outputs are the normalized ``(throttle, steer)`` the mission environment takes.
 
 Pure pursuit steers the rear axle onto the circle through a lookahead point on
@@ -19,24 +19,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.scripted.control.geometry import (
+from agents.scripted.control.path import Path
+from rescue_env.mission.geometry import (
     RoverSpec,
     as_points,
     as_pose,
     command_from_motion,
-    require_finite,
     world_to_body,
 )
-from agents.scripted.control.path import Path
-
-
-def pursuit_curvature(pose: np.ndarray, target_xy: np.ndarray) -> float:
-    """Curvature (1/m, positive left) of the arc from ``pose`` through ``target_xy``."""
-    lx, ly = world_to_body(pose, np.asarray(target_xy, dtype=float))
-    d2 = lx * lx + ly * ly
-    if d2 < 1e-12:
-        return 0.0
-    return float(2.0 * ly / d2)
+from rescue_env.mission.lane_driving import (
+    StallRecovery,
+    StallRecoveryConfig,
+    WaypointConfig,
+    pursuit_curvature,
+)
 
 
 def _check_positive(cls_name: str, obj: object, names: Sequence[str], allow_zero: bool = False) -> None:
@@ -282,153 +278,7 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-# -- stall recovery -------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StallRecoveryConfig:
-    """When a forward command counts as "not progressing", and how the rover backs off."""
-
-    stall_speed_ratio: float = 0.3
-    """Measured speed below this fraction of the commanded speed counts as not progressing."""
-    min_command_mps: float = 0.04
-    """Below this commanded forward speed nothing is judged (the rover is meant to be slow)."""
-    stall_time_s: float = 2.0
-    """How long the rover must fail to progress before it backs off."""
-    backoff_time_s: float = 3.0
-    backoff_speed_mps: float = 0.15
-    backoff_steer: float = 0.6
-    """Normalized steer while reversing; its sign alternates between retries so the rover
-    comes back at the obstacle from a different angle."""
-    max_retries: int = 3
-    """Back-offs allowed for one target before :class:`StallRecovery` reports ``gave_up``."""
-
-    def __post_init__(self) -> None:
-        _check_positive(
-            "StallRecoveryConfig",
-            self,
-            ("stall_speed_ratio", "min_command_mps", "stall_time_s", "backoff_time_s", "backoff_speed_mps"),
-        )
-        if not self.stall_speed_ratio < 1.0:
-            raise ValueError(
-                f"StallRecoveryConfig.stall_speed_ratio must be in (0, 1), got {self.stall_speed_ratio!r}"
-            )
-        if not (math.isfinite(self.backoff_steer) and -1.0 <= self.backoff_steer <= 1.0):
-            raise ValueError(
-                f"StallRecoveryConfig.backoff_steer must be in [-1, 1], got {self.backoff_steer!r}"
-            )
-        if not isinstance(self.max_retries, int) or self.max_retries < 0:
-            raise ValueError(
-                f"StallRecoveryConfig.max_retries must be an integer >= 0, got {self.max_retries!r}"
-            )
-
-
-@dataclass(frozen=True)
-class RecoveryAction:
-    """What :meth:`StallRecovery.update` decided: pass the drive command through, or override it."""
-
-    throttle: float
-    steer: float
-    backing_off: bool
-    retries: int
-    gave_up: bool
-    event: str | None
-    """``"stall"`` when a back-off starts, ``"retry"`` when it ends, ``"gave_up"`` once."""
-
-
-class StallRecovery:
-    """The back-off-and-retry state machine.
-
-    ``drive`` -> (forward command, measured speed below ``stall_speed_ratio`` of it,
-    for ``stall_time_s``) -> ``backoff`` (reverse at ``backoff_speed_mps`` with some
-    steer for ``backoff_time_s``) -> ``drive`` again. The input is the measured
-    speed the policy reads from its observation, against the speed it commanded.
-    """
-
-    def __init__(self, spec: RoverSpec | None = None, config: StallRecoveryConfig | None = None):
-        self.spec = spec or RoverSpec()
-        self.config = config or StallRecoveryConfig()
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the stall history (call when the target changes)."""
-        self._stalled_s = 0.0
-        self._backoff_left_s = 0.0
-        self._retries = 0
-        self._gave_up = False
-
-    @property
-    def backing_off(self) -> bool:
-        return self._backoff_left_s > 0.0
-
-    @property
-    def retries(self) -> int:
-        return self._retries
-
-    def update(self, throttle: float, steer: float, measured_speed_mps: float, dt_s: float) -> RecoveryAction:
-        """Judge one control step; returns the command to send."""
-        throttle = require_finite("throttle", throttle)
-        steer = require_finite("steer", steer)
-        v_meas = require_finite("measured_speed_mps", measured_speed_mps)
-        dt = require_finite("dt_s", dt_s)
-        if dt <= 0:
-            raise ValueError(f"dt_s must be positive, got {dt_s!r}")
-        cfg = self.config
-        if self._backoff_left_s > 0.0:
-            self._backoff_left_s -= dt
-            if self._backoff_left_s > 0.0:
-                return self._backoff_action(None)
-            self._backoff_left_s = 0.0
-            return RecoveryAction(throttle, steer, False, self._retries, self._gave_up, "retry")
-        v_cmd = throttle * self.spec.max_speed_mps
-        if v_cmd >= cfg.min_command_mps and v_meas < cfg.stall_speed_ratio * v_cmd:
-            self._stalled_s += dt
-        else:
-            self._stalled_s = 0.0
-        if self._stalled_s >= cfg.stall_time_s and not self._gave_up:
-            self._stalled_s = 0.0
-            if self._retries >= cfg.max_retries:
-                self._gave_up = True
-                return RecoveryAction(throttle, steer, False, self._retries, True, "gave_up")
-            self._retries += 1
-            self._backoff_left_s = cfg.backoff_time_s
-            return self._backoff_action("stall")
-        return RecoveryAction(throttle, steer, False, self._retries, self._gave_up, None)
-
-    def _backoff_action(self, event: str | None) -> RecoveryAction:
-        cfg = self.config
-        sign = 1.0 if self._retries % 2 else -1.0
-        throttle = -min(1.0, cfg.backoff_speed_mps / self.spec.max_speed_mps)
-        return RecoveryAction(throttle, sign * cfg.backoff_steer, True, self._retries, self._gave_up, event)
-
-
 # -- waypoint following ---------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class WaypointConfig:
-    """Speed, lookahead and acceptance of the explorer's waypoint follower."""
-
-    cruise_speed_mps: float = 0.25
-    min_speed_mps: float = 0.08
-    lookahead_m: float = 0.9
-    acceptance_radius_m: float = 0.5
-    turn_slowdown: float = 0.4
-    """Fraction of speed shed when the steering is at full lock."""
-
-    def __post_init__(self) -> None:
-        _check_positive(
-            "WaypointConfig",
-            self,
-            ("cruise_speed_mps", "min_speed_mps", "lookahead_m", "acceptance_radius_m"),
-        )
-        if not 0.0 <= self.turn_slowdown < 1.0:
-            raise ValueError(f"WaypointConfig.turn_slowdown must be in [0, 1), got {self.turn_slowdown!r}")
-        if self.min_speed_mps > self.cruise_speed_mps:
-            raise ValueError(
-                f"WaypointConfig.min_speed_mps ({self.min_speed_mps}) must not exceed cruise_speed_mps "
-                f"({self.cruise_speed_mps})"
-            )
 
 
 @dataclass(frozen=True)

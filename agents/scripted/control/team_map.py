@@ -27,9 +27,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from agents.scripted.control.costmap import CostGrid, TerrainThresholds, build_cost_grid, obstacle_mask
-from agents.scripted.control.geometry import RoverSpec
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig
+from rescue_env.mission.geometry import RoverSpec
 
 
 @dataclass(frozen=True)

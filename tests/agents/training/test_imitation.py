@@ -25,7 +25,7 @@ from agents.training.imitation import (
 from agents.training.train import EVALUATE_SEED, TRAIN_EVAL_SEED_BASE, TrainConfig, train
 from rescue_env.envs.approach import ApproachConfig, ApproachEnv
 from rescue_env.mission.observation import OBS_SIZE
-from rescue_env.mission.tow_line import TowCommand, tow_band
+from rescue_env.sim.tow_line import TowCommand, tow_band
 
 QUICK = ApproachConfig.quick()
 QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard_kinds": QUICK.hazard_kinds}

@@ -30,7 +30,7 @@ from rescue_env.data.fitting import (
     run_fit,
 )
 from rescue_env.data.recording import RecordingConfig, record
-from rescue_env.sim.rover import RoverConfig
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.sensors import VisualOdometryConfig
 from tests.rescue_env.data.scenario_logs import SEEDS, recorded
 

@@ -25,9 +25,9 @@ from rescue_env.data.recording import (
     record_paper_trace,
 )
 from rescue_env.data.scenarios import make_scenario
-from rescue_env.sim.bullet import PhysicsConfig
 from rescue_env.sim.kinematics import ackermann_wheel_speeds
-from rescue_env.sim.rover import RoverConfig
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.sensors import EncoderConfig, TrackerConfig, VisualOdometryConfig
 from tests.rescue_env.data.scenario_logs import DURATION_S, SEEDS, recorded
 

@@ -18,7 +18,7 @@ from rescue_env.data.scenarios import (
     seed_streams,
 )
 from rescue_env.sim.hazards import HighCenteringRidge, SandTrap
-from rescue_env.sim.rover import RoverConfig
+from rescue_env.sim.rover_config import RoverConfig
 
 NOMINAL = RoverConfig().nominal_throttle
 

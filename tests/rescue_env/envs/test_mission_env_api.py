@@ -202,7 +202,7 @@ def test_three_rovers_and_mixed_reference_sensors():
 
 
 def test_height_patch_sees_obstacles_in_the_own_frame():
-    from rescue_env.mission.observation import HeightPatch
+    from rescue_env.sim.height_patch import HeightPatch
     from rescue_env.sim.terrain import Obstacle, Terrain, TerrainConfig, rectangle_footprint
 
     ground = np.zeros((41, 41))

@@ -17,10 +17,11 @@ from detector.criteria import ENTRAPPED, TruthCriterion, entrapment_truth
 from rescue_env.envs.mission_env import hazard_profile
 from rescue_env.mission.config import MissionConfig, fidelity_preset
 from rescue_env.mission.mission import RouteTracker
-from rescue_env.mission.observation import HeightPatch
 from rescue_env.sim.bullet import Sim
+from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.kinematics import ackermann_steer_angles, ackermann_wheel_speeds
-from rescue_env.sim.rover import Rover, RoverConfig
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.sensors import EncoderConfig, TrackerConfig
 
 

@@ -410,7 +410,7 @@ def test_scripted_latch_and_pull_frees_a_high_centered_victim():
 
 def test_a_line_too_weak_ends_the_mission_as_a_failure():
     import rescue_env
-    from rescue_env.mission.tow_line import TowConfig
+    from rescue_env.sim.tow_line import TowConfig
 
     env = rescue_env.parallel_env(
         scenario="high_centered",

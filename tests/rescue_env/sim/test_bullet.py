@@ -10,7 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from rescue_env.sim.bullet import PhysicsConfig, Sim
+from rescue_env.sim.bullet import Sim
+from rescue_env.sim.physics_config import PhysicsConfig
 
 
 @pytest.mark.parametrize(

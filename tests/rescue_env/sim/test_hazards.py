@@ -21,12 +21,13 @@ import numpy as np
 import pytest
 
 from detector.criteria import entrapment_truth
-from rescue_env.mission.tow_line import TowConfig
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.hazards import HighCenteringRidge, SandTrap
 from rescue_env.sim.kinematics import forward_kinematics
-from rescue_env.sim.rover import Rover, RoverConfig, criterion_for
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig, criterion_for
 from rescue_env.sim.terrain import Terrain, TerrainConfig, build_terrain
+from rescue_env.sim.tow_line import TowConfig
 
 SENSOR_HZ = 100.0
 APPROACH_S = {"ridge": 9.0, "sand_trap": 14.0}

@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 from rescue_env.mission.config import fidelity_preset
-from rescue_env.sim.bullet import PhysicsConfig, Sim
+from rescue_env.sim.bullet import Sim
 from rescue_env.sim.kinematics import AckermannGeometry, ackermann_steer_angles
-from rescue_env.sim.rover import Rover, RoverConfig, rest_height_m, rover_urdf, wheel_mesh_name, wheel_obj
+from rescue_env.sim.physics_config import PhysicsConfig
+from rescue_env.sim.rover import Rover
+from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
+from rescue_env.sim.urdf import rest_height_m, rover_urdf, wheel_mesh_name, wheel_obj
 
 
 @pytest.mark.parametrize(

@@ -10,16 +10,16 @@ import pytest
 from agents.scripted.behaviours.explorer import ExplorerConfig, ExplorerPolicy
 from agents.scripted.behaviours.rescuer import TOW_RELEASE, RescuerPolicy
 from agents.scripted.behaviours.team import ScriptedTeam
-from agents.scripted.behaviours.victim import VictimConfig, VictimPolicy
-from agents.scripted.behaviours.view import RoverView, observation_size
 from agents.scripted.control.docking import DockingConfig
-from agents.scripted.control.geometry import RoverSpec
 from agents.scripted.control.pure_pursuit import StallRecoveryConfig
 from agents.scripted.control.team_map import TeamMap, polygon_mask
 from agents.scripted.episode import run_episode, summarize
+from rescue_env.mission.drivers import VictimConfig, VictimPolicy
+from rescue_env.mission.geometry import RoverSpec
 from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, OBS_SIZE
-from rescue_env.mission.tow_line import LATCH_ABOVE, RELEASE_BELOW
+from rescue_env.mission.rover_view import RoverView, observation_size
+from rescue_env.sim.tow_line import LATCH_ABOVE, RELEASE_BELOW
 
 SPEC = RoverSpec()
 DOCKING = {
@@ -243,7 +243,7 @@ def test_scripted_team_rescues_the_victim(scenario, seed):
 
 
 def test_a_line_too_weak_to_pull_ends_in_failure_with_its_reason():
-    from rescue_env.mission.tow_line import TowConfig
+    from rescue_env.sim.tow_line import TowConfig
 
     env = mission(scenario="high_centered", tow=TowConfig(breaking_force_n=8.0, spare_lines=0))
     team = ScriptedTeam.for_env(env)

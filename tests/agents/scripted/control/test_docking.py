@@ -17,10 +17,10 @@ from agents.scripted.control.docking import (
     pre_dock_pose,
     tow_point_world,
 )
-from agents.scripted.control.geometry import RoverSpec, reference_to_chassis, world_to_body
 from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError
 from agents.scripted.control.pure_pursuit import PurePursuitFollower
+from rescue_env.mission.geometry import RoverSpec, reference_to_chassis, world_to_body
 
 SPEC = RoverSpec()
 FRONT = DockingConfig()  # rescuer's rear tow point onto the victim's front one
@@ -117,7 +117,7 @@ def test_docking_config_validation_and_from_configs():
     with pytest.raises(ValueError, match="victim_pose"):
         docking_pose([0.0, np.nan, 0.0], SPEC, FRONT)
     rover_config = pytest.importorskip("rescue_env.sim.rover").RoverConfig()
-    tow_config = pytest.importorskip("rescue_env.mission.tow_line").TowConfig()
+    tow_config = pytest.importorskip("rescue_env.sim.tow_line").TowConfig()
     cfg = DockingConfig.from_configs(rover_config, tow_config, "rear")
     assert cfg.rescuer_tow_offset_m == rover_config.tow_point_m(tow_config.rescuer_side)[0]
     assert cfg.victim_tow_offset_m == rover_config.tow_point_m("rear")[0]

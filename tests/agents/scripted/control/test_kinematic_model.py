@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.scripted.control.geometry import (
+from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
+from rescue_env.mission.geometry import (
     RoverSpec,
     chassis_to_reference,
     command_from_motion,
@@ -16,7 +17,6 @@ from agents.scripted.control.geometry import (
     reference_to_chassis,
     wrap_angle,
 )
-from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
 from rescue_env.sim.kinematics import AckermannGeometry
 
 SPEC = RoverSpec()

@@ -15,10 +15,10 @@ from agents.scripted.control.costmap import (
     build_cost_grid,
     distance_to_blocked_m,
 )
-from agents.scripted.control.dubins import dubins_length_m, dubins_paths
-from agents.scripted.control.geometry import RoverSpec, integrate_arc, world_to_body
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig, plan_path
+from rescue_env.mission.dubins import dubins_length_m, dubins_paths
+from rescue_env.mission.geometry import RoverSpec, integrate_arc, world_to_body
 
 SPEC = RoverSpec()
 

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from agents.scripted.control.geometry import RoverSpec, world_to_body
 from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
 from agents.scripted.control.path import Path
 from agents.scripted.control.pure_pursuit import (
@@ -19,6 +18,7 @@ from agents.scripted.control.pure_pursuit import (
     WaypointFollower,
     pursuit_curvature,
 )
+from rescue_env.mission.geometry import RoverSpec, world_to_body
 
 SPEC = RoverSpec()
 # Actuator lags of the order of the simulated rover's steering servo and drive ramp.

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.scripted.control.geometry import RoverSpec, body_point_world, chassis_to_reference
+from rescue_env.mission.geometry import RoverSpec, body_point_world, chassis_to_reference
 from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, obs_component_names
 

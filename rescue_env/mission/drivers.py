@@ -1,6 +1,15 @@
-"""The victim: stops on its alarm, rocks briefly, then waits for the rescuer and helps the tow.
+"""The rovers no agent drives: how the environments move their other traffic.
 
-Stages, in order (:attr:`VictimPolicy.stage`):
+As other vehicles are part of a traffic simulator, the rovers an agent does
+not control are part of the environment: the victim drives its lane onto the
+hazard and, once its SOS is out, behaves as a stranded rover does; bystanders
+drive their lanes; before an approach episode starts, the rovers that could
+answer the SOS drive at random (:class:`RandomDrive`). Every behaviour reads
+only the rover's own observation (:class:`~rescue_env.mission.rover_view.RoverView`),
+as it would on board.
+
+The victim behaviour (:class:`VictimPolicy`), by stage:
+
 
 ``stop``
     The alarm rose (the SOS is out): stand still for ``stop_s``.
@@ -33,13 +42,17 @@ team uses afterwards to move it on, away from the hazard.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from agents.scripted.behaviours.view import RoverView, action
-from agents.scripted.control.geometry import RoverSpec, body_point_world, command_from_motion
-from agents.scripted.control.pure_pursuit import pursuit_curvature
+from rescue_env.mission.geometry import RoverSpec, body_point_world, command_from_motion
+from rescue_env.mission.lane_driving import LaneDriver, LaneDriverConfig, pursuit_curvature
+from rescue_env.mission.rover_view import RoverView, action, hold_action, observation_size
+
+#: The phases in which a rover's mission is over: it holds still.
+_ENDED_PHASES = ("done", "failed")
 
 
 @dataclass(frozen=True)
@@ -156,3 +169,133 @@ class VictimPolicy:
         aim = hook + (direction / norm if norm > 1e-6 else np.zeros(2)) * cfg.follow_distance_m
         curvature = pursuit_curvature(view.reference_pose(self.spec), aim)
         return action(*command_from_motion(gear * cfg.assist_speed_mps, curvature, self.spec))
+
+
+class RandomDrive:
+    """Piecewise-constant random throttle and steering for some rovers, from a seeded generator.
+
+    Each rover holds a command for a duration drawn from ``segment_s`` (s),
+    then draws a new one: throttle and steer uniform in [-1, 1], the throttle
+    scaled by ``throttle_scale``; the tow command stays 0. Draws happen in the
+    order of ``agents``, so the same generator gives the same drive.
+    """
+
+    def __init__(
+        self,
+        agents: Sequence[str],
+        rng: np.random.Generator,
+        segment_s: tuple[float, float],
+        control_dt_s: float,
+        throttle_scale: float = 1.0,
+    ) -> None:
+        self.agents = tuple(agents)
+        self._rng = rng
+        self._segment_s = (float(segment_s[0]), float(segment_s[1]))
+        self._dt = float(control_dt_s)
+        self._scale = float(throttle_scale)
+        self._segments = {a: (0.0, np.zeros(3, dtype=np.float32)) for a in self.agents}
+
+    def act(self) -> dict[str, np.ndarray]:
+        """This control step's command of every rover."""
+        lo, hi = self._segment_s
+        out = {}
+        for a in self.agents:
+            left, command = self._segments[a]
+            if left <= 0.0:
+                throttle, steer = self._rng.uniform(-1.0, 1.0, 2)
+                command = np.array([throttle * self._scale, steer, 0.0], dtype=np.float32)
+                left = float(self._rng.uniform(lo, hi))
+            self._segments[a] = (left - self._dt, command)
+            out[a] = command
+        return out
+
+
+class _TrafficRover:
+    """One rover's behaviour, switched by the role its observation shows."""
+
+    def __init__(
+        self, spec: RoverSpec, tow_offsets_m: dict[str, float], lane: LaneDriverConfig, victim: VictimConfig
+    ) -> None:
+        self.lane = LaneDriver(spec, lane)
+        self.victim = VictimPolicy(spec, tow_offsets_m, victim)
+        self.role = "explorer"
+
+    def reset(self) -> None:
+        self.lane.reset()
+        self.victim.reset()
+        self.role = "explorer"
+
+    def act(self, view: RoverView, dt_s: float) -> np.ndarray:
+        if view.phase in _ENDED_PHASES:
+            return hold_action()
+        if view.role != self.role:
+            self.role = view.role
+            if view.role == "victim":
+                self.victim.reset()
+        if view.role == "victim":
+            return self.victim.act(view, dt_s)
+        if view.role == "rescuer":
+            return hold_action()  # a rescuer is what an agent drives
+        return self.lane.act(view, dt_s)
+
+
+class TrafficDrivers:
+    """The environment's drivers of every rover, from each rover's own observation.
+
+    Explorers drive their lane (:class:`~rescue_env.mission.lane_driving.LaneDriver`),
+    a victim runs :class:`VictimPolicy` once its SOS is out, a rescuer holds
+    (its agent drives it), and every rover holds once the mission has ended.
+
+    Args:
+        agents: agent names (``env.possible_agents``).
+        spec: the rovers' geometry and limits.
+        tow_offsets_m: body-frame x of the ``front`` and ``rear`` tow points.
+        control_dt_s: the env's control period.
+        height_patch_size: the observation's height patch size (sets its length).
+        lane, victim: behaviour parameters.
+    """
+
+    def __init__(
+        self,
+        agents: Sequence[str],
+        spec: RoverSpec,
+        tow_offsets_m: dict[str, float],
+        control_dt_s: float,
+        height_patch_size: int = 7,
+        lane: LaneDriverConfig | None = None,
+        victim: VictimConfig | None = None,
+    ) -> None:
+        self.agents = tuple(agents)
+        self.control_dt_s = float(control_dt_s)
+        self._size = observation_size(height_patch_size)
+        lane, victim = lane or LaneDriverConfig(), victim or VictimConfig()
+        self._rovers = {a: _TrafficRover(spec, tow_offsets_m, lane, victim) for a in self.agents}
+
+    @classmethod
+    def for_config(cls, config) -> TrafficDrivers:
+        """Drivers for the rovers of a :class:`~rescue_env.mission.config.MissionConfig`."""
+        rover = config.rover_config
+        offsets = {side: float(rover.tow_point_m(side)[0]) for side in ("front", "rear")}
+        return cls(
+            config.agents,
+            RoverSpec.from_rover_config(rover),
+            offsets,
+            1.0 / config.control_rate_hz,
+            config.height_patch_size,
+        )
+
+    def reset(self) -> None:
+        """Start a new episode."""
+        for rover in self._rovers.values():
+            rover.reset()
+
+    def act(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Actions for every agent in ``observations``."""
+        unknown = [a for a in observations if a not in self._rovers]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown}; the drivers have {list(self.agents)}")
+        out = {}
+        for agent, obs in observations.items():
+            view = RoverView.from_observation(obs, self._size, agent)
+            out[agent] = self._rovers[agent].act(view, self.control_dt_s)
+        return out

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from agents.scripted.control.geometry import integrate_arc
+from rescue_env.mission.geometry import integrate_arc
 
 _TWO_PI = 2 * math.pi
 _END_TOLERANCE_M = 1e-6

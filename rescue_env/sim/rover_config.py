@@ -1,0 +1,260 @@
+"""The rover's configuration: an AutoKrawler-like body, drive and steering, and what follows from it.
+
+The AutoKrawler of the paper's team: body about 0.80 x 0.50 x 0.30 m, four
+wheels of radius 0.13 m, Ackermann steering with a minimum turning radius of
+about 1 m, no turning in place, nominal speed about 0.25 m/s.
+
+Body frame (REP-103, as in :mod:`rescue_env.sim.kinematics`): x forward, y
+left, z up. This module imports no PyBullet, so configurations can be built
+and checked anywhere (the mission's configuration, planners).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds
+from rescue_env.sim.kinematics import AckermannGeometry, ackermann_steer_angles
+
+WheelShape = Literal["cylinder", "sphere"]
+TowPoint = Literal["front", "rear"]
+
+# Tilt of the body z axis from vertical beyond which a rover counts as flipped:
+# past 60 degrees a car-like rover of these proportions cannot right itself.
+FLIP_TILT_RAD = math.radians(60.0)
+# The knuckles only carry the steering joints; their mass is kept small but
+# not negligible so the joint chain stays well conditioned.
+KNUCKLE_MASS_KG = 0.05
+
+
+def _vec3(value: tuple[float, float, float], name: str) -> None:
+    if len(value) != 3 or not all(math.isfinite(float(v)) for v in value):
+        raise ValueError(f"RoverConfig.{name} must be 3 finite numbers (m), got {value!r}")
+
+
+@dataclass(frozen=True)
+class RoverConfig:
+    """Everything that defines one rover's body, drive and steering.
+
+    Lengths are in metres, masses in kilograms. Defaults give an AutoKrawler-
+    like 5 kg rover with 0.05 m ground clearance, the clearance at which
+    REFERENCE.md §4 measured reliable high-centering.
+
+    Attributes:
+        wheel_radius_m, wheel_width_m: wheel size.
+        wheelbase_m: front-to-rear axle distance.
+        track_m: left-to-right wheel centre distance.
+        ground_clearance_m: belly bottom height above flat ground.
+        belly_length_m, belly_width_m, belly_height_m: the rigid bottom box.
+        body_length_m, body_width_m, body_height_m: overall chassis length,
+            width of the deck between the wheels, and top height above ground.
+        chassis_mass_kg, wheel_mass_kg: masses (the knuckles add 0.1 kg).
+        max_speed_mps: rear-axle speed at throttle 1.
+        nominal_speed_mps: the speed the paper's rovers drove (REFERENCE.md §2).
+        min_turn_radius_m: rear-axle turning radius at steer +-1.
+        wheel_torque_limit_nm: per-wheel motor torque limit.
+        steer_torque_limit_nm, steer_rate_limit_radps: steering servo limits.
+        wheel_friction, body_friction: Coulomb coefficients of the tyres and the
+            chassis; PyBullet multiplies them with the other surface's.
+        wheel_shape: "cylinder" (default) or "sphere". A cylinder is a
+            convex hull with ``wheel_facets`` lugs on each shoulder, loaded
+            from a generated ``.obj`` (never from ``vertices=``, which leaks:
+            REFERENCE.md §4). The lugs kick the body when a wheel spins under
+            load: the jiggle of a rover stuck on its wheels. Spheres are
+            smooth and cheapest per contact (the fast preset), but spin
+            without kicking.
+        wheel_facets: lugs per shoulder of a cylinder wheel. The right
+            shoulder's lugs sit half a pitch behind the left's, as staggered
+            tyre treads do, so the wheel rolls like a ``2 * wheel_facets``-gon
+            (lugs 1.6 mm deep at 10) while its hull has only ``2 *
+            wheel_facets`` vertices. The lug count sets the jiggle of a rover
+            stuck on its wheels: at nominal speed 10 lugs kick at 6 Hz, slow
+            enough for the shuffle to show through the tracker's filter (on
+            sand about 0.015 m/s and 0.025 rad/s rms, true) and small enough
+            for the formal criterion (``criterion_for``) to hold on 90-98% of
+            the samples; 12 or more lugs shook it at or under the tracker's
+            noise, 8 too hard for the criterion, and unstaggered prisms shook
+            it at 0.07 rad/s in pitch. It also sets the cost: each
+            wheel-triangle contact on rocky ground is a GJK query whose cost
+            grows with the hull's vertices, and those queries are most of a
+            physics step (benchmarks/bench_physics.py ``--all`` prints the step
+            with 16, 24 and 32 lugs beside). The vertices sit slightly outside
+            ``wheel_radius_m`` so that one turn still rolls ``2 pi
+            wheel_radius_m``.
+        tow_point_front_m, tow_point_rear_m: claw/winch attachment points in the
+            body frame.
+        color_rgba: chassis colour for rendering.
+    """
+
+    wheel_radius_m: float = 0.13
+    wheel_width_m: float = 0.08
+    wheelbase_m: float = 0.54
+    track_m: float = 0.42
+    ground_clearance_m: float = 0.05
+    belly_length_m: float = 0.60
+    belly_width_m: float = 0.30
+    belly_height_m: float = 0.08
+    body_length_m: float = 0.80
+    body_width_m: float = 0.30
+    body_height_m: float = 0.30
+    chassis_mass_kg: float = 4.0
+    wheel_mass_kg: float = 0.25
+    max_speed_mps: float = 0.30
+    nominal_speed_mps: float = 0.25
+    min_turn_radius_m: float = 1.0
+    wheel_torque_limit_nm: float = 2.0
+    steer_torque_limit_nm: float = 5.0
+    steer_rate_limit_radps: float = 2.0
+    wheel_friction: float = 1.0
+    body_friction: float = 0.5
+    wheel_shape: WheelShape = "cylinder"
+    wheel_facets: int = 10
+    tow_point_front_m: tuple[float, float, float] = (0.42, 0.0, 0.05)
+    tow_point_rear_m: tuple[float, float, float] = (-0.42, 0.0, 0.05)
+    color_rgba: tuple[float, float, float, float] = field(default=(0.85, 0.55, 0.15, 1.0))
+
+    def __post_init__(self) -> None:
+        positive = (
+            "wheel_radius_m",
+            "wheel_width_m",
+            "wheelbase_m",
+            "track_m",
+            "ground_clearance_m",
+            "belly_length_m",
+            "belly_width_m",
+            "belly_height_m",
+            "body_length_m",
+            "body_width_m",
+            "body_height_m",
+            "chassis_mass_kg",
+            "wheel_mass_kg",
+            "max_speed_mps",
+            "nominal_speed_mps",
+            "min_turn_radius_m",
+            "wheel_torque_limit_nm",
+            "steer_torque_limit_nm",
+            "steer_rate_limit_radps",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"RoverConfig.{name} must be a number, got {value!r}")
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"RoverConfig.{name} must be positive and finite, got {value!r}")
+        for name in ("wheel_friction", "body_friction"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"RoverConfig.{name} must be finite and >= 0, got {value!r}")
+        if (
+            isinstance(self.wheel_facets, bool)
+            or not isinstance(self.wheel_facets, int)
+            or self.wheel_facets < 8
+        ):
+            raise ValueError(f"RoverConfig.wheel_facets must be an integer >= 8, got {self.wheel_facets!r}")
+        if self.wheel_shape not in ("cylinder", "sphere"):
+            raise ValueError(
+                f"RoverConfig.wheel_shape must be 'cylinder' or 'sphere', got {self.wheel_shape!r}"
+            )
+        if self.nominal_speed_mps > self.max_speed_mps:
+            raise ValueError(
+                f"RoverConfig.nominal_speed_mps={self.nominal_speed_mps!r} exceeds "
+                f"max_speed_mps={self.max_speed_mps!r}"
+            )
+        # Below half the track the inner wheel's centre of rotation falls
+        # between the wheels and the Ackermann angles pass 90 degrees.
+        if self.min_turn_radius_m <= self.track_m / 2:
+            raise ValueError(
+                f"RoverConfig.min_turn_radius_m={self.min_turn_radius_m!r} must exceed half the "
+                f"track ({self.track_m / 2!r} m)"
+            )
+        if self.ground_clearance_m >= self.wheel_radius_m:
+            raise ValueError(
+                f"RoverConfig.ground_clearance_m={self.ground_clearance_m!r} must be below the wheel "
+                f"radius {self.wheel_radius_m!r} (the belly hangs between the axles)"
+            )
+        if self.belly_width_m >= self.track_m - self.wheel_width_m:
+            raise ValueError(
+                f"RoverConfig.belly_width_m={self.belly_width_m!r} must fit between the wheels "
+                f"(track - wheel width = {self.track_m - self.wheel_width_m!r} m)"
+            )
+        if self.body_width_m >= self.track_m - self.wheel_width_m:
+            raise ValueError(
+                f"RoverConfig.body_width_m={self.body_width_m!r} must fit between the wheels "
+                f"(track - wheel width = {self.track_m - self.wheel_width_m!r} m)"
+            )
+        if self.body_height_m <= self.ground_clearance_m + self.belly_height_m:
+            raise ValueError(
+                f"RoverConfig.body_height_m={self.body_height_m!r} must exceed the belly top "
+                f"({self.ground_clearance_m + self.belly_height_m!r} m = ground_clearance_m + "
+                "belly_height_m): the deck sits on the belly"
+            )
+        if self.belly_length_m > self.body_length_m:
+            raise ValueError(
+                f"RoverConfig.belly_length_m={self.belly_length_m!r} exceeds "
+                f"body_length_m={self.body_length_m!r}"
+            )
+        _vec3(self.tow_point_front_m, "tow_point_front_m")
+        _vec3(self.tow_point_rear_m, "tow_point_rear_m")
+        if self.tow_point_front_m[0] <= 0 or self.tow_point_rear_m[0] >= 0:
+            raise ValueError(
+                "RoverConfig: tow_point_front_m must lie ahead of the centre (x > 0) and tow_point_rear_m "
+                f"behind it (x < 0), got {self.tow_point_front_m!r} and {self.tow_point_rear_m!r}"
+            )
+        if len(self.color_rgba) != 4 or not all(0.0 <= c <= 1.0 for c in self.color_rgba):
+            raise ValueError(f"RoverConfig.color_rgba must be 4 values in [0, 1], got {self.color_rgba!r}")
+
+    @property
+    def geometry(self) -> AckermannGeometry:
+        """The geometry the Ackermann kinematics needs."""
+        return AckermannGeometry(
+            wheelbase_m=self.wheelbase_m, track_m=self.track_m, wheel_radius_m=self.wheel_radius_m
+        )
+
+    @property
+    def max_curvature_1pm(self) -> float:
+        return 1.0 / self.min_turn_radius_m
+
+    @property
+    def max_steer_angle_rad(self) -> float:
+        """Inner-wheel angle at the minimum turning radius."""
+        return float(ackermann_steer_angles(self.max_curvature_1pm, self.geometry)[0])
+
+    @property
+    def nominal_throttle(self) -> float:
+        """Throttle that drives at ``nominal_speed_mps``."""
+        return self.nominal_speed_mps / self.max_speed_mps
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.chassis_mass_kg + 4 * self.wheel_mass_kg + 2 * KNUCKLE_MASS_KG
+
+    def tow_point_m(self, which: TowPoint) -> np.ndarray:
+        """A tow point in the body frame."""
+        if which == "front":
+            return np.array(self.tow_point_front_m, dtype=float)
+        if which == "rear":
+            return np.array(self.tow_point_rear_m, dtype=float)
+        raise ValueError(f"tow point must be 'front' or 'rear', got {which!r}")
+
+
+def tilt_from_quaternion(qx: float, qy: float) -> float:
+    """Angle (rad) between a body's z axis and world up, from the x and y of its unit quaternion."""
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy))))
+
+
+def criterion_for(rover: RoverConfig) -> CriterionThresholds:
+    """The formal criterion's tolerances for a rover: the defaults, with rotation scaled by its half-length.
+
+    The criterion's twist norm ``|[v; L w]|`` needs a length ``L`` to weigh
+    rotation against translation. Half the body length makes ``L |w|`` the
+    fastest any point of the chassis moves because of the rotation. With the
+    default 1 m, a high-centered rover whose body pitches back and forth at
+    0.04 rad/s (its spinning wheels shake it; the belly stays put) would read as
+    moving about half of the time; with 0.4 m it reads as still 99% of it.
+    """
+    return dataclasses.replace(DEFAULT_THRESHOLDS, angular_scale_m=rover.body_length_m / 2)
