@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from detector._validation import check_batch_shape, finite_float, non_negative_float, positive_float
+from detector.validation import check_batch_shape, finite_float, non_negative_float, positive_float
 
 
 def _ticks(duration_s: float, interval_s: float) -> int:

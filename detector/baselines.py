@@ -15,7 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector._validation import (
+from detector.criteria import DEFAULT_THRESHOLDS
+from detector.features import divergence_features
+from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, EntrapmentModel, Weight, checked_weight, get_model
+from detector.naive_bayes import TWIST_NAMES, NaiveBayesEntrapmentDetector, StatusEstimate
+from detector.validation import (
     check_batch_shape,
     finite_array,
     non_negative_float,
@@ -24,10 +28,6 @@ from detector._validation import (
     positive_int,
     twist_arrays,
 )
-from detector.criteria import DEFAULT_THRESHOLDS
-from detector.features import divergence_features
-from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, EntrapmentModel, Weight, checked_weight, get_model
-from detector.naive_bayes import TWIST_NAMES, NaiveBayesEntrapmentDetector, StatusEstimate
 
 #: Speed above which a baseline considers the rover seen moving: the criterion's eps0.
 MOVING_SPEED_MPS = DEFAULT_THRESHOLDS.eps0_mps

@@ -25,7 +25,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from detector._validation import finite_array, positive_float
+from detector.validation import finite_array, positive_float
 
 
 class Label(IntEnum):

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from detector._validation import finite_array, finite_float, positive_float
+from detector.validation import finite_array, finite_float, positive_float
 
 _LOG_2 = math.log(2.0)
 

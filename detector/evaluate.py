@@ -41,9 +41,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from detector._validation import finite_array, non_negative_float, positive_float
 from detector.alarm import EntrapmentAlarm
 from detector.protocol import StreamingDetector
+from detector.validation import finite_array, non_negative_float, positive_float
 
 #: Relative tolerance on the sample interval of an episode.
 INTERVAL_RTOL = 1e-3

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from detector._validation import finite_array
 from detector.model import AUTHORS_WEIGHT, Weight, checked_weight
+from detector.validation import finite_array
 
 
 def divergence_features(

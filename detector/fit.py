@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector._validation import finite_array, non_negative_float
 from detector.distributions import Gaussian, HalfGaussian
 from detector.model import AUTHORS_WEIGHT, EntrapmentModel, Weight
+from detector.validation import finite_array, non_negative_float
 
 #: The paper's preprocessing threshold for diverged samples.
 PAPER_MIN_DIVERGED_Q = 0.075

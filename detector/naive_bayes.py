@@ -34,7 +34,8 @@ from typing import Literal
 
 import numpy as np
 
-from detector._validation import (
+from detector.model import SIM_MODEL, EntrapmentModel, get_model
+from detector.validation import (
     check_batch_shape,
     non_negative_float,
     open_unit_float,
@@ -42,7 +43,6 @@ from detector._validation import (
     report_non_finite,
     twist_arrays,
 )
-from detector.model import SIM_MODEL, EntrapmentModel, get_model
 
 TWIST_NAMES = ("v_assumed", "w_assumed", "v_measured", "w_measured")
 

@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector._validation import non_negative_float, positive_float, positive_int
 from detector.criteria import ENTRAPPED, CriterionThresholds, entrapment_truth
+from detector.validation import non_negative_float, positive_float, positive_int
 
 #: Keys of a trace mapping (the project's log schema); arrays are (N, 3) body-frame
 #: velocities except ``t`` (s) and ``entrapped_truth`` (bool), both (N,).
