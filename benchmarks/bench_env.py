@@ -55,26 +55,10 @@ import numpy as np
 
 import rescue_env
 from rescue_env.envs import mission_env
-from rescue_env.sim.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 TARGET_RTF = {"default": 10.0, "fast": 40.0}
 #: ``--clock``: wall time, or the process's CPU time (robust to other load; the RTF is then CPU-bound).
 CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
-
-
-class _HotPath:
-    """Swaps the env's sensors, detector and alarm between their window and per-tick forms."""
-
-    NAMES = HOT_PATH_ATTRIBUTES
-
-    def __init__(self, env):
-        self.env = env
-        self.window = [getattr(env, name) for name in self.NAMES]
-        self.ticks = per_tick_hot_path(env)
-
-    def use(self, per_tick: bool) -> None:
-        for name, obj in zip(self.NAMES, self.ticks if per_tick else self.window, strict=True):
-            setattr(self.env, name, obj)
 
 
 class _Clock:
@@ -117,14 +101,13 @@ def measure(
     env, actions = _make_env(fidelity, seed)
     sim = env.sim
     step_simulation = sim.client.stepSimulation
-    substeps = env._substeps
-    hot = _HotPath(env)
+    substeps = env.substeps_per_control
     clock = _Clock(now)
     clock.wrap(sim, "step", "physics")  # the env's own substeps (one call per sensor tick)
 
     def run_env(per_tick: bool) -> Callable[[list], None]:
         def run(acts: list) -> None:
-            hot.use(per_tick)
+            env.use_tick_by_tick(per_tick)
             for a in acts:
                 env.step(a)
 
@@ -149,9 +132,9 @@ def measure(
             loop(acts)
             times[name].append((now() - start) / steps)
             physics[name].append(clock.seconds["physics"] / steps)
-    hot.use(False)
+    env.use_tick_by_tick(False)
     env.close()
-    return {"times": times, "physics": physics, "substeps": substeps, "control_dt": env._dt_control}
+    return {"times": times, "physics": physics, "substeps": substeps, "control_dt": env.control_period_s}
 
 
 def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
@@ -163,28 +146,22 @@ def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
     """
     env, actions = _make_env(fidelity, seed)
     clock = _Clock(time.process_time)
+    world = env.world
+    encoders, reference, truth = world.sensors
     parts = [
         (env.sim, "step", "physics (stepSimulation)"),
-        (env, "_record_state", "state reads at each tick (PyBullet)"),
-        (env, "_stack_state", "state to arrays"),
-        (env, "_read_velocities", "base velocities"),
-        (env._encoders, "measure_window", "encoders window"),
-        (env._reference, "measure_window", "reference sensor window"),
-        (env._detector, "update_window", "detector window"),
-        (env._alarm, "update_window", "alarm window"),
-        (env._truth, "measure", "ground truth"),
-        (env, "_collisions", "collisions"),
-        (env._mission, "step", "mission"),
-        (env, "_observations", "observations"),
-        (env._patch, "sample_many", "  of which height patch"),
-        (env, "_validate_actions", "action checks"),
-        (env, "_infos", "infos"),
+        (world, "read_into", "state reads at each tick (PyBullet)"),
+        (encoders, "measure_window", "encoders window"),
+        (reference, "measure_window", "reference sensor window"),
+        (env.onboard.detector, "update_window", "detector window"),
+        (env.onboard.alarm, "update_window", "alarm window"),
+        (truth, "measure", "ground truth"),
+        (env.mission, "step", "mission"),
+        (env.observation_builder, "build", "observation rows"),
+        (env.height_patch, "sample_many", "height patch"),
+        (env.truth_criterion, "holds", "entrapment criterion (truth)"),
     ]
     parts += [(rover, "command", "motor commands") for rover in env.rovers]
-    parts += [
-        (env, "_flipped", "flip checks"),
-        (env._truth_criterion, "holds", "entrapment criterion (truth)"),
-    ]
     # Module-level functions the step calls by module attribute: wrapped for this run only.
     functions = [(mission_env, "moving_freely", "freed test")]
     saved = [(owner, attribute, getattr(owner, attribute)) for owner, attribute, _ in functions]
@@ -202,8 +179,8 @@ def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
         env.close()
     parts += functions
     out = {label: clock.seconds[label] / steps * 1e3 for _, _, label in parts}
-    accounted = sum(v for k, v in out.items() if not k.startswith("  "))
-    out["everything else (step glue)"] = total * 1e3 - accounted
+    accounted = sum(out.values())
+    out["other (glue, collisions, infos)"] = total * 1e3 - accounted
     out["env step"] = total * 1e3
     return out
 

@@ -1,28 +1,24 @@
 """Recording the paper's scenarios from physics: rovers driven through a scenario, logged at the sensor rate.
 
-:class:`ScenarioSimulation` owns one :class:`~rescue_env.sim.bullet.Sim` with a
-scenario's ground, hazard and ``n_rovers`` rovers, and the real sensors of
-every rover (:class:`~rescue_env.sim.sensors.Encoders`, a velocity reference,
-:class:`~rescue_env.sim.sensors.GroundTruth`), all batched over the rovers. One
-:meth:`~ScenarioSimulation.step` is one control period: the commands (the
-scenario's scripted profile unless given) are applied, then the physics runs
-in sensor periods, the raw state of every rover is read at every sensor tick,
-and the sensors convert the period's ticks in one windowed call each
-(``measure_window``: the same readings and random draws as one call per
-tick, a tenth of the numpy call overhead).
+:class:`ScenarioSimulation` drives a scenario's ground, hazard and
+``n_rovers`` rovers on a :class:`~rescue_env.sim.world.World` (the simulation
+loop the environments use too), with the real sensors of every rover
+(:class:`~rescue_env.sim.sensors.Encoders`, a velocity reference,
+:class:`~rescue_env.sim.sensors.GroundTruth`), all batched over the rovers.
+One :meth:`~ScenarioSimulation.step` is one control period: the commands (the
+scenario's scripted profile unless given) are applied, then the world runs
+the period's sensor ticks and returns their readings, which are logged.
 
 Rates: physics 200 Hz, sensors 100 Hz (the paper's 10 ms samples), control
 10 Hz by default; each divides the one above it. A log's sample ``k`` (from 1)
 is taken at ``t = k / sensor_rate_hz`` after the start.
 
-Resets. The world is rebuilt only when the ground or the hazard changes
-(:attr:`ScenarioInstance.world_key`); otherwise the snapshot saved right after
-the build is restored. Either way every rover is then placed with
-:meth:`~rescue_env.sim.rover.Rover.reset_pose` (a body spawned by ``loadURDF`` and
-one moved by ``resetBasePositionAndOrientation`` differ in the last bits) and
-settles, motors holding still, until it rests (at most ``settle_s``); when the
-same starts come back the settled state is restored instead. The clock then
-restarts at zero: the same seed gives a bit-identical log whatever ran before.
+Resets. :meth:`World.reset <rescue_env.sim.world.World.reset>` rebuilds the
+world only when the ground or the hazard changes and otherwise restores it,
+places every rover and lets it settle, motors holding still, until it rests
+(at most ``settle_s``); when the same starts come back the settled state is
+restored instead. The clock then restarts at zero: the same seed gives a
+bit-identical log whatever ran before.
 
 Labels. ``entrapped_truth`` is the paper's formal criterion on ground truth
 (:func:`detector.criteria.entrapment_truth`: true speed below ``eps0`` while
@@ -42,7 +38,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +61,8 @@ from rescue_env.sim.sensors import (
     VisualOdometryConfig,
     make_velocity_reference,
 )
-from rescue_env.sim.terrain import Terrain, build_terrain
+from rescue_env.sim.terrain import Terrain
+from rescue_env.sim.world import RoverStates, Scene, World
 
 __all__ = [
     "RecordingConfig",
@@ -76,14 +73,6 @@ __all__ = [
     "record",
     "record_paper_trace",
 ]
-
-
-# A rover counts as settled below these speeds; they are far below any sensor's noise floor.
-REST_SPEED_MPS = 1e-3
-REST_RATE_RADPS = 1e-2
-# Rover.reset_pose places a rover at its resting height, so it rests after one physics step;
-# checking less often would make every new-start reset pay for steps it does not need.
-SETTLE_CHECK_STEPS = 1
 
 
 @dataclass(frozen=True)
@@ -158,22 +147,6 @@ class RecordingConfig:
     @property
     def velocity_reference_name(self) -> str:
         return "tracker" if isinstance(self.reference, TrackerConfig) else "visual_odometry"
-
-
-class RoverStates(NamedTuple):
-    """All rovers' state at one instant, a row per rover (world frame; joints as ``Rover.read_joints``)."""
-
-    wheel_angle_rad: np.ndarray  # (N, 4) cumulative, FL FR RL RR
-    steer_angle_rad: np.ndarray  # (N, 2) FL FR
-    position_m: np.ndarray  # (N, 3) base origin (its centre of mass)
-    quaternion: np.ndarray  # (N, 4) x y z w
-    linear_velocity_mps: np.ndarray  # (N, 3)
-    angular_velocity_radps: np.ndarray  # (N, 3)
-
-
-# Columns of one rover's raw state row, in the order of RoverStates' fields.
-_STATE_PARTS = (slice(0, 4), slice(4, 6), slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 19))
-_STATE_WIDTH = 19
 
 
 class _Samples:
@@ -257,21 +230,13 @@ class ScenarioSimulation:
         if not isinstance(self.config, RecordingConfig):
             raise ValueError(f"config must be a RecordingConfig, got {self.config!r}")
         cfg = self.config
-        self.sim = Sim(cfg.physics, gui=gui)
+        self.world = World([f"rover_{i}" for i in range(self.n_rovers)], cfg.physics, cfg.rover, gui=gui)
         self._substeps_per_tick = cfg.physics.substeps_per(cfg.sensor_rate_hz)
         self._ticks_per_control = round(cfg.sensor_rate_hz / cfg.control_rate_hz)
         self._settle_steps = round(cfg.settle_s * cfg.physics.rate_hz)
-        self._world_key: tuple[Any, ...] | None = None
-        self._built_snapshot: int | None = None
-        self._settled_snapshot: int | None = None
-        self._settled_key: tuple[Any, ...] | None = None
-        self._last_start_key: tuple[Any, ...] | None = None
-        self.terrain: Terrain | None = None
-        self.rovers: list[Rover] = []
         self.instance: ScenarioInstance | None = None
         self._samples = _Samples()
         n = self.n_rovers
-        self._window_truth = GroundTruth(self._ticks_per_control * n)  # a window's ticks as one batch
         self._throttle = np.zeros(n)
         self._steer = np.zeros(n)
         self._tick = 0
@@ -281,14 +246,25 @@ class ScenarioSimulation:
 
     def close(self) -> None:
         """Disconnect the physics; calling it again does nothing."""
-        self.sim.close()
-        self.rovers = []
+        self.world.close()
 
     def __enter__(self) -> ScenarioSimulation:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    @property
+    def sim(self) -> Sim:
+        return self.world.sim
+
+    @property
+    def terrain(self) -> Terrain | None:
+        return self.world.terrain
+
+    @property
+    def rovers(self) -> list[Rover]:
+        return self.world.rovers
 
     @property
     def time_s(self) -> float:
@@ -304,32 +280,12 @@ class ScenarioSimulation:
         """The batched ``(encoders, velocity reference, ground truth)`` of the current episode."""
         if self.instance is None:
             raise RuntimeError("no episode yet: call reset(instance) first")
-        return self._encoders, self._reference, self._truth
+        return self.world.sensors
 
     @property
     def n_samples(self) -> int:
         """Sensor samples logged since the last reset."""
         return len(self._samples)
-
-    def _build(self, instance: ScenarioInstance) -> None:
-        sim, cfg = self.sim, self.config
-        sim.reset()
-        self.terrain = build_terrain(sim, instance.terrain, seed=instance.terrain_seed)
-        if instance.hazard is not None:
-            instance.hazard.build(sim, self.terrain)
-        self.rovers = []
-        for i in range(self.n_rovers):
-            (x, y), yaw = instance.start_pose(i)
-            self.rovers.append(Rover(sim, f"rover_{i}", cfg.rover, (x, y, 0.0), yaw))
-        # Bind the per-tick reads once (REFERENCE.md §4: a BulletClient call costs ~1 us extra).
-        self._bodies = [(r.body_id, list(r.wheel_joints + r.steer_joints)) for r in self.rovers]
-        self._joint_states, self._base_pose = sim.get_joint_states, sim.get_base_pose
-        self._base_velocity = sim.get_base_velocity
-        self._built_snapshot = sim.save_snapshot()
-        self._world_key = instance.world_key
-        self._settled_snapshot = None
-        self._settled_key = None
-        self._last_start_key = None
 
     def reset(self, instance: ScenarioInstance) -> None:
         """Start ``instance``: build or restore its world, place and settle the rovers, reset the sensors.
@@ -341,88 +297,31 @@ class ScenarioSimulation:
         """
         if not isinstance(instance, ScenarioInstance):
             raise ValueError(f"instance must be a ScenarioInstance, got {instance!r}")
-        if self.sim.closed:
+        if self.world.closed:
             raise RuntimeError("ScenarioSimulation is closed")
-        sim, cfg = self.sim, self.config
-        starts = tuple(instance.start_pose(i) for i in range(self.n_rovers))
-        if instance.world_key != self._world_key:
-            self._build(instance)
-        start_key = (instance.world_key, starts)
-        if start_key != self._settled_key:
-            sim.restore_snapshot(self._built_snapshot)  # type: ignore[arg-type]
-            terrain = self.terrain
-            assert terrain is not None
-            for rover, ((x, y), yaw) in zip(self.rovers, starts, strict=True):
-                rover.reset_pose((x, y, terrain.max_height_near(x, y, 0.5)), yaw)
-            self._settle()
-            # saveState costs about as much as the settling on rocky ground (~10 ms), so
-            # the settled state is kept only once the same starts come back.
-            if start_key == self._last_start_key:
-                if self._settled_snapshot is not None:
-                    sim.remove_snapshot(self._settled_snapshot)
-                self._settled_snapshot = sim.save_snapshot()
-                self._settled_key = start_key
-                sim.restore_snapshot(self._settled_snapshot)
-        else:
-            sim.restore_snapshot(self._settled_snapshot)  # type: ignore[arg-type]
-        self._last_start_key = start_key
-        for rover in self.rovers:
-            rover.command(0.0, 0.0)  # motor targets are not part of a snapshot
+        cfg = self.config
+        scene = Scene(instance.terrain, instance.terrain_seed, instance.hazard)
+        starts = [instance.start_pose(i) for i in range(self.n_rovers)]
+        self.world.reset(scene, starts, self._settle_steps, until_rest=True, keep_settled=True)
         self.instance = instance
         self._tick = 0
         self._cycle = 0
-
         _, _, sensor_seq = seed_streams(instance.seed)
         encoder_seq, reference_seq = sensor_seq.spawn(2)
         n = self.n_rovers
-        self._encoders = Encoders(cfg.encoder, cfg.rover.geometry, n, np.random.default_rng(encoder_seq))
-        self._reference = make_velocity_reference([cfg.reference] * n, np.random.default_rng(reference_seq))
-        self._truth = GroundTruth(n)
-        state = self.read_state()
+        encoders = Encoders(cfg.encoder, cfg.rover.geometry, n, np.random.default_rng(encoder_seq))
+        reference = make_velocity_reference([cfg.reference] * n, np.random.default_rng(reference_seq))
         # The sensors start from the settled rover, at rest.
-        self._encoders.reset(0.0, state.wheel_angle_rad, state.steer_angle_rad)
-        self._reference.reset(0.0, state.position_m, state.quaternion)
+        self.world.start_sensors(encoders, reference, self._ticks_per_control, truth_every_tick=True)
         self._samples.clear()
         self._throttle[:] = 0.0
         self._steer[:] = 0.0
 
-    def _settle(self) -> None:
-        """Step with the motors holding until every rover rests (or ``settle_s`` has passed)."""
-        sim = self.sim
-        remaining = self._settle_steps
-        while remaining > 0:
-            chunk = min(SETTLE_CHECK_STEPS, remaining)
-            sim.step(chunk)
-            remaining -= chunk
-            x = self.read_state()
-            speed = np.sqrt((x.linear_velocity_mps**2).sum(axis=1)).max()
-            spin = np.sqrt((x.angular_velocity_radps**2).sum(axis=1)).max()
-            if speed < REST_SPEED_MPS and spin < REST_RATE_RADPS:
-                break
-
     # -- stepping ---------------------------------------------------------------------------------
-
-    def _read_into(self, out: np.ndarray) -> None:
-        """Every rover's raw state into ``out`` (n_rovers, 19): the layout of :class:`RoverStates`."""
-        joint_states, base_pose, base_velocity = self._joint_states, self._base_pose, self._base_velocity
-        for i, (body, joints) in enumerate(self._bodies):
-            s = joint_states(body, joints)
-            (px, py, pz), (qx, qy, qz, qw) = base_pose(body)
-            (vx, vy, vz), (wx, wy, wz) = base_velocity(body)
-            out[i] = (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw) + (
-                vx,
-                vy,
-                vz,
-                wx,
-                wy,
-                wz,
-            )
 
     def read_state(self) -> RoverStates:
         """Every rover's joint and base state now, from the physics (one row per rover)."""
-        a = np.empty((self.n_rovers, _STATE_WIDTH))
-        self._read_into(a)
-        return RoverStates(*(a[..., part] for part in _STATE_PARTS))
+        return self.world.read_state()
 
     def step(self, commands: np.ndarray | Sequence[Sequence[float]] | None = None) -> None:
         """Advance one control period.
@@ -433,34 +332,27 @@ class ScenarioSimulation:
         """
         if self.instance is None:
             raise RuntimeError("call reset(instance) before step()")
+        rovers = self.world.rovers
         if commands is None:
             throttle, steer = self.instance.profile.command_at(self._cycle * self.control_period_s)
-            for rover in self.rovers:
+            for rover in rovers:
                 rover.command(throttle, steer)
         else:
             array = np.asarray(commands, dtype=float)
             if array.shape != (self.n_rovers, 2):
                 raise ValueError(f"commands must have shape ({self.n_rovers}, 2), got {array.shape}")
-            for rover, (throttle, steer) in zip(self.rovers, array.tolist(), strict=True):
+            for rover, (throttle, steer) in zip(rovers, array.tolist(), strict=True):
                 rover.command(throttle, steer)  # raises on NaN/inf, clips to [-1, 1]
-        for i, rover in enumerate(self.rovers):
+        for i, rover in enumerate(rovers):
             self._throttle[i], self._steer[i] = rover.last_command
         self._cycle += 1
-
-        sim, rate, n, ticks = self.sim, self.config.sensor_rate_hz, self.n_rovers, self._ticks_per_control
-        raw = np.empty((ticks, n, _STATE_WIDTH))
-        substeps, read_into = self._substeps_per_tick, self._read_into
-        for k in range(ticks):
-            sim.step(substeps)
-            read_into(raw[k])
+        rate, ticks = self.config.sensor_rate_hz, self._ticks_per_control
         times = [(self._tick + k) / rate for k in range(1, ticks + 1)]
         self._tick += ticks
-        wheel_angle, steer_angle, position, quaternion = (raw[..., part] for part in _STATE_PARTS[:4])
-        enc = self._encoders.measure_window(times, wheel_angle, steer_angle)
-        ref = self._reference.measure_window(times, position, quaternion)
-        flat = raw.reshape(ticks * n, _STATE_WIDTH)
-        tru = self._window_truth.measure(*(flat[:, part] for part in _STATE_PARTS[2:]))
-        self._samples.append(times, enc, ref, tru, self._throttle, self._steer)
+        window = self.world.advance(times, self._substeps_per_tick)
+        self._samples.append(
+            times, window.encoders, window.reference, window.truth, self._throttle, self._steer
+        )
 
     def run(self, duration_s: float) -> None:
         """Step until ``duration_s`` has passed since the reset (whole control periods)."""

@@ -130,6 +130,7 @@ import gymnasium
 import numpy as np
 
 from rescue_env import APPROACH_ENV_ID
+from rescue_env.envs.actions import check_action
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
 from rescue_env.mission.dubins import dubins_length_m
@@ -390,7 +391,7 @@ class ApproachEnv(gymnasium.Env):
         self._steps = 0
         self._sos_t_s = float(infos[self._rescuer]["t_s"])
         distance, misalignment = self._claw_geometry()
-        self._potential = self._docking_potential()
+        self._potential = self.docking_potential()
         self._start_distance_m = self._centre_distance()
         self._obs, self._infos = obs, infos
         self._ready = True
@@ -437,17 +438,10 @@ class ApproachEnv(gymnasium.Env):
     def step(self, action):
         if not self._ready:
             raise RuntimeError("step() needs a reset() first (or the episode has ended)")
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be 3 numbers (throttle, steer, tow), got {action!r}") from None
-        if a.shape != (3,):
-            raise ValueError(f"action must have shape (3,), got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+        command = check_action(self._rescuer, action)
         env = self._env
         actions = self._traffic.act(self._obs)
-        actions[self._rescuer] = np.clip(a, -1.0, 1.0).astype(np.float32)
+        actions[self._rescuer] = np.array(command, dtype=np.float32)
         obs, rewards, terms, truncs, infos = env.step(actions)
         self._steps += 1
         me = infos[self._rescuer]
@@ -456,7 +450,7 @@ class ApproachEnv(gymnasium.Env):
         collision = "collision" in events
         flipped = "flipped" in events
         distance, misalignment = self._claw_geometry()
-        potential = self._docking_potential()
+        potential = self.docking_potential()
         cfg = self.config
         reward = float(rewards[self._rescuer]) + (potential - self._potential)
         self._potential = potential
@@ -505,7 +499,7 @@ class ApproachEnv(gymnasium.Env):
         a, b = env.rovers[r].read_base()[0], env.rovers[v].read_base()[0]
         return float(math.hypot(a[0] - b[0], a[1] - b[1]))
 
-    def _docking_potential(self) -> float:
+    def docking_potential(self) -> float:
         """The shaping potential (see the module docstring), from ground-truth poses."""
 
         env = self._env

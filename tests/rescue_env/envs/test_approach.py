@@ -110,10 +110,10 @@ def test_reward_is_the_mission_reward_plus_a_rising_docking_potential(quick_env)
 
     inner.step = recording_step  # the instance attribute shadows the method for this episode
     try:
-        potentials, total = [quick_env._docking_potential()], 0.0
+        potentials, total = [quick_env.docking_potential()], 0.0
         while True:
             obs, reward, terminated, truncated, info = quick_env.step(reverse_in(obs, latch=True))
-            potentials.append(quick_env._docking_potential())
+            potentials.append(quick_env.docking_potential())
             total += reward
             if terminated or truncated:
                 break

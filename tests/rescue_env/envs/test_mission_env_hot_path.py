@@ -14,7 +14,7 @@ import pytest
 
 import rescue_env
 from detector.criteria import ENTRAPPED, TruthCriterion, entrapment_truth
-from rescue_env.envs.mission_env import hazard_profile
+from rescue_env.envs.scene import hazard_profile
 from rescue_env.mission.config import MissionConfig, fidelity_preset
 from rescue_env.mission.mission import RouteTracker
 from rescue_env.sim.bullet import Sim
@@ -78,7 +78,7 @@ class _ReferencePatch:
 def test_height_patch_equals_the_per_obstacle_reference(scenario):
     env = rescue_env.parallel_env(scenario=scenario, fidelity="fast", settle_s=0.0)
     env.reset(seed=2)
-    patch = env._patch
+    patch = env.height_patch
     reference = _ReferencePatch(patch)
     rng = np.random.default_rng(1)
     x0, x1, y0, y1 = env.terrain.extent_m if scenario != "flat" else (-10.0, 10.0, -10.0, 10.0)
@@ -106,7 +106,7 @@ def test_height_patch_equals_the_per_obstacle_reference(scenario):
 def test_hazard_profile_is_evaluated_only_inside_but_equals_the_full_evaluation():
     env = rescue_env.parallel_env(scenario="jiggling", fidelity="fast", settle_s=0.0)
     env.reset(seed=0)
-    hazard = env._hazard
+    hazard = env.hazard
     profile = hazard_profile(hazard)
     c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
     x0, y0 = hazard.position_m

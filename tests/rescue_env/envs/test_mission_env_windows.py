@@ -6,14 +6,11 @@ import numpy as np
 import pytest
 
 import rescue_env
-from rescue_env.sim.tick_by_tick import HOT_PATH_ATTRIBUTES, per_tick_hot_path
 
 
 def _run(env, tick_by_tick: bool, steps: int):
+    env.use_tick_by_tick(tick_by_tick)
     env.reset(seed=5)
-    if tick_by_tick:
-        for name, per_tick in zip(HOT_PATH_ATTRIBUTES, per_tick_hot_path(env), strict=True):
-            setattr(env, name, per_tick)
     out = []
     for _ in range(steps):
         # The victim drives onto the ridge at full speed; the other rover waits.

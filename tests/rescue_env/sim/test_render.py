@@ -84,7 +84,7 @@ def test_tow_line_is_drawn_between_the_projected_tow_points():
     changed = np.any(with_line != plain, axis=2)
     assert changed.sum() > 50
     ys, xs = np.nonzero(changed)
-    view, proj = env._renderer.camera(env)
+    view, proj = env.renderer.camera(env)
     uv, _ = project(np.stack([a, b]), view, proj, 320, 240)
     lo, hi = uv.min(axis=0) - 3, uv.max(axis=0) + 3
     assert (xs >= lo[0]).all() and (xs <= hi[0]).all() and (ys >= lo[1]).all() and (ys <= hi[1]).all()

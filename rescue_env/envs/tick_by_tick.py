@@ -13,9 +13,6 @@ import numpy as np
 
 from detector.alarm import AlarmTrace
 
-#: The env attributes the adapters replace, with the adapter for each.
-HOT_PATH_ATTRIBUTES = ("_encoders", "_reference", "_detector", "_alarm")
-
 
 class TickByTickSensor:
     """A sensor whose ``measure_window`` is a plain loop of ``measure`` calls."""
@@ -54,7 +51,11 @@ class TickByTickAlarm:
         return AlarmTrace(np.array(raised), np.array(rising), np.array(falling))
 
 
-def per_tick_hot_path(env) -> list:
-    """The env's ``HOT_PATH_ATTRIBUTES`` objects wrapped in their per-tick forms."""
-    wrappers = (TickByTickSensor, TickByTickSensor, TickByTickDetector, TickByTickAlarm)
-    return [wrap(getattr(env, name)) for wrap, name in zip(wrappers, HOT_PATH_ATTRIBUTES, strict=True)]
+def tick_by_tick(encoders, reference, detector, alarm) -> tuple:
+    """The per-tick forms of a window hot path: ``(encoders, reference, detector, alarm)``, wrapped."""
+    return (
+        TickByTickSensor(encoders),
+        TickByTickSensor(reference),
+        TickByTickDetector(detector),
+        TickByTickAlarm(alarm),
+    )
