@@ -3,7 +3,7 @@ VENV := .venv
 STAMP := $(VENV)/.rover-rescue-installed
 PY := $(VENV)/bin/python
 
-.PHONY: setup demo test test-all lint bench
+.PHONY: setup demo test test-fast lint typecheck bench
 
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh
@@ -13,11 +13,21 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/rover-rescue demo
 
+# The whole suite, including the slow physics tests, the architecture contracts and the type check.
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
 
+# Everything not marked slow.
+test-fast: $(STAMP)
+	$(PY) -m pytest -n 2 -q -m "not slow"
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports
+
+typecheck: $(STAMP)
+	$(PY) -m mypy detector rescue_env/mission
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
