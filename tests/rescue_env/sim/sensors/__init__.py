@@ -1,0 +1,1 @@
+"""Tests of rescue_env.sim.sensors, one module per module of the package."""
