@@ -79,113 +79,139 @@ def per_call_us(
     return [min(r) for r in runs]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ticks", type=int, default=2000)
-    parser.add_argument("--repeats", type=int, default=7)
-    args = parser.parse_args()
-    n_ticks, repeats = args.ticks, args.repeats
-    x = trajectory(2, n_ticks)
-    singles = [{k: (v if k == "t" else v[:, i : i + 1]) for k, v in x.items()} for i in range(2)]
+Data = dict[str, np.ndarray]
+Maker = Callable[[], Callable[[int], object]]
+WINDOW_TICKS = 10  # the env's control step: one measure_window call per 10 sensor ticks
 
-    def encoders(data, n):
-        def make():
-            sensor = Encoders(EncoderConfig(), GEOMETRY, n, np.random.default_rng(0))
-            sensor.reset(0.0, np.zeros((n, 4)), data["steer"][0])
-            return lambda k: sensor.measure(data["t"][k], data["wheels"][k], data["steer"][k])
 
-        return make
+def encoders(data: Data, n: int) -> Maker:
+    def make():
+        sensor = Encoders(EncoderConfig(), GEOMETRY, n, np.random.default_rng(0))
+        sensor.reset(0.0, np.zeros((n, 4)), data["steer"][0])
+        return lambda k: sensor.measure(data["t"][k], data["wheels"][k], data["steer"][k])
 
-    def tracker(data, n):
-        def make():
-            sensor = Tracker(TrackerConfig(), n, np.random.default_rng(0))
-            sensor.reset(0.0, data["p"][0], data["q"][0])
-            return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+    return make
 
-        return make
 
-    def visual_odometry(data, n):
-        def make():
-            sensor = VisualOdometry(VisualOdometryConfig(), n, np.random.default_rng(0))
-            sensor.reset(0.0, data["p"][0], data["q"][0])
-            return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+def tracker(data: Data, n: int) -> Maker:
+    def make():
+        sensor = Tracker(TrackerConfig(), n, np.random.default_rng(0))
+        sensor.reset(0.0, data["p"][0], data["q"][0])
+        return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
 
-        return make
+    return make
 
-    def truth(data, n):
-        def make():
-            sensor = GroundTruth(n)
-            return lambda k: sensor.measure(data["p"][k], data["q"][k], data["v"][k], data["w"][k])
 
-        return make
+def visual_odometry(data: Data, n: int) -> Maker:
+    def make():
+        sensor = VisualOdometry(VisualOdometryConfig(), n, np.random.default_rng(0))
+        sensor.reset(0.0, data["p"][0], data["q"][0])
+        return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
 
-    def kinematics():
-        speeds = np.diff(x["wheels"], axis=0, prepend=0.0) / DT
-        return lambda k: forward_kinematics(speeds[k], x["steer"][k], GEOMETRY)
+    return make
 
-    def all_sensors(data, n):
-        makers = [encoders(data, n), tracker(data, n), truth(data, n)]
 
-        def make():
-            steps = [m() for m in makers]
+def truth(data: Data, n: int) -> Maker:
+    def make():
+        sensor = GroundTruth(n)
+        return lambda k: sensor.measure(data["p"][k], data["q"][k], data["v"][k], data["w"][k])
 
-            def step(k):
-                for s in steps:
-                    s(k)
+    return make
 
-            return step
 
-        return make
+def all_sensors(data: Data, n: int) -> Maker:
+    makers = [encoders(data, n), tracker(data, n), truth(data, n)]
 
-    def recorder():
-        enc, ref, tru = encoders(x, 2)(), tracker(x, 2)(), truth(x, 2)()
+    def make():
+        steps = [m() for m in makers]
+
+        def step(k):
+            for s in steps:
+                s(k)
+
+        return step
+
+    return make
+
+
+def kinematics(data: Data) -> Maker:
+    """Forward kinematics of the wheel speeds alone: the share of the encoders' tick it costs."""
+
+    def make():
+        speeds = np.diff(data["wheels"], axis=0, prepend=0.0) / DT
+        return lambda k: forward_kinematics(speeds[k], data["steer"][k], GEOMETRY)
+
+    return make
+
+
+def recorder(data: Data, n_ticks: int) -> Maker:
+    """The log recorder appending one sample of precomputed readings of two rovers."""
+
+    def make():
+        enc, ref, tru = encoders(data, 2)(), tracker(data, 2)(), truth(data, 2)()
         readings = [(enc(k), ref(k), tru(k)) for k in range(n_ticks)]
         log = LogRecorder(2, capacity=n_ticks)
         commands = np.zeros(2)
         flags = np.zeros(2, dtype=bool)
         log.clear()
         return lambda k: log.append_readings(
-            x["t"][k], *readings[k], throttle=commands, steer=commands, entrapped_truth=flags
+            data["t"][k], *readings[k], throttle=commands, steer=commands, entrapped_truth=flags
         )
 
+    return make
+
+
+def windowed(kind: str, data: Data) -> Maker:
+    """The env's way: one measure_window call per control step of WINDOW_TICKS ticks."""
+
+    def make():
+        if kind == "encoders":
+            sensor = Encoders(EncoderConfig(), GEOMETRY, 2, np.random.default_rng(0))
+            sensor.reset(0.0, np.zeros((2, 4)), data["steer"][0])
+            inputs = (data["wheels"], data["steer"])
+        else:
+            sensor = Tracker(TrackerConfig(), 2, np.random.default_rng(0))
+            sensor.reset(0.0, data["p"][0], data["q"][0])
+            inputs = (data["p"], data["q"])
+
+        def step(k):
+            # One call per window: tick k completes a window when k + 1 is a multiple of it.
+            if (k + 1) % WINDOW_TICKS == 0:
+                lo = k + 1 - WINDOW_TICKS
+                sensor.measure_window(data["t"][lo : k + 1], *(a[lo : k + 1] for a in inputs))
+
+        return step
+
+    return make
+
+
+SENSORS: tuple[tuple[str, Callable[[Data, int], Maker]], ...] = (
+    ("Encoders (incl. forward kinematics)", encoders),
+    ("Tracker", tracker),
+    ("VisualOdometry (20 Hz, called at 100 Hz)", visual_odometry),
+    ("GroundTruth", truth),
+    ("Encoders + Tracker + GroundTruth", all_sensors),
+)
+
+
+def batched_against_singles(data: Data, n_ticks: int, repeats: int) -> list[tuple[str, float, float]]:
+    """(name, us per tick batched over two rovers, us per tick of two single-rover sensors) per sensor."""
+    singles = [{k: (v if k == "t" else v[:, i : i + 1]) for k, v in data.items()} for i in range(2)]
     rows = []
-    for name, maker in (
-        ("Encoders (incl. forward kinematics)", encoders),
-        ("Tracker", tracker),
-        ("VisualOdometry (20 Hz, called at 100 Hz)", visual_odometry),
-        ("GroundTruth", truth),
-        ("Encoders + Tracker + GroundTruth", all_sensors),
-    ):
-        batched, *single = per_call_us([maker(x, 2)] + [maker(s, 1) for s in singles], n_ticks, repeats)
+    for name, maker in SENSORS:
+        batched, *single = per_call_us([maker(data, 2)] + [maker(s, 1) for s in singles], n_ticks, repeats)
         rows.append((name, batched, sum(single)))
-    fk, append = per_call_us([kinematics, recorder], n_ticks, repeats)
+    return rows
 
-    # The env's way: one measure_window call per control step of 10 ticks, against 10 measure calls.
-    window = 10
 
-    def windowed(kind):
-        def make():
-            if kind == "encoders":
-                sensor = Encoders(EncoderConfig(), GEOMETRY, 2, np.random.default_rng(0))
-                sensor.reset(0.0, np.zeros((2, 4)), x["steer"][0])
-                inputs = (x["wheels"], x["steer"])
-            else:
-                sensor = Tracker(TrackerConfig(), 2, np.random.default_rng(0))
-                sensor.reset(0.0, x["p"][0], x["q"][0])
-                inputs = (x["p"], x["q"])
-
-            def step(k):
-                # One call per window: tick k completes a window when k + 1 is a multiple of it.
-                if (k + 1) % window == 0:
-                    lo = k + 1 - window
-                    sensor.measure_window(x["t"][lo : k + 1], *(a[lo : k + 1] for a in inputs))
-
-            return step
-
-        return make
-
-    window_us = per_call_us([windowed("encoders"), windowed("tracker")], n_ticks, repeats)
-
+def report(
+    rows: list[tuple[str, float, float]],
+    fk: float,
+    append: float,
+    window_us: list[float],
+    n_ticks: int,
+    repeats: int,
+) -> None:
     print(f"sensor tick for 2 rovers, {n_ticks} ticks x {repeats} runs (best), microseconds per tick")
     print(f"{'':44s} {'batched':>9s} {'2 singles':>10s} {'singles/batched':>16s}")
     for name, batched, single in rows:
@@ -193,9 +219,22 @@ def main() -> None:
     encoder_us = rows[0][1]
     print(f"forward_kinematics alone: {fk:.1f} us ({fk / encoder_us:.0%} of the encoders' tick)")
     print(f"LogRecorder.append_readings: {append:.1f} us per sample")
-    print(f"windows of {window} ticks (measure_window, as the env calls it), microseconds per tick:")
+    print(f"windows of {WINDOW_TICKS} ticks (measure_window, as the env calls it), microseconds per tick:")
     for name, per_tick, row in zip(("Encoders", "Tracker"), window_us, rows[:2], strict=True):
         print(f"  {name:42s} {per_tick:9.1f}   ({row[1] / per_tick:.1f}x cheaper than tick by tick)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=2000)
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args()
+    n_ticks, repeats = args.ticks, args.repeats
+    x = trajectory(2, n_ticks)
+    rows = batched_against_singles(x, n_ticks, repeats)
+    fk, append = per_call_us([kinematics(x), recorder(x, n_ticks)], n_ticks, repeats)
+    window_us = per_call_us([windowed("encoders", x), windowed("tracker", x)], n_ticks, repeats)
+    report(rows, fk, append, window_us, n_ticks, repeats)
 
 
 if __name__ == "__main__":
