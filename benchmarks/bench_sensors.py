@@ -35,9 +35,14 @@ from rescue_env.sim.sensors import (
 
 GEOMETRY = AckermannGeometry(wheelbase_m=0.5, track_m=0.45, wheel_radius_m=0.13)
 DT = 0.01
+WINDOW_TICKS = 10  # the env's control step: one measure_window call per 10 sensor ticks
+
+Data = dict[str, np.ndarray]  # per-tick inputs, leading axes (tick, rover); see trajectory()
+Maker = Callable[[], Callable[[int], object]]  # builds a fresh sensor; returns its step(tick)
+SensorMaker = Callable[[Data, int], Maker]  # a Maker for these inputs and this many rovers
 
 
-def trajectory(n_rovers: int, n_ticks: int) -> dict[str, np.ndarray]:
+def trajectory(n_rovers: int, n_ticks: int) -> Data:
     """Per-tick inputs of rovers on arcs: arrays with leading axes (tick, rover)."""
     t = DT * np.arange(1, n_ticks + 1)[:, None]
     speed = np.linspace(0.2, 0.3, n_rovers)
@@ -61,9 +66,7 @@ def trajectory(n_rovers: int, n_ticks: int) -> dict[str, np.ndarray]:
     )
 
 
-def per_call_us(
-    makers: list[Callable[[], Callable[[int], object]]], n_ticks: int, repeats: int
-) -> list[float]:
+def per_call_us(makers: list[Maker], n_ticks: int, repeats: int) -> list[float]:
     """Best of ``repeats`` fresh runs of the mean time per tick, for each maker (the least disturbed run).
 
     The makers' runs are interleaved, so a burst of load on the machine hits all of them alike.
@@ -79,11 +82,6 @@ def per_call_us(
     return [min(r) for r in runs]
 
 
-Data = dict[str, np.ndarray]
-Maker = Callable[[], Callable[[int], object]]
-WINDOW_TICKS = 10  # the env's control step: one measure_window call per 10 sensor ticks
-
-
 def encoders(data: Data, n: int) -> Maker:
     def make():
         sensor = Encoders(EncoderConfig(), GEOMETRY, n, np.random.default_rng(0))
@@ -93,22 +91,22 @@ def encoders(data: Data, n: int) -> Maker:
     return make
 
 
-def tracker(data: Data, n: int) -> Maker:
-    def make():
-        sensor = Tracker(TrackerConfig(), n, np.random.default_rng(0))
-        sensor.reset(0.0, data["p"][0], data["q"][0])
-        return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+def reference_maker(kind: type[Tracker] | type[VisualOdometry], config: object) -> SensorMaker:
+    """Makers of a velocity reference of this kind and configuration, reset at the first pose."""
 
-    return make
+    def maker(data: Data, n: int) -> Maker:
+        def make():
+            sensor = kind(config, n, np.random.default_rng(0))
+            sensor.reset(0.0, data["p"][0], data["q"][0])
+            return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
+
+        return make
+
+    return maker
 
 
-def visual_odometry(data: Data, n: int) -> Maker:
-    def make():
-        sensor = VisualOdometry(VisualOdometryConfig(), n, np.random.default_rng(0))
-        sensor.reset(0.0, data["p"][0], data["q"][0])
-        return lambda k: sensor.measure(data["t"][k], data["p"][k], data["q"][k])
-
-    return make
+tracker = reference_maker(Tracker, TrackerConfig())
+visual_odometry = reference_maker(VisualOdometry, VisualOdometryConfig())
 
 
 def truth(data: Data, n: int) -> Maker:
@@ -185,7 +183,7 @@ def windowed(kind: str, data: Data) -> Maker:
     return make
 
 
-SENSORS: tuple[tuple[str, Callable[[Data, int], Maker]], ...] = (
+SENSORS: tuple[tuple[str, SensorMaker], ...] = (
     ("Encoders (incl. forward kinematics)", encoders),
     ("Tracker", tracker),
     ("VisualOdometry (20 Hz, called at 100 Hz)", visual_odometry),
