@@ -17,7 +17,7 @@ import numpy as np
 
 from detector.criteria import DEFAULT_THRESHOLDS
 from detector.features import divergence_features
-from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, EntrapmentModel, Weight, checked_weight, get_model
+from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, EntrapmentModel, Weight, get_model, psd_weight
 from detector.naive_bayes import TWIST_NAMES, NaiveBayesEntrapmentDetector, StatusEstimate
 from detector.validation import (
     check_batch_shape,
@@ -179,7 +179,7 @@ class CusumDetector(_Batched):
         self.reference_q = non_negative_float("reference_q", reference_q)
         self.default_threshold = positive_float("default_threshold", default_threshold)
         self.max_sum = positive_float("max_sum", 2.0 * self.default_threshold if max_sum is None else max_sum)
-        self.weight = checked_weight(weight)
+        self.weight = psd_weight("weight", weight)
 
     def _allocate(self, shape: tuple[int, ...]) -> None:
         self._sum = np.zeros(shape)

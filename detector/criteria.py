@@ -25,7 +25,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from detector.validation import finite_array, positive_float
+from detector.validation import checked, finite_array, positive_float, validate_fields
 
 
 class Label(IntEnum):
@@ -57,15 +57,13 @@ class CriterionThresholds:
         angular_scale_m: length converting rad/s to m/s in twist norms.
     """
 
-    eps0_mps: float = 0.04
-    eps_ag_mps: float = 0.10
-    eps_mg_mps: float = 0.10
-    angular_scale_m: float = 1.0
+    eps0_mps: float = checked(0.04, positive_float)
+    eps_ag_mps: float = checked(0.10, positive_float)
+    eps_mg_mps: float = checked(0.10, positive_float)
+    angular_scale_m: float = checked(1.0, positive_float)
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            value = positive_float(f"CriterionThresholds.{field.name}", getattr(self, field.name))
-            object.__setattr__(self, field.name, value)
+        validate_fields(self)
 
 
 DEFAULT_THRESHOLDS = CriterionThresholds()

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from detector.validation import finite_array, finite_float, positive_float
+from detector.validation import finite_array, finite_float, positive_float, required, validate_fields
 
 _LOG_2 = math.log(2.0)
 
@@ -30,13 +30,12 @@ def _points(x: object) -> np.ndarray:
 class Gaussian:
     """Normal distribution ``N(mean, var)``."""
 
-    mean: float
-    var: float
+    mean: float = required(finite_float)
+    var: float = required(positive_float)
     _log_norm: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mean", finite_float("Gaussian.mean", self.mean))
-        object.__setattr__(self, "var", positive_float("Gaussian.var", self.var))
+        validate_fields(self)
         object.__setattr__(self, "_log_norm", -0.5 * math.log(2.0 * math.pi * self.var))
 
     @property
@@ -76,11 +75,11 @@ class Gaussian:
 class HalfGaussian:
     """Half-normal distribution on ``x >= 0``: ``pdf(x) = 2 N(x; 0, var)``."""
 
-    var: float
+    var: float = required(positive_float)
     _log_norm: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "var", positive_float("HalfGaussian.var", self.var))
+        validate_fields(self)
         object.__setattr__(self, "_log_norm", _LOG_2 - 0.5 * math.log(2.0 * math.pi * self.var))
 
     @property

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from detector.model import AUTHORS_WEIGHT, Weight, checked_weight
+from detector.model import AUTHORS_WEIGHT, Weight, psd_weight
 from detector.validation import finite_array
 
 
@@ -38,7 +38,7 @@ def divergence_features(
             raise ValueError(
                 f"{name} must have shape (..., 3) equal to v_assumed's {va.shape}, got {array.shape}"
             )
-    (r00, r01), (_, r11) = checked_weight(weight)
+    (r00, r01), (_, r11) = psd_weight("weight", weight)
     e_v = np.linalg.norm(va - vm, axis=-1)
     e_w = np.linalg.norm(wa - wm, axis=-1)
     q2 = r00 * e_v**2 + 2.0 * r01 * e_v * e_w + r11 * e_w**2

@@ -16,6 +16,7 @@ import numpy as np
 
 from detector import sim_model
 from detector.distributions import Density, Gaussian, HalfGaussian, density_from_dict
+from detector.validation import checked, instance_of, required, validate_fields
 
 Weight = tuple[tuple[float, float], tuple[float, float]]
 
@@ -26,23 +27,27 @@ AUTHORS_WEIGHT: Weight = ((1.0, 0.0), (0.0, 0.05))
 _ROLES = ("diverged", "consistent", "moving", "stopped")
 
 
-def checked_weight(weight: object) -> Weight:
+def psd_weight(name: str, value: object) -> Weight:
+    """``value`` as a symmetric positive semi-definite 2x2 matrix (tuple of rows), not all zero."""
     try:
-        matrix = np.asarray(weight, dtype=float)
+        matrix = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"EntrapmentModel.weight must be a 2x2 matrix, got {weight!r}") from None
+        raise ValueError(f"{name} must be a 2x2 matrix, got {value!r}") from None
     if matrix.shape != (2, 2):
-        raise ValueError(f"EntrapmentModel.weight must be 2x2, got shape {matrix.shape}")
+        raise ValueError(f"{name} must be 2x2, got shape {matrix.shape}")
     if not np.isfinite(matrix).all():
-        raise ValueError(f"EntrapmentModel.weight must be finite, got {matrix.tolist()}")
+        raise ValueError(f"{name} must be finite, got {matrix.tolist()}")
     if matrix[0, 1] != matrix[1, 0]:
-        raise ValueError(f"EntrapmentModel.weight must be symmetric, got {matrix.tolist()}")
+        raise ValueError(f"{name} must be symmetric, got {matrix.tolist()}")
     scale = float(np.abs(matrix).max())
     if scale == 0.0:
-        raise ValueError("EntrapmentModel.weight must not be all zero (Q would always be 0)")
+        raise ValueError(f"{name} must not be all zero (Q would always be 0), got {matrix.tolist()}")
     if float(np.linalg.eigvalsh(matrix).min()) < -1e-12 * scale:
-        raise ValueError(f"EntrapmentModel.weight must be positive semi-definite, got {matrix.tolist()}")
+        raise ValueError(f"{name} must be positive semi-definite, got {matrix.tolist()}")
     return ((float(matrix[0, 0]), float(matrix[0, 1])), (float(matrix[1, 0]), float(matrix[1, 1])))
+
+
+_density = instance_of(Gaussian, HalfGaussian)
 
 
 @dataclass(frozen=True)
@@ -58,20 +63,14 @@ class EntrapmentModel:
             stored as a tuple of tuples so the model stays hashable.
     """
 
-    diverged: Density
-    consistent: Density
-    moving: Density
-    stopped: Density
-    weight: Weight = AUTHORS_WEIGHT
+    diverged: Density = required(_density)
+    consistent: Density = required(_density)
+    moving: Density = required(_density)
+    stopped: Density = required(_density)
+    weight: Weight = checked(AUTHORS_WEIGHT, psd_weight)
 
     def __post_init__(self) -> None:
-        for role in _ROLES:
-            density = getattr(self, role)
-            if not isinstance(density, (Gaussian, HalfGaussian)):
-                raise ValueError(
-                    f"EntrapmentModel.{role} must be a Gaussian or HalfGaussian, got {type(density).__name__}"
-                )
-        object.__setattr__(self, "weight", checked_weight(self.weight))
+        validate_fields(self)
 
     @property
     def weight_matrix(self) -> np.ndarray:

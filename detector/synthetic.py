@@ -38,7 +38,6 @@ The ground truth ``entrapped_truth`` is the formal criterion
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -46,7 +45,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from detector.criteria import ENTRAPPED, CriterionThresholds, entrapment_truth
-from detector.validation import non_negative_float, positive_float, positive_int
+from detector.validation import (
+    checked,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    required,
+    unit_float,
+    validate_fields,
+)
 
 #: Keys of a trace mapping (the project's log schema); arrays are (N, 3) body-frame
 #: velocities except ``t`` (s) and ``entrapped_truth`` (bool), both (N,).
@@ -66,32 +73,26 @@ TRACE_KEYS = (
 class TraceNoise:
     """Parameters of the noise model in the module docstring (SI units)."""
 
-    tracker_velocity_std_mps: float = 0.0068
-    tracker_angular_std_radps: float = 0.01
-    encoder_velocity_std_mps: float = 0.003
-    encoder_angular_std_radps: float = 0.005
-    wheel_ripple_std_mps: float = 0.01
-    ripple_time_constant_s: float = 0.3
-    slip_mean: float = 0.03
-    slip_std: float = 0.02
-    slip_time_constant_s: float = 0.5
-    vibration_std_mps: float = 0.01
-    vibration_angular_std_radps: float = 0.05
-    vibration_time_constant_s: float = 0.1
-    stuck_jitter_std_mps: float = 0.002
-    wheel_time_constant_s: float = 0.1
-    body_time_constant_s: float = 0.15
-    curvature_amplitude_1pm: float = 0.3
-    curvature_period_s: float = 20.0
+    tracker_velocity_std_mps: float = checked(0.0068, non_negative_float)
+    tracker_angular_std_radps: float = checked(0.01, non_negative_float)
+    encoder_velocity_std_mps: float = checked(0.003, non_negative_float)
+    encoder_angular_std_radps: float = checked(0.005, non_negative_float)
+    wheel_ripple_std_mps: float = checked(0.01, non_negative_float)
+    ripple_time_constant_s: float = checked(0.3, positive_float)
+    slip_mean: float = checked(0.03, unit_float)
+    slip_std: float = checked(0.02, non_negative_float)
+    slip_time_constant_s: float = checked(0.5, positive_float)
+    vibration_std_mps: float = checked(0.01, non_negative_float)
+    vibration_angular_std_radps: float = checked(0.05, non_negative_float)
+    vibration_time_constant_s: float = checked(0.1, positive_float)
+    stuck_jitter_std_mps: float = checked(0.002, non_negative_float)
+    wheel_time_constant_s: float = checked(0.1, positive_float)
+    body_time_constant_s: float = checked(0.15, positive_float)
+    curvature_amplitude_1pm: float = checked(0.3, non_negative_float)
+    curvature_period_s: float = checked(20.0, positive_float)
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            check = (
-                positive_float if field.name.endswith(("time_constant_s", "period_s")) else non_negative_float
-            )
-            object.__setattr__(self, field.name, check(f"TraceNoise.{field.name}", getattr(self, field.name)))
-        if self.slip_mean > 1.0:
-            raise ValueError(f"TraceNoise.slip_mean must be at most 1, got {self.slip_mean!r}")
+        validate_fields(self)
 
 
 #: Rough terrain: more wheel ripple, slip and body vibration (the sensors are unchanged).
@@ -108,18 +109,12 @@ ROCKY_NOISE = TraceNoise(
 class Segment:
     """A stretch of ``steps`` samples with constant speed targets (m/s)."""
 
-    steps: int
-    wheel_speed_mps: float
-    body_speed_mps: float
+    steps: int = required(positive_int)
+    wheel_speed_mps: float = required(non_negative_float)
+    body_speed_mps: float = required(non_negative_float)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "steps", positive_int("Segment.steps", self.steps))
-        object.__setattr__(
-            self, "wheel_speed_mps", non_negative_float("Segment.wheel_speed_mps", self.wheel_speed_mps)
-        )
-        object.__setattr__(
-            self, "body_speed_mps", non_negative_float("Segment.body_speed_mps", self.body_speed_mps)
-        )
+        validate_fields(self)
 
 
 def _ou(rng: np.random.Generator, shape: tuple[int, ...], std: float, tau_s: float, dt: float) -> np.ndarray:

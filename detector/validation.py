@@ -8,7 +8,8 @@ Two ways to use them:
 
 * on a value: ``positive_float("rate_hz", value)`` returns the value as a
   float or raises;
-* on a frozen dataclass: declare the check beside the field and call
+* on a frozen dataclass: declare the check beside the field (:func:`checked`
+  with a default, :func:`required` without one) and call
   :func:`validate_fields` first thing in ``__post_init__``; every checked
   field is checked in declaration order and replaced by its normalised value
   (a ``float`` for a float check, a ``tuple`` for a sequence check)::
@@ -32,9 +33,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 Check = Callable[[str, Any], Any]
 
@@ -50,6 +54,7 @@ def finite_float(name: str, value: object) -> float:
     if _is_bool(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     try:
+        # Any object may define __float__; whatever cannot be converted raises below.
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a finite number, got {value!r}") from None
@@ -188,7 +193,9 @@ def tuple_of(item: Check, *, length: int | None = None, min_length: int = 0) -> 
     return check
 
 
-def checked(default: Any = dataclasses.MISSING, *checks: Check, default_factory: Any = dataclasses.MISSING):
+def checked(
+    default: Any = dataclasses.MISSING, *checks: Check, default_factory: Any = dataclasses.MISSING
+) -> Any:
     """A dataclass field whose value :func:`validate_fields` passes through ``checks`` in turn."""
     metadata = {_CHECKS_KEY: tuple(checks)}
     if default_factory is not dataclasses.MISSING:
@@ -196,13 +203,18 @@ def checked(default: Any = dataclasses.MISSING, *checks: Check, default_factory:
     return dataclasses.field(default=default, metadata=metadata)
 
 
-def validate_fields(obj: object) -> None:
+def required(*checks: Check) -> Any:
+    """A dataclass field without a default whose value :func:`validate_fields` passes through ``checks``."""
+    return checked(dataclasses.MISSING, *checks)
+
+
+def validate_fields(obj: DataclassInstance) -> None:
     """Check every field of dataclass ``obj`` declared with :func:`checked`; store the normalised values.
 
     Errors name ``ClassName.field``. Works on frozen dataclasses.
     """
     owner = type(obj).__name__
-    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+    for f in dataclasses.fields(obj):
         checks = f.metadata.get(_CHECKS_KEY)
         if not checks:
             continue

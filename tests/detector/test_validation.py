@@ -19,6 +19,7 @@ from detector.validation import (
     optional,
     positive_float,
     positive_int,
+    required,
     tuple_of,
     unit_float,
     validate_fields,
@@ -80,3 +81,20 @@ def test_validate_fields_checks_declared_fields_and_stores_normalised_values():
         _Example(names=("c",))
     with pytest.raises(ValueError, match="_Example.names must have at least 1 entries"):
         _Example(names=())
+
+
+@dataclass(frozen=True)
+class _Required:
+    steps: int = required(positive_int)
+    rate_hz: float = checked(10.0, positive_float)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+def test_required_fields_have_no_default_and_are_checked():
+    assert _Required(3).steps == 3
+    with pytest.raises(TypeError):
+        _Required()
+    with pytest.raises(ValueError, match="_Required.steps must be a positive integer, got 0"):
+        _Required(0)
