@@ -36,14 +36,23 @@ Definitions (times in seconds):
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from detector.alarm import EntrapmentAlarm
 from detector.protocol import StreamingDetector
-from detector.validation import finite_array, non_negative_float, positive_float
+from detector.validation import (
+    checked,
+    finite_array,
+    finite_float,
+    non_negative_float,
+    positive_float,
+    required,
+    validate_fields,
+)
 
 #: Relative tolerance on the sample interval of an episode.
 INTERVAL_RTOL = 1e-3
@@ -77,7 +86,9 @@ class Episode:
         object.__setattr__(self, "label", _labels(f"{where}.label", self.label, t.size))
 
     @classmethod
-    def from_trace(cls, trace: Mapping[str, np.ndarray], label_key: str = "entrapped_truth", name: str = ""):
+    def from_trace(
+        cls, trace: Mapping[str, np.ndarray], label_key: str = "entrapped_truth", name: str = ""
+    ) -> Episode:
         """An episode from a log/trace mapping (``t``, the four velocities, a label array)."""
         missing = [
             k
@@ -132,7 +143,7 @@ class DelayStats:
     def count(self) -> int:
         return len(self.values)
 
-    def _stat(self, fn) -> float:
+    def _stat(self, fn: Callable[[np.ndarray], Any]) -> float:
         return float(fn(np.asarray(self.values))) if self.values else math.nan
 
     @property
@@ -266,7 +277,7 @@ def _batched_alarm_states(
 
     The alarm is causal, so padding shorter episodes at the end changes nothing.
     """
-    raised: list[np.ndarray | None] = [None] * len(scores)
+    raised: dict[int, np.ndarray] = {}
     groups: dict[float, list[int]] = {}
     for i, dt in enumerate(intervals):
         key = next((k for k in groups if math.isclose(k, dt, rel_tol=INTERVAL_RTOL)), dt)
@@ -281,7 +292,132 @@ def _batched_alarm_states(
         states = alarm_states(s, m, interval_s=dt, **settings)
         for j, i in enumerate(members):
             raised[i] = states[: scores[i].size, j]
-    return raised  # type: ignore[return-value]
+    return [raised[i] for i in range(len(scores))]
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """How :func:`evaluate_traces` judges a score stream; durations in seconds (see the module docstring).
+
+    Attributes:
+        threshold: the alarm counts a score strictly above this.
+        hold_s, release_hold_s: the alarm's hold before raising and before releasing.
+        deadline_s: an event not detected within this of its onset is missed.
+        grace_s: samples this close to an event are not nominal time.
+        merge_gap_s: entrapped runs separated by at most this are one event.
+        min_event_s: shorter events are transients, neither targets nor nominal time.
+    """
+
+    threshold: float = required(finite_float)
+    hold_s: float = checked(0.5, non_negative_float)
+    release_hold_s: float = checked(0.5, non_negative_float)
+    deadline_s: float = checked(5.0, positive_float)
+    grace_s: float = checked(1.0, non_negative_float)
+    merge_gap_s: float = checked(1.0, non_negative_float)
+    min_event_s: float = checked(1.0, non_negative_float)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+class _Stream(NamedTuple):
+    """One episode's checked arrays, all (N,), and its sample interval (s)."""
+
+    t_s: np.ndarray
+    score: np.ndarray
+    moving: np.ndarray
+    label: np.ndarray
+    interval_s: float
+
+
+def _checked_stream(i: int, t: object, score: object, moving: object, label: object) -> _Stream:
+    t_s = finite_array(f"t_s[{i}]", t, ndim=1)
+    n = t_s.size
+    s = np.asarray(score, dtype=float)
+    m = np.asarray(moving)
+    if s.shape != (n,) or m.shape != (n,):
+        raise ValueError(f"episode {i}: scores {s.shape} and moving {m.shape} must have shape ({n},)")
+    if np.isnan(s).any():
+        raise ValueError(f"scores[{i}] must not contain NaN")
+    if m.dtype != bool:
+        raise ValueError(f"moving[{i}] must be a boolean array, got dtype {m.dtype}")
+    return _Stream(t_s, s, m, _labels(f"labels[{i}]", label, n), _interval(t_s, str(i)))
+
+
+@dataclass
+class _EventTally:
+    """Event counts and delays (s) summed over episodes, in episode order."""
+
+    delays: list[float] = field(default_factory=list)
+    release: list[float] = field(default_factory=list)
+    score_release: list[float] = field(default_factory=list)
+    n_events: int = 0
+    n_missed: int = 0
+    n_false: int = 0
+    n_unreleased: int = 0
+    n_censored: int = 0
+    nominal_s: float = 0.0
+
+    def add_episode(self, stream: _Stream, raised: np.ndarray, settings: EvaluationSettings) -> None:
+        """Judge one episode's events and false alarms against its raised alarm states (N,)."""
+        t, y, dt = stream.t_s, stream.label, stream.interval_s
+        rising = raised & ~np.concatenate([[False], raised[:-1]])
+        nominal = y == 0
+        for onset, end in events(y, t, settings.merge_gap_s):
+            nominal &= ~((t >= t[onset] - settings.grace_s) & (t < t[end - 1] + dt + settings.grace_s))
+            if t[end - 1] + dt - t[onset] < settings.min_event_s - 1e-9:
+                continue  # a transient: neither a target nor nominal time
+            self._add_event(stream, raised, onset, end, settings)
+        self.n_false += int((rising & nominal).sum())
+        self.nominal_s += float(nominal.sum()) * dt
+
+    def _add_event(
+        self, stream: _Stream, raised: np.ndarray, onset: int, end: int, settings: EvaluationSettings
+    ) -> None:
+        """Detection and release of the event of samples ``[onset, end)``."""
+        t, s = stream.t_s, stream.score
+        self.n_events += 1
+        up = np.flatnonzero(raised[onset:] & (t[onset:] <= t[onset] + settings.deadline_s + 1e-9))
+        if up.size == 0:
+            self.n_missed += 1
+            return
+        detected = onset + int(up[0])
+        self.delays.append(float(t[detected] - t[onset]))
+        if end >= t.size:
+            return  # still entrapped when the episode ends
+        start = max(end, detected)
+        down = np.flatnonzero(~raised[start:])
+        if down.size:
+            self.release.append(float(t[start + down[0]] - t[end]))
+        elif t[-1] < t[start] + settings.release_hold_s - 1e-9:
+            self.n_censored += 1  # the earliest possible release lies beyond the recording
+        else:
+            self.n_unreleased += 1
+        low = np.flatnonzero(s[end:] <= settings.threshold)
+        if low.size:
+            self.score_release.append(float(t[end + low[0]] - t[end]))
+
+
+class _ScoreQuality(NamedTuple):
+    fpr: np.ndarray
+    tpr: np.ndarray
+    thresholds: np.ndarray
+    auc: float
+    brier: float
+
+
+def _score_quality(streams: Sequence[_Stream], probabilistic: bool | None) -> _ScoreQuality:
+    """Per-sample ROC, AUC and Brier score over the labelled samples of every stream."""
+    defined = [stream.label >= 0 for stream in streams]
+    score_all = np.concatenate([stream.score[d] for stream, d in zip(streams, defined, strict=True)])
+    label_all = np.concatenate([stream.label[d] == 1 for stream, d in zip(streams, defined, strict=True)])
+    fpr, tpr, thresholds, auc = roc_curve(score_all, label_all)
+    in_range = score_all.size > 0 and score_all.min() >= 0.0 and score_all.max() <= 1.0
+    if probabilistic and not in_range:
+        raise ValueError("probabilistic=True but some scores lie outside [0, 1]")
+    probabilistic = in_range if probabilistic is None else probabilistic
+    brier = float(np.mean((score_all - label_all) ** 2)) if probabilistic else math.nan
+    return _ScoreQuality(fpr, tpr, thresholds, auc, brier)
 
 
 def evaluate_traces(
@@ -301,8 +437,9 @@ def evaluate_traces(
 ) -> EvaluationReport:
     """The report from per-episode arrays: times, scores, moving flags and labels (each (N_i,)).
 
-    ``probabilistic`` says whether scores are probabilities (for the Brier
-    score); None infers it from their range.
+    The keyword settings are those of :class:`EvaluationSettings`. ``probabilistic``
+    says whether scores are probabilities (for the Brier score); None infers it
+    from their range.
     """
     if not len(t_s) == len(scores) == len(moving) == len(labels):
         raise ValueError(
@@ -311,100 +448,49 @@ def evaluate_traces(
         )
     if not t_s:
         raise ValueError("no episodes to evaluate")
-    threshold = float(threshold)
-    if math.isnan(threshold):
-        raise ValueError("threshold must not be NaN")
-    hold_s = non_negative_float("hold_s", hold_s)
-    release_hold_s = non_negative_float("release_hold_s", release_hold_s)
-    deadline_s = positive_float("deadline_s", deadline_s)
-    grace_s = non_negative_float("grace_s", grace_s)
-    merge_gap_s = non_negative_float("merge_gap_s", merge_gap_s)
-    min_event_s = non_negative_float("min_event_s", min_event_s)
-
-    times, score_list, moving_list, label_list, intervals = [], [], [], [], []
-    for i, (t, s, m, y) in enumerate(zip(t_s, scores, moving, labels, strict=True)):
-        t = finite_array(f"t_s[{i}]", t, ndim=1)
-        n = t.size
-        s = np.asarray(s, dtype=float)
-        m = np.asarray(m)
-        if s.shape != (n,) or m.shape != (n,):
-            raise ValueError(f"episode {i}: scores {s.shape} and moving {m.shape} must have shape ({n},)")
-        if np.isnan(s).any():
-            raise ValueError(f"scores[{i}] must not contain NaN")
-        if m.dtype != bool:
-            raise ValueError(f"moving[{i}] must be a boolean array, got dtype {m.dtype}")
-        times.append(t)
-        score_list.append(s)
-        moving_list.append(m)
-        label_list.append(_labels(f"labels[{i}]", y, n))
-        intervals.append(_interval(t, str(i)))
-    raised_list = _batched_alarm_states(
-        score_list, moving_list, intervals, threshold=threshold, hold_s=hold_s, release_hold_s=release_hold_s
-    )
-
-    delays, release, score_release = [], [], []
-    n_events = n_missed = n_false = n_unreleased = n_censored = 0
-    nominal_s = 0.0
-    for t, s, y, raised, dt in zip(times, score_list, label_list, raised_list, intervals, strict=True):
-        n = t.size
-        rising = raised & ~np.concatenate([[False], raised[:-1]])
-        nominal = y == 0
-        for onset, end in events(y, t, merge_gap_s):
-            nominal &= ~((t >= t[onset] - grace_s) & (t < t[end - 1] + dt + grace_s))
-            if t[end - 1] + dt - t[onset] < min_event_s - 1e-9:
-                continue  # a transient: neither a target nor nominal time
-            n_events += 1
-            up = np.flatnonzero(raised[onset:] & (t[onset:] <= t[onset] + deadline_s + 1e-9))
-            if up.size == 0:
-                n_missed += 1
-                continue
-            detected = onset + int(up[0])
-            delays.append(float(t[detected] - t[onset]))
-            if end >= n:
-                continue  # still entrapped when the episode ends
-            start = max(end, detected)
-            down = np.flatnonzero(~raised[start:])
-            if down.size:
-                release.append(float(t[start + down[0]] - t[end]))
-            elif t[-1] < t[start] + release_hold_s - 1e-9:
-                n_censored += 1  # the earliest possible release lies beyond the recording
-            else:
-                n_unreleased += 1
-            low = np.flatnonzero(s[end:] <= threshold)
-            if low.size:
-                score_release.append(float(t[end + low[0]] - t[end]))
-        n_false += int((rising & nominal).sum())
-        nominal_s += float(nominal.sum()) * dt
-
-    defined = [y >= 0 for y in label_list]
-    score_all = np.concatenate([s[d] for s, d in zip(score_list, defined, strict=True)])
-    label_all = np.concatenate([y[d] == 1 for y, d in zip(label_list, defined, strict=True)])
-    fpr, tpr, thresholds, auc = roc_curve(score_all, label_all)
-    in_range = score_all.size > 0 and score_all.min() >= 0.0 and score_all.max() <= 1.0
-    if probabilistic and not in_range:
-        raise ValueError("probabilistic=True but some scores lie outside [0, 1]")
-    probabilistic = in_range if probabilistic is None else probabilistic
-    brier = float(np.mean((score_all - label_all) ** 2)) if probabilistic else math.nan
-    return EvaluationReport(
+    settings = EvaluationSettings(
         threshold=threshold,
         hold_s=hold_s,
         release_hold_s=release_hold_s,
         deadline_s=deadline_s,
+        grace_s=grace_s,
+        merge_gap_s=merge_gap_s,
+        min_event_s=min_event_s,
+    )
+    episodes = zip(t_s, scores, moving, labels, strict=True)
+    streams = [_checked_stream(i, t, s, m, y) for i, (t, s, m, y) in enumerate(episodes)]
+    raised_list = _batched_alarm_states(
+        [stream.score for stream in streams],
+        [stream.moving for stream in streams],
+        [stream.interval_s for stream in streams],
+        threshold=settings.threshold,
+        hold_s=settings.hold_s,
+        release_hold_s=settings.release_hold_s,
+    )
+    tally = _EventTally()
+    for stream, raised in zip(streams, raised_list, strict=True):
+        tally.add_episode(stream, raised, settings)
+    quality = _score_quality(streams, probabilistic)
+    return EvaluationReport(
+        threshold=settings.threshold,
+        hold_s=settings.hold_s,
+        release_hold_s=settings.release_hold_s,
+        deadline_s=settings.deadline_s,
         n_episodes=len(t_s),
-        n_events=n_events,
-        n_missed=n_missed,
-        detection_delay_s=DelayStats(tuple(delays)),
-        n_false_alarms=n_false,
-        nominal_hours=nominal_s / 3600.0,
-        release_delay_s=DelayStats(tuple(release)),
-        score_release_delay_s=DelayStats(tuple(score_release)),
-        n_unreleased=n_unreleased,
-        n_release_censored=n_censored,
-        auc=auc,
-        brier=brier,
-        roc_fpr=fpr,
-        roc_tpr=tpr,
-        roc_thresholds=thresholds,
+        n_events=tally.n_events,
+        n_missed=tally.n_missed,
+        detection_delay_s=DelayStats(tuple(tally.delays)),
+        n_false_alarms=tally.n_false,
+        nominal_hours=tally.nominal_s / 3600.0,
+        release_delay_s=DelayStats(tuple(tally.release)),
+        score_release_delay_s=DelayStats(tuple(tally.score_release)),
+        n_unreleased=tally.n_unreleased,
+        n_release_censored=tally.n_censored,
+        auc=quality.auc,
+        brier=quality.brier,
+        roc_fpr=quality.fpr,
+        roc_tpr=quality.tpr,
+        roc_thresholds=quality.thresholds,
     )
 
 

@@ -184,6 +184,16 @@ def test_bad_streams_are_rejected():
         evaluate_traces([t], [score, score], [moving], [label], threshold=0.5)
 
 
+@pytest.mark.parametrize(
+    ("setting", "value"),
+    [("threshold", math.nan), ("hold_s", -0.1), ("deadline_s", 0.0), ("merge_gap_s", math.inf)],
+)
+def test_bad_settings_are_rejected_naming_the_setting_and_the_value(setting, value):
+    t, label, score, moving = _stream(10)
+    with pytest.raises(ValueError, match=rf"EvaluationSettings\.{setting} must .*, got {value}"):
+        _report([(t, label, score, moving)], **{setting: value})
+
+
 def _episodes(seeds, rate_hz=100.0):
     return [Episode.from_trace(paper_like_trace(np.random.default_rng(s), rate_hz=rate_hz)) for s in seeds]
 
