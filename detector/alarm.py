@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from detector.protocol import RoverSelection
 from detector.validation import check_batch_shape, finite_float, non_negative_float, positive_float
 
 
@@ -101,7 +102,7 @@ class EntrapmentAlarm:
             raise ValueError("the alarm has no state before its first update")
         return getattr(self, name).copy()
 
-    def reset(self, rovers: object = None) -> None:
+    def reset(self, rovers: RoverSelection | None = None) -> None:
         """Forget everything (``rovers=None``), or clear the selected rovers' alarms."""
         if rovers is None:
             self._shape = None
@@ -119,6 +120,8 @@ class EntrapmentAlarm:
         if hasattr(estimate, "score"):
             score = estimate.score
             if moving is None:
+                if not hasattr(estimate, "moving"):
+                    raise ValueError("moving is required when the estimate has no moving flags")
                 moving = estimate.moving
         else:
             score = estimate
@@ -135,6 +138,7 @@ class EntrapmentAlarm:
         return score, moving
 
     def _check_shape(self, shape: tuple[int, ...]) -> None:
+        """Allocate the state for batch ``shape`` at the first update; later updates must keep it."""
         if self._shape is None:
             self._allocate(shape)
         else:
@@ -183,7 +187,7 @@ class EntrapmentAlarm:
             raise ValueError(f"score must have shape (T, ...) with T >= 1 updates, got shape {score.shape}")
         self._check_shape(score.shape[1:])
         if score.size <= _SCALAR_LOOP_MAX_UPDATES:
-            return self._window_loop(score, moving)
+            return self._window_loop(score, moving, score.shape[1:])
         # No loop over the window: run lengths come from the index of the last
         # break, and the latch from the last set or reset event.
         steps = score.shape[0]
@@ -206,9 +210,9 @@ class EntrapmentAlarm:
             array.flags.writeable = False
         return AlarmTrace(raised, rising, falling)
 
-    def _window_loop(self, score: np.ndarray, moving: np.ndarray) -> AlarmTrace:
+    def _window_loop(self, score: np.ndarray, moving: np.ndarray, shape: tuple[int, ...]) -> AlarmTrace:
         """:meth:`update`'s rule stepped through the window on Python scalars (for a few rovers)."""
-        shape, steps = self._shape, score.shape[0]
+        steps = score.shape[0]
         threshold, hold, release_after = self.threshold, self.hold_ticks, self.release_ticks
         above_count = self._above.ravel().tolist()
         moving_count = self._moving.ravel().tolist()

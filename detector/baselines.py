@@ -19,6 +19,7 @@ from detector.criteria import DEFAULT_THRESHOLDS
 from detector.features import divergence_features
 from detector.model import AUTHORS_MODEL, AUTHORS_WEIGHT, EntrapmentModel, Weight, get_model, psd_weight
 from detector.naive_bayes import TWIST_NAMES, NaiveBayesEntrapmentDetector, StatusEstimate
+from detector.protocol import RoverSelection
 from detector.validation import (
     check_batch_shape,
     finite_array,
@@ -68,10 +69,10 @@ class _Batched:
     def _allocate(self, shape: tuple[int, ...]) -> None:
         raise NotImplementedError
 
-    def _restart(self, rovers: object) -> None:
+    def _restart(self, rovers: RoverSelection) -> None:
         raise NotImplementedError
 
-    def reset(self, rovers: object = None) -> None:
+    def reset(self, rovers: RoverSelection | None = None) -> None:
         """Forget all state (``rovers=None``), or restart the selected rovers."""
         if rovers is None:
             self._shape = None
@@ -101,7 +102,7 @@ class _Window:
         """Age of each slot (0 = newest)."""
         return (self.head - np.arange(self.data.shape[0])) % self.data.shape[0]
 
-    def clear(self, rovers: object) -> None:
+    def clear(self, rovers: RoverSelection) -> None:
         self.data[:, rovers] = 0.0
         self.count[rovers] = 0
 
@@ -136,7 +137,7 @@ class SlipRatioDetector(_Batched):
         self._odometry = _Window(self.window_samples, shape, (3,))
         self._measured = _Window(self.window_samples, shape, (3,))
 
-    def _restart(self, rovers: object) -> None:
+    def _restart(self, rovers: RoverSelection) -> None:
         self._odometry.clear(rovers)
         self._measured.clear(rovers)
 
@@ -184,7 +185,7 @@ class CusumDetector(_Batched):
     def _allocate(self, shape: tuple[int, ...]) -> None:
         self._sum = np.zeros(shape)
 
-    def _restart(self, rovers: object) -> None:
+    def _restart(self, rovers: RoverSelection) -> None:
         self._sum[rovers] = 0.0
 
     def update(
@@ -237,11 +238,11 @@ class AuthorsClampedDetector(_Batched):
         self._buffer = _Window(self.window, shape, (4, 3))
         self.detector.reset()
 
-    def _restart(self, rovers: object) -> None:
+    def _restart(self, rovers: RoverSelection) -> None:
         self._buffer.clear(rovers)
         self.detector.reset(rovers)
 
-    def reset(self, rovers: object = None) -> None:
+    def reset(self, rovers: RoverSelection | None = None) -> None:
         super().reset(rovers)
         if rovers is None:
             self.detector.reset()
@@ -258,5 +259,5 @@ class AuthorsClampedDetector(_Batched):
         w = weights[:, None] * held
         data = self._buffer.data.reshape(self.window, -1, 12)
         smoothed = np.einsum("kn,knj->nj", w, data) / w.sum(axis=0)[:, None]
-        smoothed = smoothed.reshape(*self._shape, 4, 3)
+        smoothed = smoothed.reshape(*arrays[0].shape[:-1], 4, 3)
         return self.detector.update(*(smoothed[..., i, :] for i in range(4)))

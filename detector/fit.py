@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector.distributions import Gaussian, HalfGaussian
-from detector.model import AUTHORS_WEIGHT, EntrapmentModel, Weight
+from detector.distributions import Density, Gaussian, HalfGaussian
+from detector.model import AUTHORS_WEIGHT, EntrapmentModel, Weight, psd_weight
 from detector.validation import finite_array, non_negative_float
 
 #: The paper's preprocessing threshold for diverged samples.
@@ -65,6 +65,7 @@ def fit_model(
             in a class to fit it.
     """
     floor = non_negative_float("min_diverged_q", min_diverged_q)
+    weight = psd_weight("weight", weight)
     classes = {}
     for name, samples in (
         ("q_diverged", q_diverged),
@@ -79,7 +80,7 @@ def fit_model(
     diverged = classes["q_diverged"]
     kept = diverged[diverged > floor] if floor > 0.0 else diverged
 
-    def fitted(name: str, family: type[Gaussian] | type[HalfGaussian], x: np.ndarray):
+    def fitted(name: str, family: type[Gaussian] | type[HalfGaussian], x: np.ndarray) -> Density:
         try:
             return family.fit(x)
         except ValueError as error:

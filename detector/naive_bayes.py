@@ -35,6 +35,7 @@ from typing import Literal
 import numpy as np
 
 from detector.model import SIM_MODEL, EntrapmentModel, get_model
+from detector.protocol import RoverSelection
 from detector.validation import (
     check_batch_shape,
     non_negative_float,
@@ -113,6 +114,10 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
+#: The posteriors of a detector without state: zero rovers.
+_NO_POSTERIORS = _readonly(np.empty((2, 0)))
+
+
 class NaiveBayesEntrapmentDetector:
     """Batched streaming entrapment detector (see the module docstring).
 
@@ -171,14 +176,10 @@ class NaiveBayesEntrapmentDetector:
         if self.probability_floor >= 0.5:
             raise ValueError(f"probability_floor must be below 0.5, got {probability_floor!r}")
         self.update_interval_s = positive_float("update_interval_s", update_interval_s)
-        rate_arguments = {
-            "diverge_rate_per_s": diverge_rate_per_s,
-            "reconverge_rate_per_s": reconverge_rate_per_s,
-            "stop_rate_per_s": stop_rate_per_s,
-            "start_rate_per_s": start_rate_per_s,
-        }
-        for name, value in rate_arguments.items():
-            setattr(self, name, non_negative_float(name, value))
+        self.diverge_rate_per_s = non_negative_float("diverge_rate_per_s", diverge_rate_per_s)
+        self.reconverge_rate_per_s = non_negative_float("reconverge_rate_per_s", reconverge_rate_per_s)
+        self.stop_rate_per_s = non_negative_float("stop_rate_per_s", stop_rate_per_s)
+        self.start_rate_per_s = non_negative_float("start_rate_per_s", start_rate_per_s)
         dt = self.update_interval_s
         # Per-step switching probabilities into the "alarm" state (diverged,
         # stopped) and out of it, per filter row [D, M]. The paper's recursion
@@ -203,8 +204,9 @@ class NaiveBayesEntrapmentDetector:
         self._llr = coefficients[:, :, None]  # (2, 3, 1): broadcast over the batch
         self._llr_f = tuple(tuple(row) for row in coefficients.tolist())
 
+        # No state until the first update (or after reset()): no batch shape, and no posteriors.
         self._batch_shape: tuple[int, ...] | None = None
-        self._p: np.ndarray | None = None  # (2, n): rows P(D = diverged), P(M = stopped)
+        self._p: np.ndarray = _NO_POSTERIORS  # (2, n): rows P(D = diverged), P(M = stopped)
         if batch_shape is not None:
             self._allocate(tuple(int(k) for k in batch_shape))
 
@@ -228,20 +230,20 @@ class NaiveBayesEntrapmentDetector:
         self._work = np.empty((2, n))
         self._work2 = np.empty((2, n))
 
-    def reset(self, rovers: object = None) -> None:
+    def reset(self, rovers: RoverSelection | None = None) -> None:
         """Forget all state (``rovers=None``; the batch shape may then change), or
         restart the filters of the rovers selected by an index or boolean mask."""
         if rovers is None:
             self._batch_shape = None
-            self._p = None
+            self._p = _NO_POSTERIORS
             return
-        if self._p is None:
+        shape = self._batch_shape
+        if shape is None:
             raise ValueError("reset(rovers=...) needs filter state; none exists before the first update")
-        selected = np.zeros(self._batch_shape, dtype=bool)
+        selected = np.zeros(shape, dtype=bool)
         try:
             selected[rovers] = True
         except IndexError as error:
-            shape = self._batch_shape
             raise ValueError(f"rovers={rovers!r} does not index batch shape {shape}: {error}") from None
         self._p = _readonly(np.where(selected.reshape(1, self._n), self._prior, self._p))
 
@@ -269,7 +271,7 @@ class NaiveBayesEntrapmentDetector:
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
         try:
-            return self._estimate(arrays, 1, self._batch_shape)
+            return self._estimate(arrays, 1, batch)
         except ValueError:
             if first:  # a rejected first update must not fix the batch shape either
                 self.reset()
@@ -312,7 +314,7 @@ class NaiveBayesEntrapmentDetector:
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
         try:
-            return self._estimate(arrays, steps, (steps, *self._batch_shape))
+            return self._estimate(arrays, steps, (steps, *batch))
         except ValueError:
             if first:
                 self.reset()

@@ -10,9 +10,14 @@ score is a calibrated probability.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Sequence
+from typing import Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
+
+#: Which rovers of a batch ``reset`` restarts: an index, a slice, a sequence of
+#: indices, or an index or boolean-mask array over the batch shape.
+RoverSelection: TypeAlias = int | np.integer | slice | Sequence[int] | np.ndarray
 
 
 class Estimate(Protocol):
@@ -32,4 +37,4 @@ class StreamingDetector(Protocol):
         self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
     ) -> Estimate: ...
 
-    def reset(self, rovers: object = None) -> None: ...
+    def reset(self, rovers: RoverSelection | None = None) -> None: ...

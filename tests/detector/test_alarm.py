@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -101,6 +103,8 @@ def test_bad_updates_are_rejected():
     alarm = EntrapmentAlarm()
     with pytest.raises(ValueError, match="moving is required"):
         alarm.update(np.array([0.3]))
+    with pytest.raises(ValueError, match="moving is required"):
+        alarm.update(SimpleNamespace(score=np.array([0.3])))  # an estimate without moving flags
     with pytest.raises(ValueError, match="boolean"):
         alarm.update(np.array([0.3]), np.array([1.0]))
     with pytest.raises(ValueError, match="shape"):
