@@ -129,7 +129,7 @@ AUTHORS_MODEL = EntrapmentModel(
     weight=AUTHORS_WEIGHT,
 )
 
-#: Fitted on the simulator's recordings of the four scenarios (values and provenance: detector/sim_model.py).
+#: Fitted on the simulator's recordings of the paper's four scenarios (see :mod:`detector.sim_model`).
 SIM_MODEL = EntrapmentModel(
     diverged=sim_model.DIVERGED,
     consistent=sim_model.CONSISTENT,

@@ -203,8 +203,7 @@ def test_evaluate_runs_a_detector_over_episodes():
     assert report.n_episodes == 3 and report.n_events == 3 and report.n_missed == 0
     assert report.detection_delay_s.median <= 1.5
     assert report.score_release_delay_s.max <= 1.0
-    # The default (sim-fitted) model on these paper-like traces: Brier 0.0108 with the fit of
-    # detector/sim_model.py (0.0085 with the fit before it, whose densities were wider).
+    # The default (sim-fitted) model stays calibrated on these paper-like traces too.
     assert report.auc > 0.99 and report.brier < 0.015
     assert report.n_false_alarms == 0
     literal = evaluate(
