@@ -29,6 +29,7 @@ import math
 import os
 import platform
 import timeit
+from collections.abc import Callable
 
 import numpy as np
 
@@ -43,6 +44,7 @@ from detector import (
     NaiveBayesEntrapmentDetector,
     Segment,
     SlipRatioDetector,
+    StreamingDetector,
     TraceNoise,
     divergence_features,
     driving_trace,
@@ -65,7 +67,7 @@ class Minimal:
         self.keep = (t[:, 0, 0] - t[:, 1, 0])[:, None]
         self.p = np.repeat([[detector.prior_diverged], [detector.prior_stationary]], n, axis=1)
 
-    def update(self, va, wa, vm, wm):
+    def update(self, va: np.ndarray, wa: np.ndarray, vm: np.ndarray, wm: np.ndarray) -> np.ndarray:
         dv, dw = va - vm, wa - wm
         q2 = self.r00 * np.einsum("ij,ij->i", dv, dv) + self.r11 * np.einsum("ij,ij->i", dw, dw)
         f = np.sqrt(np.stack([q2, np.einsum("ij,ij->i", vm, vm)]))
@@ -86,7 +88,7 @@ def _inputs(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     return [va, rng.normal(0, 0.05, (n, 3)), vm, rng.normal(0, 0.05, (n, 3))]
 
 
-def _best_of(functions: dict[str, callable], budget_s: float, repeats: int) -> dict[str, float]:
+def _best_of(functions: dict[str, Callable[[], object]], budget_s: float, repeats: int) -> dict[str, float]:
     """Seconds per call of each function: best of ``repeats``, interleaved."""
     calls = {}
     for name, fn in functions.items():
@@ -100,34 +102,25 @@ def _best_of(functions: dict[str, callable], budget_s: float, repeats: int) -> d
     return best
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--budget", type=float, default=1.5, help="seconds of timing per function and size")
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--no-quality", action="store_true", help="skip the detection-quality table")
-    args = parser.parse_args(argv)
-    rng = np.random.default_rng(0)
-    print(
-        f"numpy {np.__version__}, {platform.python_implementation()} {platform.python_version()}, "
-        f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}; best of {args.repeats}"
-    )
-
-    # Correctness first: the minimal expression is the same math.
+def _check_minimal(rng: np.random.Generator) -> None:
+    """The minimal expression is the same math as the detector (checked before either is timed)."""
     check = NaiveBayesEntrapmentDetector(PAPER_MODEL)
     minimal = Minimal(check, 64)
     for _ in range(50):
         x = _inputs(rng, 64)
         np.testing.assert_allclose(check.update(*x).p_entrapped, minimal.update(*x), rtol=1e-12, atol=1e-300)
 
-    # Single rover: (3,) inputs, the call the environment makes for one rover.
+
+def _single_rover_latency(rng: np.random.Generator, budget_s: float, repeats: int) -> None:
+    """(3,) inputs: the call the environment makes for one rover."""
     single = NaiveBayesEntrapmentDetector(PAPER_MODEL)
     x1 = [a[0] for a in _inputs(rng, 1)]
     minimal1 = Minimal(single, 1)
     x1b = [a[None, :] for a in x1]
     t = _best_of(
         {"detector": lambda: single.update(*x1), "minimal": lambda: minimal1.update(*x1b)},
-        args.budget,
-        args.repeats,
+        budget_s,
+        repeats,
     )
     print("\nsingle-rover update latency (us)")
     print(
@@ -136,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{'PASS' if t['detector'] <= 20e-6 else 'FAIL'}"
     )
 
+
+def _batched_throughput(rng: np.random.Generator, budget_s: float, repeats: int) -> None:
     print("\nbatched throughput (M rover-updates/s)")
     print(f"  {'batch':>7}  {'detector':>9}  {'minimal':>9}  {'det/min time':>12}")
     results = {}
@@ -145,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         x = _inputs(rng, n)
         t = _best_of(
             {"detector": lambda: detector.update(*x), "minimal": lambda: reference.update(*x)},  # noqa: B023
-            args.budget,
-            args.repeats,
+            budget_s,
+            repeats,
         )
         results[n] = t
         print(
@@ -161,35 +156,54 @@ def main(argv: list[str] | None = None) -> int:
         f"{ratio:.2f}x the minimal expression's time (target <= 1.5: {'PASS' if ratio <= 1.5 else 'FAIL'})"
     )
 
-    # The environment's cost: two rovers, detector then alarm, per tick and per control step (10 ticks
-    # of the default fidelity, one window call each, as the env makes them).
+
+def _environment_cost(rng: np.random.Generator, budget_s: float, repeats: int) -> None:
+    """Two rovers, detector then alarm, per tick and per control step (10 ticks of the default
+    fidelity, one window call each, as the env makes them)."""
     env_detector, alarm = NaiveBayesEntrapmentDetector(PAPER_MODEL), EntrapmentAlarm()
     x2 = _inputs(rng, 2)
-    t = _best_of({"tick": lambda: alarm.update(env_detector.update(*x2))}, args.budget, args.repeats)
+    t = _best_of({"tick": lambda: alarm.update(env_detector.update(*x2))}, budget_s, repeats)
     print(f"\nenvironment tick, 2 rovers, detector + alarm: {t['tick'] * 1e6:.1f} us")
     window_detector, window_alarm = NaiveBayesEntrapmentDetector(PAPER_MODEL), EntrapmentAlarm()
     x10 = [np.stack([a] * 10) for a in x2]
     t10 = _best_of(
         {"window": lambda: window_alarm.update_window(window_detector.update_window(*x10))},
-        args.budget,
-        args.repeats,
+        budget_s,
+        repeats,
     )
     print(
         f"environment control step, 10 ticks x 2 rovers as one window: {t10['window'] * 1e6:.1f} us "
         f"({t10['window'] / (10 * t['tick']):.2f}x the 10 single ticks)"
     )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--budget", type=float, default=1.5, help="seconds of timing per function and size")
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--no-quality", action="store_true", help="skip the detection-quality table")
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(0)  # one stream through every section, in this order
+    print(
+        f"numpy {np.__version__}, {platform.python_implementation()} {platform.python_version()}, "
+        f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}; best of {args.repeats}"
+    )
+    _check_minimal(rng)
+    _single_rover_latency(rng, args.budget, args.repeats)
+    _batched_throughput(rng, args.budget, args.repeats)
+    _environment_cost(rng, args.budget, args.repeats)
     if not args.no_quality:
         quality()
     return 0
 
 
-def _slippery(rng: np.random.Generator) -> dict:
+def _slippery(rng: np.random.Generator) -> dict[str, np.ndarray]:
     """3 minutes of driving with a 2 s heavy slip every 20 s: wheels at 0.6 m/s, body at 0.15."""
     segments = [Segment(1800, 0.25, 0.25), Segment(200, 0.6, 0.15)] * 9
     return synthetic_trace(rng, segments)
 
 
-def _table(title: str, detectors: dict, episodes: list[Episode]) -> None:
+def _table(title: str, detectors: dict[str, StreamingDetector], episodes: list[Episode]) -> None:
     print(f"\n{title}")
     header = f"  {'detector':<14}{'missed':>7}{'SOS med':>9}{'p95':>7}{'max':>7}{'FA/h':>7}"
     print(header + f"{'release':>9}{'unrel.':>7}{'P<thr':>7}{'AUC':>7}{'Brier':>7}")
@@ -210,7 +224,7 @@ def _table(title: str, detectors: dict, episodes: list[Episode]) -> None:
 
 def _fitted_model(rng: np.random.Generator, noise: TraceNoise) -> EntrapmentModel:
     """A model fitted on criterion-labelled training traces (separate seeds from the test episodes)."""
-    q, speed, label = [], [], []
+    q, speed, labels = [], [], []
     for _ in range(10):
         trace = paper_like_trace(rng, noise=noise)
         qq, ss = divergence_features(
@@ -218,8 +232,8 @@ def _fitted_model(rng: np.random.Generator, noise: TraceNoise) -> EntrapmentMode
         )
         q.append(qq)
         speed.append(ss)
-        label.append(trace["entrapped_truth"].astype(np.int8))
-    label = np.concatenate(label)
+        labels.append(trace["entrapped_truth"].astype(np.int8))
+    label = np.concatenate(labels)
     return fit_labelled(np.concatenate(q), np.concatenate(speed), diverged=label, moving=1 - label).model
 
 
@@ -237,7 +251,7 @@ def quality() -> None:
         for i in range(20)
     ]
     episodes += [Episode.from_trace(_slippery(rng), name=f"slip {i}") for i in range(20)]
-    detectors = {
+    detectors: dict[str, StreamingDetector] = {
         "literal rule": NaiveBayesEntrapmentDetector(recursion="paper", probability_floor=0.0),
         "clamped rule": NaiveBayesEntrapmentDetector(recursion="paper"),
         "authors' node": AuthorsClampedDetector(),
