@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
 from detector import EntrapmentAlarm
 
 TWISTS = ("v_assumed", "w_assumed", "v_measured", "w_measured")
+# Window lengths of one run: windows start and end at arbitrary samples.
+WINDOWS = (10, 3, 1, 25, 40, 7, 10)
 
 
 def stack_traces(traces: list[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
@@ -40,3 +42,11 @@ def truth_onset_and_end(truth: np.ndarray) -> tuple[int, int]:
     """First entrapped sample and first sample after the last entrapped one."""
     entrapped = np.flatnonzero(truth)
     return int(entrapped[0]), int(entrapped[-1]) + 1
+
+
+def by_windows(arrays: list[np.ndarray], windows: Sequence[int] = WINDOWS) -> Iterator[list[np.ndarray]]:
+    """Consecutive windows of ``windows[k]`` samples (leading axis) of every array."""
+    start = 0
+    for steps in windows:
+        yield [a[start : start + steps] for a in arrays]
+        start += steps

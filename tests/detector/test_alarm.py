@@ -1,4 +1,4 @@
-"""EntrapmentAlarm: hold, latch, release, edges, batching."""
+"""EntrapmentAlarm: hold, latch, release, edges, batching, and windows of updates."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from detector import EntrapmentAlarm, NaiveBayesEntrapmentDetector
+from detector.alarm import AlarmTrace
+from tests.detector.stream_helpers import WINDOWS, by_windows
 
 
 def _run(alarm, scores, moving):
@@ -116,3 +118,62 @@ def test_bad_updates_are_rejected():
         alarm.update(np.array([0.3, 0.3]), np.array([True, True]))
     with pytest.raises(ValueError, match="before its first update"):
         _ = EntrapmentAlarm().raised
+
+
+# -- windows: update_window over T updates equals T calls of update -------------------
+
+
+@pytest.mark.parametrize("n", [1, 3, 40])  # windows of more than 32 updates are vectorised, others loop
+@pytest.mark.parametrize("seed", range(6))
+def test_alarm_windows_equal_single_updates(n, seed):
+    rng = np.random.default_rng(seed)
+    alarm_args = {"hold_s": float(rng.uniform(0, 0.08)), "release_hold_s": float(rng.uniform(0, 0.08))}
+    windows = WINDOWS * 4
+    steps = sum(windows)
+    # Long runs above and below the threshold, moving and not, in random alternation.
+    scores = np.repeat(rng.uniform(0.0, 1.0, (steps // 4 + 1, n)), 4, axis=0)[:steps]
+    moving = np.repeat(rng.uniform(0.0, 1.0, (steps // 3 + 1, n)) < 0.4, 3, axis=0)[:steps]
+    raised, rising, falling = _run(EntrapmentAlarm(**alarm_args), scores, moving)
+    assert rising.any() and falling.any()  # the streams exercise both edges
+    windowed = EntrapmentAlarm(**alarm_args)
+    traces = [windowed.update_window(s, m) for s, m in by_windows([scores, moving], windows)]
+    assert all(isinstance(t, AlarmTrace) for t in traces)
+    np.testing.assert_array_equal(np.concatenate([t.raised for t in traces]), raised)
+    np.testing.assert_array_equal(np.concatenate([t.rising_edge for t in traces]), rising)
+    np.testing.assert_array_equal(np.concatenate([t.falling_edge for t in traces]), falling)
+    # The state after the windows is the state after the updates.
+    np.testing.assert_array_equal(windowed.raised, raised[-1])
+    np.testing.assert_array_equal(windowed.rising_edge, rising[-1])
+    single = EntrapmentAlarm(**alarm_args)
+    _run(single, scores, moving)
+    np.testing.assert_array_equal(windowed.update(scores[0], moving[0]), single.update(scores[0], moving[0]))
+
+
+def test_alarm_window_takes_a_detector_window_and_raises_at_the_right_sample():
+    detector = NaiveBayesEntrapmentDetector()
+    stuck = [np.zeros((60, 1, 3)) for _ in range(4)]
+    stuck[0][..., 0] = 0.42  # wheels turn, the rover does not move
+    alarm = EntrapmentAlarm(hold_s=0.1, update_interval_s=0.01)
+    trace = alarm.update_window(detector.update_window(*stuck))
+    twin, twin_alarm = NaiveBayesEntrapmentDetector(), EntrapmentAlarm(hold_s=0.1, update_interval_s=0.01)
+    expected = [twin_alarm.update(twin.update(*(a[k] for a in stuck)))[0] for k in range(60)]
+    assert trace.raised[:, 0].tolist() == expected
+    assert trace.rising_edge[:, 0].sum() == 1 and trace.raised[-1, 0]
+
+
+def test_bad_alarm_windows_are_rejected():
+    alarm = EntrapmentAlarm()
+    with pytest.raises(ValueError, match="moving is required"):
+        alarm.update_window(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="boolean"):
+        alarm.update_window(np.zeros((3, 2)), np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        alarm.update_window(np.full((3, 2), np.nan), np.zeros((3, 2), dtype=bool))
+    with pytest.raises(ValueError, match="T >= 1"):
+        alarm.update_window(np.zeros((0, 2)), np.zeros((0, 2), dtype=bool))
+    alarm.update_window(np.zeros((3, 2)), np.zeros((3, 2), dtype=bool))
+    with pytest.raises(ValueError, match="batch shape"):
+        alarm.update_window(np.zeros((3, 4)), np.zeros((3, 4), dtype=bool))
+    trace = alarm.update_window(np.zeros((3, 2)), np.zeros((3, 2), dtype=bool))
+    with pytest.raises(ValueError, match="read-only"):
+        trace.raised[0, 0] = True

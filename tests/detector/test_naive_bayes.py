@@ -1,4 +1,5 @@
-"""NaiveBayesEntrapmentDetector: the math, the batch contract, both recursions, the HMM's behaviour."""
+"""NaiveBayesEntrapmentDetector: the math, the batch contract, both recursions, the HMM's behaviour,
+and windows: ``update_window`` over T samples equals T calls of ``update``."""
 
 from __future__ import annotations
 
@@ -25,7 +26,15 @@ from detector import (
     paper_like_trace,
     synthetic_trace,
 )
-from tests.detector.stream_helpers import TWISTS, first, stack_traces, stream, truth_onset_and_end
+from tests.detector.stream_helpers import (
+    TWISTS,
+    WINDOWS,
+    by_windows,
+    first,
+    stack_traces,
+    stream,
+    truth_onset_and_end,
+)
 
 VA, WA, VM, WM = [0.3, 0.0, 0.01], [0.0, 0.0, 0.1], [0.1, 0.02, 0.0], [0.01, 0.0, 0.05]
 
@@ -418,3 +427,110 @@ def test_any_model_works_in_the_hmm():
 def test_default_model_is_the_one_fitted_on_simulated_data():
     # detect fit: the paper's and the authors' models flag no simulated entrapment.
     assert NaiveBayesEntrapmentDetector().model == SIM_MODEL
+
+
+# -- windows: update_window over T samples equals T calls of update -------------------
+
+FIELDS = ("q", "speed_mps", "p_diverged", "p_stationary", "p_entrapped")
+
+
+def _streams(rng: np.random.Generator, steps: int, shape: tuple[int, ...]) -> list[np.ndarray]:
+    """Driving, stalling and slipping mixed, so both filters swing through their whole range."""
+    stuck = (np.arange(steps) // 20) % 3 == 1
+    va = np.zeros((steps, *shape, 3))
+    vm = np.zeros((steps, *shape, 3))
+    va[..., 0] = 0.25
+    vm[..., 0] = np.where(stuck, 0.0, 0.25).reshape(steps, *(1,) * len(shape))
+    va += rng.normal(0.0, 0.02, va.shape)
+    vm += rng.normal(0.0, 0.01, vm.shape)
+    return [va, rng.normal(0.0, 0.05, va.shape), vm, rng.normal(0.0, 0.05, va.shape)]
+
+
+@pytest.mark.parametrize("recursion", ["hmm", "paper"])
+@pytest.mark.parametrize("shape", [(), (1,), (2,), (2, 3), (40,)])
+def test_detector_windows_equal_single_updates(recursion, shape):
+    # Up to 4 rovers and 64 samples (rovers x steps) take the float path, larger ones the array path:
+    # for (2,) the 40-sample window takes the array path and the single updates the float one.
+    arrays = _streams(np.random.default_rng(3), sum(WINDOWS), shape)
+    ticks = NaiveBayesEntrapmentDetector(recursion=recursion)
+    windows = NaiveBayesEntrapmentDetector(recursion=recursion)
+    k = 0
+    for chunk in by_windows(arrays):
+        window = windows.update_window(*chunk)
+        for j in range(len(chunk[0])):
+            estimate = ticks.update(*(a[k + j] for a in arrays))
+            for field in FIELDS:
+                got, expected = getattr(window, field)[j], getattr(estimate, field)
+                assert got.shape == shape
+                np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-300, err_msg=field)
+            np.testing.assert_array_equal(window.status[j], estimate.status)
+        k += len(chunk[0])
+    # Both end in the same state, so they keep agreeing sample by sample.
+    after = [a[:1] for a in _streams(np.random.default_rng(4), 1, shape)]
+    np.testing.assert_allclose(
+        windows.update_window(*after).p_entrapped[0],
+        ticks.update(*(a[0] for a in after)).p_entrapped,
+        rtol=1e-12,
+    )
+    assert windows.batch_shape == ticks.batch_shape == shape
+
+
+def test_detector_windows_of_a_batch_are_bit_identical_to_windows_of_single_rovers():
+    # Windows of a few samples, like the env's (10 ticks of a few rovers): both take the float path.
+    # (Across paths the results agree to rounding only, as the test above checks.)
+    windows = (10, 3, 1, 7, 10)
+    arrays = _streams(np.random.default_rng(5), sum(windows), (3,))
+    batch = NaiveBayesEntrapmentDetector()
+    singles = [NaiveBayesEntrapmentDetector() for _ in range(3)]
+    for chunk in by_windows(arrays, windows):
+        window = batch.update_window(*chunk)
+        for i, single in enumerate(singles):
+            one = single.update_window(*(a[:, i : i + 1] for a in chunk))
+            assert one.p_entrapped[:, 0].tobytes() == window.p_entrapped[:, i].tobytes()
+
+
+def test_detector_window_estimates_are_read_only_and_the_state_is_not_shared():
+    arrays = _streams(np.random.default_rng(6), 10, (2,))
+    detector = NaiveBayesEntrapmentDetector()
+    window = detector.update_window(*arrays)
+    kept = window.p_entrapped.copy()
+    detector.update_window(*arrays)
+    np.testing.assert_array_equal(window.p_entrapped, kept)
+    for field in FIELDS:
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(window, field)[0, 0] = 0.5
+
+
+@pytest.mark.parametrize("argument", range(4))
+def test_a_rejected_window_names_the_argument_and_leaves_the_state_unchanged(argument):
+    arrays = _streams(np.random.default_rng(7), 12, (2,))
+    detector, twin = NaiveBayesEntrapmentDetector(), NaiveBayesEntrapmentDetector()
+    detector.update_window(*(a[:5] for a in arrays))
+    twin.update_window(*(a[:5] for a in arrays))
+    corrupted = [a[5:].copy() for a in arrays]
+    corrupted[argument][4, 1, 2] = np.nan
+    with pytest.raises(ValueError, match=TWISTS[argument]):
+        detector.update_window(*corrupted)
+    np.testing.assert_array_equal(
+        detector.update_window(*(a[5:] for a in arrays)).p_entrapped,
+        twin.update_window(*(a[5:] for a in arrays)).p_entrapped,
+    )
+
+
+def test_a_rejected_first_window_leaves_no_state_and_bad_shapes_are_named():
+    arrays = _streams(np.random.default_rng(8), 6, (2,))
+    detector = NaiveBayesEntrapmentDetector()
+    bad = [a.copy() for a in arrays]
+    bad[2][0] = np.inf
+    with pytest.raises(ValueError, match="v_measured"):
+        detector.update_window(*bad)
+    assert detector.batch_shape is None
+    with pytest.raises(ValueError, match=r"v_assumed must have shape \(T, \.\.\., 3\)"):
+        detector.update_window(*(a[0, 0] for a in arrays))
+    with pytest.raises(ValueError, match="T >= 1"):
+        detector.update_window(*(a[:0] for a in arrays))
+    with pytest.raises(ValueError, match="w_measured"):
+        detector.update_window(*arrays[:3], arrays[3][:, :1])
+    detector.update_window(*arrays)
+    with pytest.raises(ValueError, match=r"batch shape \(2,\)"):
+        detector.update_window(*(a[:, :1] for a in arrays))
