@@ -265,17 +265,7 @@ class NaiveBayesEntrapmentDetector:
         """
         arrays = twist_arrays(TWIST_NAMES, (v_assumed, w_assumed, v_measured, w_measured))
         batch = arrays[0].shape[:-1]
-        first = self._batch_shape is None
-        if first:
-            self._allocate(batch)
-        else:
-            check_batch_shape(self._batch_shape, batch, type(self).__name__)
-        try:
-            return self._estimate(arrays, 1, batch)
-        except ValueError:
-            if first:  # a rejected first update must not fix the batch shape either
-                self.reset()
-            raise
+        return self._fold(arrays, 1, batch, batch)
 
     def update_window(
         self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
@@ -308,15 +298,21 @@ class NaiveBayesEntrapmentDetector:
                 f"{TWIST_NAMES[0]} must have shape (T, ..., 3) with T >= 1 samples, got shape {shape}"
             )
         steps, batch = shape[0], shape[1:-1]
+        return self._fold(arrays, steps, batch, (steps, *batch))
+
+    def _fold(
+        self, arrays: list[np.ndarray], steps: int, batch: tuple[int, ...], shape: tuple[int, ...]
+    ) -> StatusEstimate:
+        """:meth:`_estimate` for a batch of rovers, which the first update fixes and later ones must keep."""
         first = self._batch_shape is None
         if first:
             self._allocate(batch)
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
         try:
-            return self._estimate(arrays, steps, (steps, *batch))
+            return self._estimate(arrays, steps, shape)
         except ValueError:
-            if first:
+            if first:  # a rejected first update must not fix the batch shape either
                 self.reset()
             raise
 
