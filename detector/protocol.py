@@ -15,8 +15,9 @@ from typing import Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 
-#: Which rovers of a batch ``reset`` restarts: an index, a slice, a sequence of
-#: indices, or an index or boolean-mask array over the batch shape.
+#: Which rovers of a batch ``reset`` restarts, as a numpy index over the batch
+#: shape: an index, a slice, a list of indices, an index array or a boolean mask
+#: (a tuple indexes one batch axis per entry).
 RoverSelection: TypeAlias = int | np.integer | slice | Sequence[int] | np.ndarray
 
 

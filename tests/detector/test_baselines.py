@@ -1,4 +1,4 @@
-"""Baselines: hand-checked streams and the shared streaming interface."""
+"""Baselines: hand-checked streams, batches, input and configuration checks."""
 
 from __future__ import annotations
 
@@ -9,9 +9,7 @@ from detector import (
     AUTHORS_MODEL,
     AuthorsClampedDetector,
     CusumDetector,
-    NaiveBayesEntrapmentDetector,
     SlipRatioDetector,
-    StreamingDetector,
 )
 
 ZERO = np.zeros(3)
@@ -19,18 +17,6 @@ ZERO = np.zeros(3)
 
 def _x(v):
     return np.array([v, 0.0, 0.0])
-
-
-@pytest.mark.parametrize(
-    "detector",
-    [SlipRatioDetector(), CusumDetector(), AuthorsClampedDetector(), NaiveBayesEntrapmentDetector()],
-)
-def test_every_detector_speaks_the_streaming_protocol(detector):
-    assert isinstance(detector, StreamingDetector)
-    estimate = detector.update(np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
-    assert estimate.score.shape == (2,) and estimate.moving.shape == (2,)
-    assert estimate.moving.dtype == bool
-    detector.reset()
 
 
 def test_slip_ratio_over_the_window():

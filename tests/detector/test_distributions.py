@@ -1,4 +1,4 @@
-"""Gaussian and half-Gaussian densities against their closed forms."""
+"""Gaussian and half-Gaussian densities against their closed forms, and their maximum-likelihood fits."""
 
 from __future__ import annotations
 
@@ -6,8 +6,15 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from detector import Gaussian, HalfGaussian
+
+N = 20_000
+means = st.floats(min_value=-5.0, max_value=5.0)
+variances = st.floats(min_value=1e-6, max_value=10.0)
+seeds = st.integers(min_value=0, max_value=2**32 - 1)
 
 
 def test_gaussian_pdf_matches_closed_form():
@@ -92,3 +99,23 @@ def test_fit_is_maximum_likelihood_on_a_small_sample():
     assert g.mean == pytest.approx(0.4)
     assert g.var == pytest.approx(((0.3**2) * 2) / 3)  # ddof = 0
     assert HalfGaussian.fit(x).var == pytest.approx((0.01 + 0.16 + 0.49) / 3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(mean=means, var=variances, seed=seeds)
+def test_gaussian_fit_recovers_mean_and_variance(mean, var, seed):
+    x = np.random.default_rng(seed).normal(mean, np.sqrt(var), N)
+    fitted = Gaussian.fit(x)
+    # Five standard errors: mean se = sd / sqrt(N); variance se = var sqrt(2 / N).
+    assert abs(fitted.mean - mean) < 5 * np.sqrt(var / N)
+    assert abs(fitted.var - var) < 5 * var * np.sqrt(2 / N)
+
+
+@settings(max_examples=40, deadline=None)
+@given(var=variances, seed=seeds)
+def test_half_gaussian_fit_by_mirroring_recovers_the_variance(var, seed):
+    x = np.abs(np.random.default_rng(seed).normal(0.0, np.sqrt(var), N))
+    fitted = HalfGaussian.fit(x)
+    assert abs(fitted.var - var) < 5 * var * np.sqrt(2 / N)
+    # Mirroring: identical to fitting N(0, var) to x and -x.
+    assert fitted.var == pytest.approx(np.mean(np.concatenate([x, -x]) ** 2), rel=1e-12)

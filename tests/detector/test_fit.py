@@ -1,4 +1,4 @@
-"""Fitting: property-based recovery of parameters, the paper's preprocessing, counts."""
+"""Fitting a model: the paper's preprocessing, counts per class, labelled samples, errors by class."""
 
 from __future__ import annotations
 
@@ -20,30 +20,7 @@ from detector import (
     paper_like_trace,
 )
 
-N = 20_000
-means = st.floats(min_value=-5.0, max_value=5.0)
-variances = st.floats(min_value=1e-6, max_value=10.0)
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
-
-
-@settings(max_examples=40, deadline=None)
-@given(mean=means, var=variances, seed=seeds)
-def test_gaussian_fit_recovers_mean_and_variance(mean, var, seed):
-    x = np.random.default_rng(seed).normal(mean, np.sqrt(var), N)
-    fitted = Gaussian.fit(x)
-    # Five standard errors: mean se = sd / sqrt(N); variance se = var sqrt(2 / N).
-    assert abs(fitted.mean - mean) < 5 * np.sqrt(var / N)
-    assert abs(fitted.var - var) < 5 * var * np.sqrt(2 / N)
-
-
-@settings(max_examples=40, deadline=None)
-@given(var=variances, seed=seeds)
-def test_half_gaussian_fit_by_mirroring_recovers_the_variance(var, seed):
-    x = np.abs(np.random.default_rng(seed).normal(0.0, np.sqrt(var), N))
-    fitted = HalfGaussian.fit(x)
-    assert abs(fitted.var - var) < 5 * var * np.sqrt(2 / N)
-    # Mirroring: identical to fitting N(0, var) to x and -x.
-    assert fitted.var == pytest.approx(np.mean(np.concatenate([x, -x]) ** 2), rel=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
