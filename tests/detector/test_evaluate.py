@@ -184,6 +184,16 @@ def test_bad_streams_are_rejected():
         evaluate_traces([t], [score, score], [moving], [label], threshold=0.5)
 
 
+@pytest.mark.parametrize(
+    ("setting", "value"),
+    [("threshold", math.nan), ("hold_s", -0.1), ("deadline_s", 0.0), ("merge_gap_s", math.inf)],
+)
+def test_bad_settings_are_rejected_naming_the_setting_and_the_value(setting, value):
+    t, label, score, moving = _stream(10)
+    with pytest.raises(ValueError, match=rf"EvaluationSettings\.{setting} must .*, got {value}"):
+        _report([(t, label, score, moving)], **{setting: value})
+
+
 def _episodes(seeds, rate_hz=100.0):
     return [Episode.from_trace(paper_like_trace(np.random.default_rng(s), rate_hz=rate_hz)) for s in seeds]
 
@@ -193,8 +203,7 @@ def test_evaluate_runs_a_detector_over_episodes():
     assert report.n_episodes == 3 and report.n_events == 3 and report.n_missed == 0
     assert report.detection_delay_s.median <= 1.5
     assert report.score_release_delay_s.max <= 1.0
-    # The default (sim-fitted) model on these paper-like traces: Brier 0.0108 with the fit of
-    # detector/sim_model.py (0.0085 with the fit before it, whose densities were wider).
+    # The default (sim-fitted) model stays calibrated on these paper-like traces too.
     assert report.auc > 0.99 and report.brier < 0.015
     assert report.n_false_alarms == 0
     literal = evaluate(
