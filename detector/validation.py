@@ -50,8 +50,12 @@ def _is_bool(value: object) -> bool:
 
 
 def finite_float(name: str, value: object) -> float:
-    """``value`` as a float, or ``ValueError`` if it is not a finite real number (a bool is not one)."""
-    if _is_bool(value):
+    """``value`` as a float, or ``ValueError`` if it is not a finite real number.
+
+    A bool is not a number here, and neither is a string that looks like one (``"5"``): a
+    configuration that got a string has a bug upstream.
+    """
+    if _is_bool(value) or isinstance(value, (str, bytes)):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     try:
         # Any object may define __float__; whatever cannot be converted raises below.

@@ -32,6 +32,7 @@ from detector.validation import (
         (finite_float, float("nan"), "x must be finite, got nan"),
         (finite_float, "a", "x must be a finite number, got 'a'"),
         (finite_float, True, "x must be a finite number, got True"),
+        (finite_float, "5", "x must be a finite number, got '5'"),
         (positive_float, 0.0, "x must be positive, got 0.0"),
         (unit_float, 1.5, r"x must lie in \[0, 1\], got 1.5"),
         (positive_int, 2.0, "x must be a positive integer, got 2.0"),
