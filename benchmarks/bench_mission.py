@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     from dataclasses import replace
 
     from rescue_env.mission.config import MissionConfig
-    from rescue_env.mission.mission import MissionRules
+    from rescue_env.mission.rules import MissionRules
     from rescue_env.sim.tow_line import TowConfig
 
     base: dict = {"fidelity": args.fidelity}

@@ -48,6 +48,7 @@ import numpy as np
 
 from rescue_env.sim.hazards import Hazard, HighCenteringRidge, SandTrap
 from rescue_env.sim.rover_config import RoverConfig
+from rescue_env.sim.scenario_kinds import SCENARIO_KINDS as SCENARIO_NAMES
 from rescue_env.sim.terrain import TerrainConfig
 
 __all__ = [
@@ -60,9 +61,6 @@ __all__ = [
     "make_scenario",
     "seed_streams",
 ]
-
-#: The four scenario names, in the paper's order of data sets.
-SCENARIO_NAMES = ("flat", "rocky", "high_centered", "jiggling")
 
 #: Lateral distance between the start lanes of a multi-rover run.
 LANE_SPACING_M = 2.5

@@ -131,13 +131,14 @@ import numpy as np
 
 from rescue_env import APPROACH_ENV_ID
 from rescue_env.mission.config import MissionConfig
+from rescue_env.mission.docking import docking_goal_pose
 from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
 from rescue_env.mission.dubins import dubins_length_m
-from rescue_env.mission.layout import HAZARD_KINDS, LayoutConfig
-from rescue_env.mission.mission import docking_goal_pose
+from rescue_env.mission.layout import LayoutConfig
 from rescue_env.mission.observation import obs_bounds
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rotations import quat_to_matrix
+from rescue_env.sim.scenario_kinds import HAZARD_KINDS
 from rescue_env.sim.tow_line import capture_geometry
 
 TERRAINS = ("flat", "rocky")

@@ -124,18 +124,13 @@ from detector.baselines import AuthorsClampedDetector
 from detector.naive_bayes import NaiveBayesEntrapmentDetector, StatusEstimate
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.config import MissionConfig
+from rescue_env.mission.docking import tow_point_xy
 from rescue_env.mission.layout import HazardPlacement, MissionLayout, make_layout
-from rescue_env.mission.mission import (
-    PHASE_INDEX,
-    PHASES,
-    ROLE_INDEX,
-    Mission,
-    MissionInputs,
-    TowStatus,
-    moving_freely,
-    tow_point_xy,
-)
+from rescue_env.mission.mission import Mission
 from rescue_env.mission.observation import OBS_INDEX, obs_bounds, obs_layout
+from rescue_env.mission.phases import PHASE_INDEX, PHASES, ROLE_INDEX
+from rescue_env.mission.rules import moving_freely
+from rescue_env.mission.step_io import MissionInputs, TowStatus
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.render import MissionRenderer, RenderConfig

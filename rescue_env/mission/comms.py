@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from detector.validation import checked, non_negative_float, unit_float, validate_fields
+
 __all__ = ["ESTIMATE_KEY", "Channel", "ChannelConfig", "ChannelStats", "Message"]
 
 ESTIMATE_KEY = "sender_position_estimate_m"
@@ -47,34 +49,44 @@ ESTIMATE_KEY = "sender_position_estimate_m"
 _TIME_TOLERANCE_S = 1e-9
 
 
+def _drop_probability(name: str, value: object) -> float:
+    """A probability in [0, 1): a channel that drops everything would be no channel."""
+    p = unit_float(name, value)
+    if p >= 1.0:
+        raise ValueError(f"{name} must be in [0, 1), got {value!r}")
+    return p
+
+
+def _range(name: str, value: object) -> float:
+    """A positive distance in m, or ``math.inf`` for unlimited range (a bool is not a number)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not value > 0:  # NaN fails this too
+        raise ValueError(f"{name} must be positive (inf for unlimited), got {value!r}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class ChannelConfig:
     """A rover-to-rover radio link.
 
     The defaults model a local mesh radio: a fifth of a second end to end,
     one packet in twenty lost, 50 m of line-of-sight range.
+
+    Attributes:
+        latency_s: fixed delay from sending to arrival.
+        latency_jitter_s: width of the uniform extra delay drawn per transmission.
+        drop_probability: chance that one (transmission, recipient) pair is lost, in [0, 1).
+        range_m: horizontal link range (``math.inf`` for unlimited).
     """
 
-    latency_s: float = 0.2
-    latency_jitter_s: float = 0.0
-    drop_probability: float = 0.05
-    range_m: float = 50.0
+    latency_s: float = checked(0.2, non_negative_float)
+    latency_jitter_s: float = checked(0.0, non_negative_float)
+    drop_probability: float = checked(0.05, _drop_probability)
+    range_m: float = checked(50.0, _range)
 
     def __post_init__(self) -> None:
-        for name in ("latency_s", "latency_jitter_s"):
-            value = getattr(self, name)
-            if not (_is_real(value) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"ChannelConfig.{name} must be non-negative and finite, got {value!r}")
-        p = self.drop_probability
-        if not (_is_real(p) and 0.0 <= p < 1.0):
-            raise ValueError(f"ChannelConfig.drop_probability must be in [0, 1), got {p!r}")
-        r = self.range_m
-        if not (_is_real(r) and r > 0 and not math.isnan(r)):
-            raise ValueError(f"ChannelConfig.range_m must be positive (inf for unlimited), got {r!r}")
-
-
-def _is_real(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)

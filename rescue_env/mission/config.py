@@ -7,61 +7,102 @@ taken from the fidelity preset (:func:`fidelity_preset`).
 
 Fidelity presets:
 
-* ``"default"``: :class:`~rescue_env.sim.bullet.PhysicsConfig` defaults (200 Hz, 20
-  solver iterations, friction pyramid) and 10-lug cylinder wheels on 0.2 m
-  terrain cells: a raw rocky step of two rovers costs about 260 us, 19x real
-  time for physics (benchmarks/bench_physics.py, quiet machine).
-* ``"fast"``: ``PhysicsConfig.fast()`` (10 solver iterations) at 50 Hz
-  (:data:`FAST_PHYSICS_RATE_HZ`) instead of 200 Hz, sphere wheels, and
-  sensors/detector at 50 Hz: a rocky physics step costs about 0.7x a default
-  one (187 against 260 us) and there are a quarter as many, for training
-  (bench_env: 43-46x real time against 13x for the default on a quiet
-  machine). Contacts and motors are softer, a rover stuck in sand barely
+* ``"default"``: :class:`~rescue_env.sim.physics_config.PhysicsConfig`
+  defaults (200 Hz, 20 solver iterations, friction pyramid), lugged cylinder
+  wheels, and sensors and detector at 100 Hz (the paper's 10 ms samples).
+* ``"fast"``: ``PhysicsConfig.fast()`` (10 solver iterations) at
+  :data:`FAST_PHYSICS_RATE_HZ` instead of 200 Hz, sphere wheels, and sensors
+  and detector at 50 Hz: a quarter as many physics steps, each cheaper, for
+  training. Contacts and motors are softer, a rover stuck in sand barely
   jiggles, and the detector sees half the samples (its switching rates are
   per second, so its timing is unchanged), so detector statistics shift a
-  little. The scripted team frees 49/50 high-centred and 50/50 sand-trapped
-  victims with no false SOS (``bench_mission.py --fidelity fast``; 50/50 and
-  50/50 at the default). ``RoverRescue/Approach-v0`` runs this preset at
-  100 Hz, the rate its shipped policy was trained at.
+  little. ``RoverRescue/Approach-v0`` runs this preset with 100 Hz physics.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, replace
+from functools import cached_property
+from typing import Any
 
+from detector.validation import (
+    at_least,
+    checked,
+    instance_of,
+    non_negative_float,
+    non_negative_int,
+    one_of,
+    open_unit_float,
+    optional,
+    positive_float,
+    positive_int,
+    validate_fields,
+)
 from rescue_env.mission.comms import ChannelConfig
-from rescue_env.mission.layout import SCENARIO_KINDS, LayoutConfig
-from rescue_env.mission.mission import MissionRules, RewardConfig
+from rescue_env.mission.layout import LayoutConfig, agent_names
+from rescue_env.mission.rules import MissionRules, RewardConfig
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rover_config import RoverConfig
+from rescue_env.sim.scenario_kinds import (
+    SCENARIO_KINDS,
+    TERRAIN_KINDS,
+    StrEnum,
+    TerrainKind,
+    mission_terrain_kind,
+)
 from rescue_env.sim.sensors import EncoderConfig, TrackerConfig, VisualOdometryConfig
 from rescue_env.sim.tow_line import TowConfig
 
-FIDELITIES = ("default", "fast")
+
+class Fidelity(StrEnum):
+    """A preset of physics, rover and sensor rate (see the module docstring)."""
+
+    DEFAULT = "default"
+    FAST = "fast"
+
+
+class DetectorKind(StrEnum):
+    """The onboard entrapment detector (see :attr:`MissionConfig.detector`)."""
+
+    HMM = "hmm"
+    PAPER = "paper"
+    AUTHORS = "authors"
+
+
+class ReferenceSensor(StrEnum):
+    """A rover's velocity reference: the external tracker or visual odometry."""
+
+    TRACKER = "tracker"
+    VO = "vo"
+
+
+FIDELITIES: tuple[str, ...] = tuple(f.value for f in Fidelity)
 #: Physics rate of the ``fast`` preset: one physics step per 50 Hz sensor tick.
 FAST_PHYSICS_RATE_HZ = 50.0
-DETECTORS = ("hmm", "paper", "authors")
-REFERENCE_SENSORS = ("tracker", "vo")
+DETECTORS: tuple[str, ...] = tuple(d.value for d in DetectorKind)
+REFERENCE_SENSORS: tuple[str, ...] = tuple(r.value for r in ReferenceSensor)
 
 
 def fidelity_preset(fidelity: str) -> tuple[PhysicsConfig, RoverConfig, float]:
     """Physics, rover configuration and sensor rate (Hz) of a fidelity preset."""
-    if fidelity == "default":
+    if fidelity == Fidelity.DEFAULT:
         return PhysicsConfig(), RoverConfig(), 100.0
-    if fidelity == "fast":
+    if fidelity == Fidelity.FAST:
         return PhysicsConfig.fast(rate_hz=FAST_PHYSICS_RATE_HZ), RoverConfig(wheel_shape="sphere"), 50.0
     raise ValueError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
 
 
-def _positive(owner: str, name: str, value: float) -> None:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float))
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise ValueError(f"{owner}.{name} must be positive and finite, got {value!r}")
+def _nested(config_class: type) -> Any:
+    """A field holding a sub-configuration: a ``config_class`` instance, by default ``config_class()``."""
+    return checked(MISSING, instance_of(config_class), default_factory=config_class)
+
+
+def _odd_size(name: str, value: object) -> int:
+    """An odd number of cells >= 1, so the patch has a centre cell under the rover."""
+    size = positive_int(name, value)
+    if size % 2 == 0:
+        raise ValueError(f"{name} must be an odd int >= 1, got {value!r}")
+    return size
 
 
 @dataclass(frozen=True)
@@ -71,9 +112,10 @@ class MissionConfig:
     Attributes:
         num_rovers: number of rovers (agents ``rover_0`` ...), at least 2.
         scenario: ``flat``, ``rocky``, ``high_centered`` or ``jiggling``
-            (see :mod:`rescue_env.mission.layout`).
-        terrain: ``"flat"`` or ``"rocky"`` ground under a hazard scenario;
-            ``None`` = flat for the ``flat`` scenario, rocky otherwise.
+            (see :mod:`rescue_env.sim.scenario_kinds`).
+        terrain: ``"flat"`` or ``"rocky"`` ground under a hazard scenario
+            (``None`` = rocky); the ``flat`` and ``rocky`` scenarios are their
+            own ground whatever it says (see :attr:`terrain_kind`).
         terrain_seed: fixes the terrain across episodes (fast resets: the
             world is rebuilt only when the terrain or hazard changes); ``None``
             draws it from each reset's seed.
@@ -114,128 +156,91 @@ class MissionConfig:
             before the episode starts (not part of the episode).
     """
 
-    num_rovers: int = 2
-    scenario: str = "high_centered"
-    terrain: str | None = None
-    terrain_seed: int | None = None
+    num_rovers: int = checked(2, at_least(2))
+    scenario: str = checked("high_centered", one_of(*SCENARIO_KINDS))
+    terrain: str | None = checked(None, optional(one_of(*TERRAIN_KINDS)))
+    terrain_seed: int | None = checked(None, optional(non_negative_int))
     victim: str | None = None
-    control_rate_hz: float = 10.0
-    sensor_rate_hz: float | None = None
-    max_cycles: int = 1800
-    fidelity: str = "default"
-    physics: PhysicsConfig | None = None
-    rover: RoverConfig | None = None
-    encoder: EncoderConfig | None = None
-    tracker: TrackerConfig | None = None
-    visual_odometry: VisualOdometryConfig = field(default_factory=VisualOdometryConfig)
+    control_rate_hz: float = checked(10.0, positive_float)
+    sensor_rate_hz: float | None = checked(None, optional(positive_float))
+    max_cycles: int = checked(1800, positive_int)
+    fidelity: str = checked("default", one_of(*FIDELITIES))
+    physics: PhysicsConfig | None = checked(None, optional(instance_of(PhysicsConfig)))
+    rover: RoverConfig | None = checked(None, optional(instance_of(RoverConfig)))
+    encoder: EncoderConfig | None = checked(None, optional(instance_of(EncoderConfig)))
+    tracker: TrackerConfig | None = checked(None, optional(instance_of(TrackerConfig)))
+    visual_odometry: VisualOdometryConfig = _nested(VisualOdometryConfig)
     reference_sensors: str | tuple[str, ...] = "tracker"
-    channel: ChannelConfig = field(default_factory=ChannelConfig)
-    tow: TowConfig = field(default_factory=TowConfig)
-    detector: str = "hmm"
+    channel: ChannelConfig = _nested(ChannelConfig)
+    tow: TowConfig = _nested(TowConfig)
+    detector: str = checked("hmm", one_of(*DETECTORS))
     detector_model: str = "sim"
-    alarm_threshold: float = 0.9
-    alarm_hold_s: float = 0.3
-    alarm_release_hold_s: float = 0.5
-    rules: MissionRules = field(default_factory=MissionRules)
-    rewards: RewardConfig = field(default_factory=RewardConfig)
-    layout: LayoutConfig = field(default_factory=LayoutConfig)
-    height_patch_size: int = 7
-    height_patch_spacing_m: float = 0.3
-    docking_sensor_range_m: float = 3.0
-    settle_s: float = 0.5
+    alarm_threshold: float = checked(0.9, open_unit_float)
+    alarm_hold_s: float = checked(0.3, non_negative_float)
+    alarm_release_hold_s: float = checked(0.5, non_negative_float)
+    rules: MissionRules = _nested(MissionRules)
+    rewards: RewardConfig = _nested(RewardConfig)
+    layout: LayoutConfig = _nested(LayoutConfig)
+    height_patch_size: int = checked(7, _odd_size)
+    height_patch_spacing_m: float = checked(0.3, positive_float)
+    docking_sensor_range_m: float = checked(3.0, positive_float)
+    settle_s: float = checked(0.5, non_negative_float)
 
     def __post_init__(self) -> None:
+        validate_fields(self)
         owner = "MissionConfig"
-        if isinstance(self.num_rovers, bool) or not isinstance(self.num_rovers, int) or self.num_rovers < 2:
-            raise ValueError(f"{owner}.num_rovers must be an int >= 2, got {self.num_rovers!r}")
-        if self.scenario not in SCENARIO_KINDS:
-            raise ValueError(f"{owner}.scenario must be one of {SCENARIO_KINDS}, got {self.scenario!r}")
-        if self.terrain not in (None, "flat", "rocky"):
-            raise ValueError(f"{owner}.terrain must be None, 'flat' or 'rocky', got {self.terrain!r}")
-        if self.terrain_seed is not None and (
-            isinstance(self.terrain_seed, bool)
-            or not isinstance(self.terrain_seed, int)
-            or self.terrain_seed < 0
-        ):
-            raise ValueError(f"{owner}.terrain_seed must be None or an int >= 0, got {self.terrain_seed!r}")
-        agents = tuple(f"rover_{i}" for i in range(self.num_rovers))
-        if self.victim is not None and self.victim not in agents:
-            raise ValueError(f"{owner}.victim must be None or one of {agents}, got {self.victim!r}")
-        _positive(owner, "control_rate_hz", self.control_rate_hz)
-        if self.sensor_rate_hz is not None:
-            _positive(owner, "sensor_rate_hz", self.sensor_rate_hz)
-        if isinstance(self.max_cycles, bool) or not isinstance(self.max_cycles, int) or self.max_cycles < 1:
-            raise ValueError(f"{owner}.max_cycles must be an int >= 1, got {self.max_cycles!r}")
-        if self.fidelity not in FIDELITIES:
-            raise ValueError(f"{owner}.fidelity must be one of {FIDELITIES}, got {self.fidelity!r}")
+        if self.victim is not None and self.victim not in self.agents:
+            raise ValueError(f"{owner}.victim must be None or one of {self.agents}, got {self.victim!r}")
         refs = self.reference_sensors_per_rover
         if len(refs) != self.num_rovers or any(r not in REFERENCE_SENSORS for r in refs):
             raise ValueError(
                 f"{owner}.reference_sensors must be one of {REFERENCE_SENSORS} or one per rover "
                 f"({self.num_rovers}), got {self.reference_sensors!r}"
             )
-        if self.detector not in DETECTORS:
-            raise ValueError(f"{owner}.detector must be one of {DETECTORS}, got {self.detector!r}")
-        if not (0.0 < self.alarm_threshold < 1.0):
-            raise ValueError(f"{owner}.alarm_threshold must be in (0, 1), got {self.alarm_threshold!r}")
-        for name in ("alarm_hold_s", "alarm_release_hold_s", "settle_s"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"{owner}.{name} must be finite and >= 0, got {value!r}")
-        size = self.height_patch_size
-        if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size % 2 == 0:
-            raise ValueError(f"{owner}.height_patch_size must be an odd int >= 1, got {size!r}")
-        _positive(owner, "height_patch_spacing_m", self.height_patch_spacing_m)
-        _positive(owner, "docking_sensor_range_m", self.docking_sensor_range_m)
-        # The preset's configurations, resolved once: the properties below return these objects
-        # (frozen, so sharing them is safe) instead of rebuilding them at every access.
-        preset_physics, preset_rover, preset_rate = fidelity_preset(self.fidelity)
-        physics = self.physics if self.physics is not None else preset_physics
-        sensor_rate = self.sensor_rate_hz if self.sensor_rate_hz is not None else preset_rate
-        object.__setattr__(self, "_physics_config", physics)
-        object.__setattr__(self, "_rover_config", self.rover if self.rover is not None else preset_rover)
-        object.__setattr__(self, "_sensor_rate", sensor_rate)
         # The rates must nest: physics / sensor / control.
-        physics.substeps_per(sensor_rate, f"{owner}.sensor_rate_hz")
-        ratio = sensor_rate / self.control_rate_hz
+        self.physics_config.substeps_per(self.sensor_rate, f"{owner}.sensor_rate_hz")
+        ratio = self.sensor_rate / self.control_rate_hz
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ValueError(
                 f"{owner}.control_rate_hz={self.control_rate_hz!r} must divide sensor_rate_hz="
-                f"{sensor_rate!r} evenly"
+                f"{self.sensor_rate!r} evenly"
             )
         if self.tow.rescuer_side not in ("front", "rear"):
             raise ValueError(
                 f"{owner}.tow.rescuer_side must be 'front' or 'rear', got {self.tow.rescuer_side!r}"
             )
-        encoder = self.encoder if self.encoder is not None else EncoderConfig(rate_hz=sensor_rate)
-        tracker = self.tracker if self.tracker is not None else TrackerConfig(rate_hz=sensor_rate)
-        object.__setattr__(self, "_encoder_config", encoder)
-        object.__setattr__(self, "_tracker_config", tracker)
 
-    @property
+    # The configurations in force are resolved once per instance (frozen, so sharing them is safe)
+    # instead of being rebuilt at every access.
+
+    @cached_property
+    def _preset(self) -> tuple[PhysicsConfig, RoverConfig, float]:
+        return fidelity_preset(self.fidelity)
+
+    @cached_property
     def physics_config(self) -> PhysicsConfig:
         """The physics in force: ``physics``, or the fidelity preset's."""
-        return self._physics_config
+        return self.physics if self.physics is not None else self._preset[0]
 
-    @property
+    @cached_property
     def rover_config(self) -> RoverConfig:
         """The rover in force: ``rover``, or the fidelity preset's."""
-        return self._rover_config
+        return self.rover if self.rover is not None else self._preset[1]
 
-    @property
+    @cached_property
     def sensor_rate(self) -> float:
         """Sensor and detector rate in force (Hz)."""
-        return self._sensor_rate
+        return self.sensor_rate_hz if self.sensor_rate_hz is not None else self._preset[2]
 
-    @property
+    @cached_property
     def encoder_config(self) -> EncoderConfig:
         """``encoder``, or the default encoders at ``sensor_rate``."""
-        return self._encoder_config
+        return self.encoder if self.encoder is not None else EncoderConfig(rate_hz=self.sensor_rate)
 
-    @property
+    @cached_property
     def tracker_config(self) -> TrackerConfig:
         """``tracker``, or the default tracker at ``sensor_rate``."""
-        return self._tracker_config
+        return self.tracker if self.tracker is not None else TrackerConfig(rate_hz=self.sensor_rate)
 
     @property
     def reference_sensors_per_rover(self) -> tuple[str, ...]:
@@ -243,16 +248,15 @@ class MissionConfig:
         return (refs,) * self.num_rovers if isinstance(refs, str) else tuple(refs)
 
     @property
-    def terrain_kind(self) -> str:
-        if self.terrain is not None:
-            return self.terrain
-        return "flat" if self.scenario == "flat" else "rocky"
+    def terrain_kind(self) -> TerrainKind:
+        """The ground the mission builds (see :func:`rescue_env.sim.scenario_kinds.mission_terrain_kind`)."""
+        return mission_terrain_kind(self.scenario, self.terrain)
 
     @property
     def agents(self) -> tuple[str, ...]:
-        return tuple(f"rover_{i}" for i in range(self.num_rovers))
+        return agent_names(self.num_rovers)
 
-    def with_overrides(self, **overrides: object) -> MissionConfig:
+    def with_overrides(self, **overrides: Any) -> MissionConfig:
         """A copy with some fields replaced (validated again)."""
         unknown = sorted(set(overrides) - set(self.__dataclass_fields__))
         if unknown:

@@ -12,65 +12,63 @@ overlap as long as ``loop_width_m < lane_spacing_m``. In a hazard scenario the
 hazard sits across the victim's first leg, ``hazard_distance_m`` ahead of its
 start (jittered), so the victim drives straight onto it at nominal speed.
 
-Scenario kinds (:data:`SCENARIO_KINDS`):
-
-* ``flat``: flat ground, no hazard; a false-alarm check.
-* ``rocky``: rocky terrain, no hazard.
-* ``high_centered``: a ridge that high-centres the victim (belly on the crest).
-* ``jiggling``: a trap where the victim's wheels dig and the body rocks without progress.
-
-Which hazard class a kind builds is decided by the environment from
-:data:`HAZARD_KINDS`; the layout only carries the kind and the pose.
+Scenarios are the :class:`~rescue_env.sim.scenario_kinds.Scenario` kinds
+(``flat``, ``rocky``, ``high_centered``, ``jiggling``). Which hazard class a
+:class:`~rescue_env.sim.scenario_kinds.HazardKind` builds is decided by the
+environment; the layout only carries the kind and the pose.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-SCENARIO_KINDS = ("flat", "rocky", "high_centered", "jiggling")
-#: Scenario kinds that place a hazard on the victim's route.
-HAZARD_KINDS = ("high_centered", "jiggling")
+from detector.validation import (
+    checked,
+    finite_float,
+    non_negative_float,
+    positive_float,
+    validate_fields,
+)
+from rescue_env.sim.scenario_kinds import HazardKind, Scenario, parse_scenario
 
 
 def agent_names(num_rovers: int) -> tuple[str, ...]:
+    """The agents' names in index order: ``rover_0``, ``rover_1``, ...."""
     return tuple(f"rover_{i}" for i in range(num_rovers))
 
 
 @dataclass(frozen=True)
 class LayoutConfig:
-    """Placement of lanes and the hazard (metres, radians)."""
+    """Placement of lanes and the hazard (metres, radians; world frame).
 
-    lane_spacing_m: float = 5.0
-    lane_length_m: float = 10.0
-    loop_width_m: float = 2.5
-    start_x_m: float = -5.0
+    Attributes:
+        lane_spacing_m: distance between neighbouring lanes' first legs (along y).
+        lane_length_m: length of a lane's first leg (along +x).
+        loop_width_m: how far a lane's loop turns back to its left; below ``lane_spacing_m``.
+        start_x_m: x of every rover's start and of each lane's first leg.
+        hazard_distance_m: the hazard's distance ahead of the victim's start along its first leg.
+        hazard_distance_jitter_m: half-width of the uniform jitter on that distance.
+        start_lateral_jitter_m, start_heading_jitter_rad: half-widths of the
+            uniform jitter on each rover's start y and heading.
+        hazard_yaw_jitter_rad: half-width of the uniform jitter on the hazard's yaw.
+    """
+
+    lane_spacing_m: float = checked(5.0, positive_float)
+    lane_length_m: float = checked(10.0, positive_float)
+    loop_width_m: float = checked(2.5, positive_float)
+    start_x_m: float = checked(-5.0, finite_float)
     # 3.5 m ahead (about 14 s at the nominal 0.25 m/s) leaves a sand trap's 1.8 m channel
     # mouth well ahead of the victim's start.
-    hazard_distance_m: float = 3.5
-    hazard_distance_jitter_m: float = 0.4
-    start_lateral_jitter_m: float = 0.08
-    start_heading_jitter_rad: float = 0.04
-    hazard_yaw_jitter_rad: float = 0.05
+    hazard_distance_m: float = checked(3.5, positive_float)
+    hazard_distance_jitter_m: float = checked(0.4, non_negative_float)
+    start_lateral_jitter_m: float = checked(0.08, non_negative_float)
+    start_heading_jitter_rad: float = checked(0.04, non_negative_float)
+    hazard_yaw_jitter_rad: float = checked(0.05, non_negative_float)
 
     def __post_init__(self) -> None:
-        for name in ("lane_spacing_m", "lane_length_m", "loop_width_m", "hazard_distance_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"LayoutConfig.{name} must be positive and finite, got {value!r}")
-        for name in (
-            "hazard_distance_jitter_m",
-            "start_lateral_jitter_m",
-            "start_heading_jitter_rad",
-            "hazard_yaw_jitter_rad",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"LayoutConfig.{name} must be >= 0 and finite, got {value!r}")
-        if not math.isfinite(self.start_x_m):
-            raise ValueError(f"LayoutConfig.start_x_m must be finite, got {self.start_x_m!r}")
+        validate_fields(self)
         if self.loop_width_m >= self.lane_spacing_m:
             raise ValueError(
                 f"LayoutConfig.loop_width_m ({self.loop_width_m!r}) must be below lane_spacing_m "
@@ -92,7 +90,9 @@ class LayoutConfig:
 
 @dataclass(frozen=True)
 class HazardPlacement:
-    kind: str
+    """Which hazard goes where: world (x, y) of its centre in m, yaw in rad."""
+
+    kind: HazardKind
     position_m: tuple[float, float]
     yaw_rad: float
 
@@ -105,7 +105,7 @@ class MissionLayout:
     start_xy_m: np.ndarray  # (N, 2)
     start_yaw_rad: np.ndarray  # (N,)
     routes: tuple[np.ndarray, ...]  # per rover, (M, 2) closed loop of waypoints
-    scenario: str
+    scenario: Scenario
     victim: str | None
     hazard: HazardPlacement | None
     extra: dict = field(default_factory=dict)
@@ -138,9 +138,8 @@ def make_layout(
 ) -> MissionLayout:
     """Draw a layout. ``victim=None`` picks the victim from ``rng`` (hazard scenarios only)."""
     config = config if config is not None else LayoutConfig()
-    if scenario not in SCENARIO_KINDS:
-        raise ValueError(f"scenario must be one of {SCENARIO_KINDS}, got {scenario!r}")
-    if not isinstance(num_rovers, int) or num_rovers < 2:
+    kind = parse_scenario(scenario)
+    if isinstance(num_rovers, bool) or not isinstance(num_rovers, int) or num_rovers < 2:
         raise ValueError(f"num_rovers must be an int >= 2, got {num_rovers!r}")
     agents = agent_names(num_rovers)
     if victim is not None and victim not in agents:
@@ -158,73 +157,20 @@ def make_layout(
 
     hazard = None
     chosen = None
-    if scenario in HAZARD_KINDS:
+    if kind.hazard_kind is not None:
         chosen = victim if victim is not None else agents[victim_draw]
         i = agents.index(chosen)
         x = config.start_x_m + config.hazard_distance_m + hazard_jitter
         # The hazard lies on the lane's centre line; the start jitter gives the approach its offset.
         hazard = HazardPlacement(
-            kind=scenario, position_m=(float(x), float(lanes[i])), yaw_rad=float(hazard_yaw)
+            kind=kind.hazard_kind, position_m=(float(x), float(lanes[i])), yaw_rad=float(hazard_yaw)
         )
     return MissionLayout(
         agents=agents,
         start_xy_m=start_xy,
         start_yaw_rad=heading,
         routes=routes,
-        scenario=scenario,
+        scenario=kind,
         victim=chosen,
         hazard=hazard,
     )
-
-
-def detour_route(
-    route: np.ndarray, centre_xy: np.ndarray, clearance_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The route with every waypoint inside ``clearance_m`` of a hazard pushed out of it.
-
-    Used after a rescue so the freed victim does not drive back onto the hazard
-    it was pulled off: waypoints near the reported hazard move radially (or to
-    the route's left when a waypoint sits on the centre) to the clearance
-    circle, and two side-step waypoints are inserted on every leg that crosses it.
-
-    Returns:
-        ``(new_route, starts)``: the new (M', 2) loop, and for each original
-        waypoint ``k`` the index of its (pushed) copy in ``new_route``; the
-        side-steps of leg ``k`` follow it.
-    """
-    route = np.asarray(route, dtype=float)
-    centre = np.asarray(centre_xy, dtype=float)
-    if not np.isfinite(clearance_m) or clearance_m <= 0:
-        raise ValueError(f"clearance_m must be positive and finite, got {clearance_m!r}")
-    out: list[np.ndarray] = []
-    starts = np.zeros(len(route), dtype=int)
-    m = len(route)
-    for k in range(m):
-        a, b = route[k], route[(k + 1) % m]
-        starts[k] = len(out)
-        out.append(_push_out(a, centre, clearance_m, b - a))
-        seg = b - a
-        length2 = float(seg @ seg)
-        if length2 <= 0:
-            continue
-        s = float(np.clip((centre - a) @ seg / length2, 0.0, 1.0))
-        closest = a + s * seg
-        if 0.0 < s < 1.0 and np.linalg.norm(closest - centre) < clearance_m:
-            # Step around on the leg's left, the side every lane loop turns to.
-            normal = np.array([-seg[1], seg[0]]) / math.sqrt(length2)
-            tangent = seg / math.sqrt(length2)
-            out.append(centre - tangent * clearance_m * 0.7 + normal * clearance_m)
-            out.append(centre + tangent * clearance_m * 0.7 + normal * clearance_m)
-    return np.array(out), starts
-
-
-def _push_out(p: np.ndarray, centre: np.ndarray, clearance_m: float, direction: np.ndarray) -> np.ndarray:
-    d = p - centre
-    dist = float(np.linalg.norm(d))
-    if dist >= clearance_m:
-        return p
-    if dist < 1e-9:
-        n = float(np.linalg.norm(direction))
-        d = np.array([-direction[1], direction[0]]) / n if n > 0 else np.array([0.0, 1.0])
-        dist = 1.0
-    return centre + d / dist * clearance_m

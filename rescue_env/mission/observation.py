@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rescue_env.mission.mission import PHASES, ROLES
+from rescue_env.mission.phases import PHASES, ROLES
 
 TWIST_LIMIT_MPS = 2.0
 YAW_RATE_LIMIT_RADPS = 4.0

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from rescue_env.mission.geometry import RoverSpec, body_point_world, chassis_to_reference
-from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, obs_component_names
+from rescue_env.mission.phases import PHASES, ROLES
 
 # Every component before the height patch sits at the same index whatever the patch size.
 _I = OBS_INDEX

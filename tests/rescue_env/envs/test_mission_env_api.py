@@ -9,8 +9,8 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 
 import rescue_env
 from rescue_env.mission.config import MissionConfig
-from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, OBS_LAYOUT, OBS_SIZE
+from rescue_env.mission.phases import PHASES, ROLES
 
 FAST = dict(scenario="flat", fidelity="fast", settle_s=0.1)
 INFO_KEYS = {

@@ -16,7 +16,7 @@ import rescue_env
 from detector.criteria import ENTRAPPED, TruthCriterion, entrapment_truth
 from rescue_env.envs.mission_env import hazard_profile
 from rescue_env.mission.config import MissionConfig, fidelity_preset
-from rescue_env.mission.mission import RouteTracker
+from rescue_env.mission.routes import RouteTracker
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.kinematics import ackermann_steer_angles, ackermann_wheel_speeds

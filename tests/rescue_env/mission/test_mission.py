@@ -9,26 +9,14 @@ import numpy as np
 import pytest
 
 from rescue_env.mission.comms import Channel, ChannelConfig
-from rescue_env.mission.layout import (
-    HAZARD_KINDS,
-    SCENARIO_KINDS,
-    LayoutConfig,
-    detour_route,
-    lane_route,
-    make_layout,
-)
-from rescue_env.mission.mission import (
-    PHASES,
-    Mission,
-    MissionInputs,
-    MissionRules,
-    RewardConfig,
-    RouteTracker,
-    TowStatus,
-    docking_goal_pose,
-    moving_freely,
-    tow_point_xy,
-)
+from rescue_env.mission.docking import docking_goal_pose, tow_point_xy
+from rescue_env.mission.layout import LayoutConfig, lane_route, make_layout
+from rescue_env.mission.mission import Mission
+from rescue_env.mission.phases import PHASES
+from rescue_env.mission.routes import RouteTracker, detour_route
+from rescue_env.mission.rules import MissionRules, RewardConfig, moving_freely
+from rescue_env.mission.step_io import MissionInputs, TowStatus
+from rescue_env.sim.scenario_kinds import HAZARD_KINDS, SCENARIO_KINDS
 
 TOW_X = {"front": 0.42, "rear": -0.42}
 DT = 0.1

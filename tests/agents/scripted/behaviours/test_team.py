@@ -16,8 +16,8 @@ from agents.scripted.control.team_map import TeamMap, polygon_mask
 from agents.scripted.episode import run_episode, summarize
 from rescue_env.mission.drivers import VictimConfig, VictimPolicy
 from rescue_env.mission.geometry import RoverSpec
-from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, OBS_SIZE
+from rescue_env.mission.phases import PHASES, ROLES
 from rescue_env.mission.rover_view import RoverView, observation_size
 from rescue_env.sim.tow_line import LATCH_ABOVE, RELEASE_BELOW
 

@@ -1,0 +1,43 @@
+"""Docking geometry on the rovers' centre lines: where a tow point is, where the rescuer docks.
+
+World frame (REP-103), metres and radians; a pose is (x, y, yaw). Tow points
+sit on the body's x axis, at ``x_body_m`` (front > 0, rear < 0); a side is
+``"front"`` or ``"rear"``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["docking_goal_pose", "tow_point_xy"]
+
+
+def tow_point_xy(pose: np.ndarray, x_body_m: float) -> np.ndarray:
+    """World (x, y) of a tow point at ``x_body_m`` on the centre line of a rover at ``pose``."""
+    return np.array([pose[0] + x_body_m * math.cos(pose[2]), pose[1] + x_body_m * math.sin(pose[2])])
+
+
+def docking_goal_pose(
+    victim_pose: np.ndarray,
+    victim_side: str,
+    rescuer_side: str,
+    tow_x: dict[str, float],
+    gap_m: float,
+) -> np.ndarray:
+    """Rescuer centre (x, y, yaw) with its claw ``gap_m`` out from the victim's tow point,
+    both tow points facing each other.
+
+    ``tow_x`` maps a side to its tow point's body x (m); ``victim_side`` is
+    the victim's hooked side, ``rescuer_side`` the rescuer's claw side.
+    """
+    vx, vy, vyaw = (float(v) for v in victim_pose[:3])
+    hook = tow_point_xy(victim_pose, tow_x[victim_side])
+    out_yaw = vyaw if victim_side == "front" else vyaw + math.pi  # outward through the hook
+    out = np.array([math.cos(out_yaw), math.sin(out_yaw)])
+    claw = hook + gap_m * out
+    # The rescuer's claw axis points back at the victim: rear claw -> rescuer faces along `out`.
+    yaw = out_yaw if rescuer_side == "rear" else out_yaw + math.pi
+    centre = claw - tow_x[rescuer_side] * np.array([math.cos(yaw), math.sin(yaw)])
+    return np.array([centre[0], centre[1], math.atan2(math.sin(yaw), math.cos(yaw))])

@@ -1,0 +1,113 @@
+"""The mission's timing, thresholds and reward weights, and the freed test's per-tick check.
+
+Freed test: the victim is freed once, for ``freed_hold_s`` without a break,
+the formal criterion does not hold and it moves under its own wheels (see
+:func:`moving_freely`). Rewards (weights in :class:`RewardConfig`), every
+control step:
+
+* explorer: ``progress_per_m`` x metres of progress along its route;
+* rescuer: ``approach_per_m`` x metres its tow point got closer to the
+  victim's tow point, ``dock_bonus`` at the latch, ``extrication_bonus`` at
+  the freed test, minus ``rescue_time_penalty_per_s`` x seconds until the
+  release;
+* victim: ``extrication_bonus`` at the freed test;
+* everyone: ``success_bonus`` at ``done``; ``-collision_penalty`` for a step
+  with a collision, ``-flip_penalty`` for a flip; the rescuer
+  ``-line_broken_penalty`` when its line breaks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from detector.validation import checked, non_negative_float, positive_float, validate_fields
+
+__all__ = ["MissionRules", "RewardConfig", "moving_freely"]
+
+
+@dataclass(frozen=True)
+class MissionRules:
+    """Timing and thresholds of the mission logic (SI units in the names).
+
+    Attributes:
+        sos_repeat_s: a victim re-sends its SOS this often until a rescuer answers.
+        position_broadcast_hz: rate of every rover's position report.
+        tow_tension_threshold_n: line tension above which a docked pair is towing.
+        freed_speed_mps: true speed (and drive command) above which a rover moves.
+        freed_odometry_tolerance_mps: wheel odometry and true motion agree within this.
+        freed_hold_s: how long the victim must move freely to count as freed.
+        release_grace_s: after the freed test, the claw opens on its own after this long.
+        resume_progress_m: route progress both rovers need after the release for ``done``.
+        waypoint_reached_m: a route waypoint counts as reached within this distance.
+        hazard_clearance_m: the freed victim's new route keeps this far from the hazard.
+        dock_gap_m: distance from the victim's tow point to the rescuer's in the docking goal.
+        entrapped_clear_s: how long the criterion must stay clear before an
+            undetected ``entrapped`` rover counts as exploring again.
+        front_hook_min_ahead_m: with ``victim_side="auto"``, hook the victim's
+            front only when the rescuer is this far ahead of it.
+    """
+
+    sos_repeat_s: float = checked(2.0, positive_float)
+    position_broadcast_hz: float = checked(2.0, positive_float)
+    tow_tension_threshold_n: float = checked(5.0, non_negative_float)
+    freed_speed_mps: float = checked(0.04, positive_float)
+    freed_odometry_tolerance_mps: float = checked(0.06, positive_float)
+    freed_hold_s: float = checked(1.0, positive_float)
+    release_grace_s: float = checked(5.0, non_negative_float)
+    resume_progress_m: float = checked(1.0, positive_float)
+    waypoint_reached_m: float = checked(0.6, positive_float)
+    hazard_clearance_m: float = checked(1.4, positive_float)
+    dock_gap_m: float = checked(0.12, non_negative_float)
+    entrapped_clear_s: float = checked(1.0, positive_float)
+    front_hook_min_ahead_m: float = checked(1.0, non_negative_float)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward weights, all >= 0; see the module docstring for when each applies."""
+
+    progress_per_m: float = checked(1.0, non_negative_float)
+    approach_per_m: float = checked(1.0, non_negative_float)
+    dock_bonus: float = checked(5.0, non_negative_float)
+    extrication_bonus: float = checked(10.0, non_negative_float)
+    success_bonus: float = checked(20.0, non_negative_float)
+    collision_penalty: float = checked(0.2, non_negative_float)
+    flip_penalty: float = checked(20.0, non_negative_float)
+    line_broken_penalty: float = checked(5.0, non_negative_float)
+    rescue_time_penalty_per_s: float = checked(0.05, non_negative_float)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+def moving_freely(
+    v_assumed: np.ndarray,
+    v_true: np.ndarray,
+    criterion_true: np.ndarray,
+    rules: MissionRules,
+    commanded_speed_mps: np.ndarray,
+) -> np.ndarray:
+    """Per rover: moving under its own wheels now.
+
+    ``v_assumed`` (wheel odometry) and ``v_true`` are (N, 3) body-frame linear
+    velocities (m/s); ``criterion_true`` is (N,) bool (the formal criterion
+    holds); ``commanded_speed_mps`` (N,) is the rover's own drive command.
+    A rover moves freely when its true speed exceeds ``freed_speed_mps``, its
+    odometry agrees with its true motion within ``freed_odometry_tolerance_mps``
+    (a rover dragged with locked or spinning wheels does not count), the
+    criterion does not hold, and its own motors drive it the way it moves: a
+    rover dragged by the line turns its wheels too, so agreement of odometry
+    and motion alone would count a towed rover as free.
+    """
+    speed_true = np.hypot(v_true[:, 0], v_true[:, 1])
+    agree = np.hypot(v_assumed[:, 0] - v_true[:, 0], v_assumed[:, 1] - v_true[:, 1])
+    moving = speed_true > rules.freed_speed_mps
+    driven = (np.abs(commanded_speed_mps) > rules.freed_speed_mps) & (
+        np.sign(commanded_speed_mps) == np.sign(v_true[:, 0])
+    )
+    return moving & driven & (agree < rules.freed_odometry_tolerance_mps) & ~criterion_true
