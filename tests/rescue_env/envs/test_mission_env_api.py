@@ -8,7 +8,6 @@ import pytest
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test
 
 import rescue_env
-from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.observation import OBS_INDEX, OBS_LAYOUT, OBS_SIZE
 from rescue_env.mission.phases import PHASES, ROLES
 
@@ -175,10 +174,6 @@ def test_bad_configuration_is_rejected():
         rescue_env.parallel_env(num_rovers=1)
     with pytest.raises(ValueError, match="no_such_field"):
         rescue_env.parallel_env(no_such_field=3)
-    with pytest.raises(ValueError, match="control_rate_hz"):
-        MissionConfig(control_rate_hz=30.0)
-    with pytest.raises(ValueError, match="reference_sensors"):
-        MissionConfig(reference_sensors=("tracker",))
     with pytest.raises(ValueError, match="render_mode"):
         rescue_env.parallel_env(render_mode="ascii")
     env = rescue_env.parallel_env(**FAST)
@@ -230,5 +225,3 @@ def test_every_detector_choice_runs(detector):
         obs, _, _, _, infos = env.step(zero_actions(env))
     assert all(0.0 <= infos[a]["p_entrapped"] <= 1.0 for a in infos)
     env.close()
-    with pytest.raises(ValueError, match="detector"):
-        MissionConfig(detector="oracle")

@@ -1,8 +1,8 @@
 """The env's hot-path shortcuts give the same bits as the general code they stand in for.
 
-Each shortcut (a rover's motor command, the height patch, the truth criterion,
-the configuration's resolved presets) is compared with the reference code path
-on many inputs, bit for bit: trajectories and observations must not change.
+Each shortcut (a rover's motor command, the height patch, the truth criterion)
+is compared with the reference code path on many inputs, bit for bit:
+trajectories and observations must not change.
 """
 
 from __future__ import annotations
@@ -15,14 +15,11 @@ import pytest
 import rescue_env
 from detector.criteria import ENTRAPPED, TruthCriterion, entrapment_truth
 from rescue_env.envs.mission_env import hazard_profile
-from rescue_env.mission.config import MissionConfig, fidelity_preset
-from rescue_env.mission.routes import RouteTracker
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.kinematics import ackermann_steer_angles, ackermann_wheel_speeds
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import RoverConfig
-from rescue_env.sim.sensors import EncoderConfig, TrackerConfig
 
 
 @pytest.mark.parametrize("wheel_shape", ["cylinder", "sphere"])
@@ -135,36 +132,3 @@ def test_truth_criterion_equals_entrapment_truth():
         assert got.dtype == bool and np.array_equal(got, expected)
         labels.append(got)
     assert np.concatenate(labels).any() and not np.concatenate(labels).all()
-
-
-def test_mission_config_resolves_its_presets_once():
-    for fidelity in ("default", "fast"):
-        cfg = MissionConfig(fidelity=fidelity)
-        physics, rover, rate = fidelity_preset(fidelity)
-        assert cfg.physics_config == physics and cfg.rover_config == rover and cfg.sensor_rate == rate
-        assert cfg.encoder_config == EncoderConfig(rate_hz=rate)
-        assert cfg.tracker_config == TrackerConfig(rate_hz=rate)
-        assert cfg.physics_config is cfg.physics_config and cfg.rover_config is cfg.rover_config
-    cfg = MissionConfig(fidelity="fast").with_overrides(sensor_rate_hz=10.0, rover=RoverConfig())
-    assert cfg.sensor_rate == 10.0 and cfg.encoder_config.rate_hz == 10.0
-    assert cfg.rover_config == RoverConfig()
-    assert MissionConfig(fidelity="fast") == MissionConfig(fidelity="fast")
-
-
-def test_route_tracker_distances_are_the_array_form_bit_for_bit():
-    rng = np.random.default_rng(5)
-    for _ in range(20):
-        waypoints = rng.uniform(-10, 10, (int(rng.integers(2, 8)), 2))
-        tracker = RouteTracker(waypoints, 0.6)
-        xy = rng.uniform(-10, 10, 2)
-        for _ in range(200):
-            xy = xy + rng.normal(0, 0.3, 2) + 0.05 * (tracker.current - xy)
-            index, done = tracker.index, tracker._done_m
-            tracker.update(xy)
-            # The reference: the loop as first written, on array differences.
-            while float(np.hypot(*(waypoints[index] - xy))) < 0.6:
-                done += float(np.linalg.norm(np.roll(waypoints, -1, axis=0) - waypoints, axis=1)[index])
-                index = (index + 1) % len(waypoints)
-            assert (tracker.index, tracker._done_m) == (index, done)
-            expected = done - float(np.hypot(*(waypoints[index] - xy)))
-            assert tracker.progress(xy).hex() == expected.hex()

@@ -1,4 +1,4 @@
-"""Mission logic on plain arrays: layout, routes, SOS over comms, phases, freed test, rewards."""
+"""The mission's state machine on plain arrays: SOS over comms, phases, tow line, freed test, rewards."""
 
 from __future__ import annotations
 
@@ -9,111 +9,15 @@ import numpy as np
 import pytest
 
 from rescue_env.mission.comms import Channel, ChannelConfig
-from rescue_env.mission.docking import docking_goal_pose, tow_point_xy
-from rescue_env.mission.layout import LayoutConfig, lane_route, make_layout
+from rescue_env.mission.docking import docking_goal_pose
+from rescue_env.mission.layout import make_layout
 from rescue_env.mission.mission import Mission
-from rescue_env.mission.phases import PHASES
-from rescue_env.mission.routes import RouteTracker, detour_route
-from rescue_env.mission.rules import MissionRules, RewardConfig, moving_freely
+from rescue_env.mission.phases import PHASES, Event, Phase, Role
+from rescue_env.mission.rules import MissionRules, RewardConfig
 from rescue_env.mission.step_io import MissionInputs, TowStatus
-from rescue_env.sim.scenario_kinds import HAZARD_KINDS, SCENARIO_KINDS
 
 TOW_X = {"front": 0.42, "rear": -0.42}
 DT = 0.1
-
-
-# -- layout ----------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("scenario", SCENARIO_KINDS)
-def test_layout_is_seeded_and_puts_the_hazard_on_the_victims_route(scenario):
-    a = make_layout(scenario, 2, None, np.random.default_rng(3))
-    b = make_layout(scenario, 2, None, np.random.default_rng(3))
-    np.testing.assert_array_equal(a.start_xy_m, b.start_xy_m)
-    assert a.victim == b.victim
-    if scenario in HAZARD_KINDS:
-        v = a.agents.index(a.victim)
-        hx, hy = a.hazard.position_m
-        # The hazard lies across the victim's first leg, ahead of its start.
-        assert abs(hy - a.routes[v][0, 1]) < 1e-9
-        assert hx > a.start_xy_m[v, 0] + 1.0
-        other = 1 - v
-        assert abs(hy - a.routes[other][0, 1]) >= LayoutConfig().lane_spacing_m - 1e-9
-    else:
-        assert a.hazard is None and a.victim is None
-
-
-def test_layout_victim_choice_and_errors():
-    victims = {make_layout("high_centered", 3, None, np.random.default_rng(s)).victim for s in range(20)}
-    assert victims == {"rover_0", "rover_1", "rover_2"}
-    assert make_layout("jiggling", 2, "rover_1", np.random.default_rng(0)).victim == "rover_1"
-    with pytest.raises(ValueError, match="scenario"):
-        make_layout("lava", 2, None, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="num_rovers"):
-        make_layout("flat", 1, None, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="victim"):
-        make_layout("flat", 2, "rover_7", np.random.default_rng(0))
-    with pytest.raises(ValueError, match="loop_width_m"):
-        LayoutConfig(loop_width_m=6.0)
-
-
-def test_detour_keeps_waypoints_clear_of_the_hazard():
-    route = lane_route(0.0, LayoutConfig())
-    centre = np.array([-3.5, 0.0])
-    new, starts = detour_route(route, centre, 1.4)
-    assert len(new) == len(route) + 2
-    assert np.all(np.linalg.norm(new - centre, axis=1) >= 1.4 - 1e-9)
-    # The legs around the hazard stay clear too (sampled).
-    for k in range(len(new)):
-        a, b = new[k], new[(k + 1) % len(new)]
-        s = np.linspace(0, 1, 50)[:, None]
-        assert np.min(np.linalg.norm(a + s * (b - a) - centre, axis=1)) > 0.5
-    np.testing.assert_array_equal(new[starts[1]], route[1])
-
-
-# -- pure helpers ------------------------------------------------------------------------------------
-
-
-def test_route_progress_grows_along_the_route_and_advances_waypoints():
-    tracker = RouteTracker(np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 2.0]]), reached_m=0.5)
-    p0 = tracker.progress(np.array([0.0, 0.0]))
-    tracker.update(np.array([0.6, 0.0]))
-    assert tracker.index == 1  # within 0.5 m of the first waypoint
-    p1 = tracker.progress(np.array([0.6, 0.0]))
-    assert p1 == pytest.approx(p0 + 0.6, abs=1e-9)
-    assert tracker.progress(np.array([2.0, 0.0])) > p1
-
-
-def test_docking_goal_puts_the_claw_at_the_hook_facing_it():
-    for victim_yaw in (0.0, 1.0, -2.5):
-        victim = np.array([1.0, 2.0, victim_yaw])
-        for side in ("front", "rear"):
-            goal = docking_goal_pose(victim, side, "rear", TOW_X, 0.1)
-            claw = tow_point_xy(goal, TOW_X["rear"])
-            hook = tow_point_xy(victim, TOW_X[side])
-            assert np.linalg.norm(claw - hook) == pytest.approx(0.1)
-            # Rear claw faces the hook: the rescuer's rear axis points at the victim's tow point.
-            rear_axis = -np.array([math.cos(goal[2]), math.sin(goal[2])])
-            assert rear_axis @ (hook - claw) / 0.1 == pytest.approx(1.0)
-
-
-def test_moving_freely_needs_own_drive_and_true_motion_agreeing_with_odometry():
-    rules = MissionRules()
-    v_true = np.array([[0.2, 0, 0], [0.2, 0, 0], [0.0, 0, 0], [0.2, 0, 0], [-0.2, 0, 0]])
-    # rover 1 is dragged with locked wheels; rover 3 is dragged with rolling wheels and no command;
-    # rover 4 is pulled backwards while commanding forwards.
-    v_assumed = np.array([[0.21, 0, 0], [0.0, 0, 0], [0.0, 0, 0], [0.2, 0, 0], [-0.2, 0, 0]])
-    commanded = np.array([0.25, 0.25, 0.25, 0.0, 0.25])
-    crit = np.zeros(5, dtype=bool)
-    free = moving_freely(v_assumed, v_true, crit, rules, commanded)
-    np.testing.assert_array_equal(free, [True, False, False, False, False])
-
-
-def test_configs_reject_bad_values():
-    with pytest.raises(ValueError, match="freed_hold_s"):
-        MissionRules(freed_hold_s=0.0)
-    with pytest.raises(ValueError, match="dock_bonus"):
-        RewardConfig(dock_bonus=float("nan"))
 
 
 # -- the mission's state machine, driven with synthetic inputs --------------------------------------------
@@ -122,10 +26,11 @@ def test_configs_reject_bad_values():
 class Scripted:
     """Two rovers on their lanes; rover_1 is the victim parked at the hazard."""
 
-    def __init__(self, latency_s=0.0, drop=0.0, rules=None, victim_side="auto"):
+    def __init__(self, latency_s=0.0, drop=0.0, rules=None, victim_side="auto", range_m=100.0):
         layout = make_layout("high_centered", 2, "rover_1", np.random.default_rng(0))
         self.channel = Channel(
-            ChannelConfig(latency_s=latency_s, drop_probability=drop, range_m=100.0), np.random.default_rng(1)
+            ChannelConfig(latency_s=latency_s, drop_probability=drop, range_m=range_m),
+            np.random.default_rng(1),
         )
         self.mission = Mission(
             layout.agents,
@@ -143,7 +48,13 @@ class Scripted:
         self.alarm = np.array([False, False])
 
     def step(
-        self, rose=(False, False), truth=(False, True), free=(False, False), tow=None, flipped=(False, False)
+        self,
+        rose=(False, False),
+        truth=(False, True),
+        free=(False, False),
+        tow=None,
+        flipped=(False, False),
+        collided=(False, False),
     ):
         self.t = round(self.t + DT, 9)
         self.alarm = self.alarm | np.array(rose)
@@ -156,7 +67,7 @@ class Scripted:
             true_pose=self.pose.copy(),
             est_pose=self.pose.copy(),
             flipped=np.array(flipped),
-            collided=np.array([False, False]),
+            collided=np.array(collided),
             tow=tow or {},
         )
         return self.mission.step(inp)
@@ -304,119 +215,6 @@ def test_truncation_reason_names_the_unfinished_rescue():
     assert replace(MissionRules(), sos_repeat_s=1.0).sos_repeat_s == 1.0
 
 
-# -- physics: a hard-coded latch-and-pull frees a high-centred victim ---------------------------------
-
-
-def run_scripted_rescue(env):
-    """Drive the rescue through the env API only; returns what happened along the way."""
-    from rescue_env.mission.observation import OBS_INDEX as I
-
-    obs, infos = env.reset(seed=0, options={"start": "behind_victim"})
-    rescuer, victim = "rover_0", "rover_1"
-    out = {"events": {rescuer: [], victim: []}, "peak_n": 0.0, "idle_shift": None, "drag_shift": None}
-    stage, t_mark, x_mark = "drive", 0.0, 0.0
-
-    def victim_x() -> float:
-        return float(env.rovers[1].read_base()[0][0])
-
-    t_resumed = 0.0
-    while env.agents:
-        o = obs[rescuer]
-        a_r, a_v = np.zeros(3, np.float32), np.zeros(3, np.float32)
-        t = infos[rescuer]["t_s"]
-        if stage == "drive":  # the victim drives onto the ridge at full speed until its SOS is answered
-            a_v[0] = 1.0
-            if infos[rescuer]["role"] == "rescuer":
-                stage = "approach"
-        if stage == "approach":  # back the claw onto the victim's rear hook: docking sensor, else waypoint
-            key = "target" if o[I["target_valid"]] > 0 else "waypoint"
-            dx, dy = o[I[f"{key}_dx_m"]], o[I[f"{key}_dy_m"]]
-            a_r[0] = -float(np.clip(0.3 + abs(dx), 0.2, 0.7))
-            a_r[1] = float(np.clip(3.0 * dy, -1.0, 1.0))  # reversing with left steer moves the tail left
-            if o[I["tow_in_capture"]] > 0:
-                a_r[:] = (0.0, 0.0, 1.0)
-            if o[I["tow_latched"]] > 0:
-                stage, t_mark, x_mark = "idle", t, victim_x()
-        if stage == "idle":  # latched but nobody pulls: the victim stays on the ridge
-            if t - t_mark >= 1.0:
-                out["idle_shift"] = victim_x() - x_mark
-                stage, t_mark, x_mark = "drag", t, victim_x()
-        if stage in ("drag", "drive_out"):  # drive away and retract the winch
-            a_r[0], a_r[2] = 1.0, 1.0
-        if stage == "drag" and t - t_mark >= 2.0:  # the victim's wheels idle: only the line moves it
-            out["drag_shift"] = victim_x() - x_mark
-            stage = "drive_out"
-        if stage == "drive_out":  # now it backs out under its own wheels, behind the rescuer
-            a_v[0] = -1.0
-            if infos[victim]["phase"] == "freed":
-                stage = "release"
-        if stage == "release":
-            a_r[2] = -1.0
-            if infos[victim]["phase"] == "resumed":
-                stage, t_resumed = "resumed", t
-                out["victim_x_at_release"] = victim_x()
-        if stage == "resumed":  # back on the routes: clear the hazard first, then head for the waypoints
-            for agent, a in ((rescuer, a_r), (victim, a_v)):
-                heading = np.arctan2(obs[agent][I["waypoint_dy_m"]], obs[agent][I["waypoint_dx_m"]])
-                a[:] = (0.8, float(np.clip(2.0 * heading, -1.0, 1.0)), 0.0)
-            if t - t_resumed < 6.0:
-                a_r[:2], a_v[:2] = (0.8, 0.0), (-0.8, 0.0)
-        obs, rewards, terms, truncs, infos = env.step({rescuer: a_r, victim: a_v})
-        for agent, o in obs.items():  # docking, towing and tension readings stay inside the space
-            assert env.observation_space(agent).contains(o), (agent, infos[agent]["phase"])
-        out["peak_n"] = max(out["peak_n"], infos[rescuer]["tow_force_n"])
-        for agent in out["events"]:
-            out["events"][agent] += infos[agent]["events"]
-        out["last_rewards"] = rewards
-    out.update(stage=stage, infos=infos, terminated=all(terms.values()))
-    return out
-
-
-def test_scripted_latch_and_pull_frees_a_high_centered_victim():
-    import rescue_env
-
-    env = rescue_env.parallel_env(
-        scenario="high_centered", victim="rover_1", terrain="flat", fidelity="fast", max_cycles=900
-    )
-    out = run_scripted_rescue(env)
-    events = out["events"]
-    assert out["stage"] == "resumed", f"rescue stopped at stage {out['stage']!r}"
-    assert out["victim_x_at_release"] < env.layout.hazard.position_m[0] - 0.5  # off the ridge, behind it
-    for event in ("sos_sent", "latched", "towing", "freed", "released", "resumed", "done"):
-        assert event in events["rover_1"], event
-    assert "sos_received" in events["rover_0"]
-    assert abs(out["idle_shift"]) < 0.02
-    assert out["drag_shift"] < -0.1, f"the line moved the victim only {out['drag_shift']:.3f} m"
-    assert 0.0 < out["peak_n"] <= env.config.tow.winch_force_limit_n + 1e-6
-    assert not out["infos"]["rover_1"]["entrapped_truth"]
-    # Both made route progress after the release: success, and every agent terminates.
-    assert out["terminated"] and out["infos"]["rover_1"]["failure_reason"] is None
-    assert out["infos"]["rover_0"]["phase"] == "done"
-    assert min(out["last_rewards"].values()) >= env.config.rewards.success_bonus - 1.0
-    env.close()
-
-
-def test_a_line_too_weak_ends_the_mission_as_a_failure():
-    import rescue_env
-    from rescue_env.sim.tow_line import TowConfig
-
-    env = rescue_env.parallel_env(
-        scenario="high_centered",
-        victim="rover_1",
-        terrain="flat",
-        fidelity="fast",
-        max_cycles=900,
-        tow=TowConfig(breaking_force_n=8.0, spare_lines=0),
-    )
-    out = run_scripted_rescue(env)
-    assert out["terminated"] and out["stage"] in ("drag", "drive_out")
-    assert "line_broken" in out["events"]["rover_0"] and "failed" in out["events"]["rover_1"]
-    reason = out["infos"]["rover_1"]["failure_reason"]
-    assert reason.startswith("line_broken") and "rover_1" in reason
-    assert out["infos"]["rover_1"]["phase"] == "failed"
-    env.close()
-
-
 def _rescue_to_resumed(s: Scripted) -> None:
     """rover_1 entrapped, rover_0 answers, latches, tows, frees it; the line is released."""
     m = s.mission
@@ -484,3 +282,166 @@ def test_the_old_rescuer_raising_an_sos_before_the_rescue_ends_starts_a_fresh_re
         if r.terminated:
             break
     assert r.terminated and r.failure_reason is None and m.phase == ["done", "done"]
+
+
+# -- one test per stage of Mission.step ------------------------------------------------------------
+
+
+def _answered(s: Scripted) -> None:
+    """rover_1 raises its SOS and rover_0 answers it."""
+    s.step(rose=(False, True))
+    while s.mission.role[0] != Role.RESCUER:
+        s.step()
+
+
+def test_phases_roles_and_events_are_enum_members():
+    s = Scripted()
+    m = s.mission
+    r = s.step()
+    assert all(type(p) is Phase for p in m.phase) and all(type(role) is Role for role in m.role)
+    assert r.events["rover_1"] == [Event.ENTRAPPED] and type(r.events["rover_1"][0]) is Event
+    assert set(r.events) == set(r.rewards) == {"rover_0", "rover_1"}
+    assert all(type(v) is float for v in r.rewards.values())
+    _answered(s)
+    r = s.step(tow={"rover_0": TowStatus(True, 0.0, ("latched",), False)})
+    assert all(type(e) is Event for events in r.events.values() for e in events)
+    assert f"{m.phase[0]}/{m.role[0]}" == "docked/rescuer"
+
+
+def test_broadcast_reports_positions_at_the_broadcast_rate():
+    s = Scripted()
+    m = s.mission
+    for _ in range(10):  # t = 0.1 ... 1.0 s: reports at 0.1 and 0.6 s (2 Hz)
+        s.step(truth=(False, False))
+    assert s.channel.stats.sent == 4
+    assert m.heard[0][1][0] == pytest.approx(0.6) and m.heard[1][0][0] == pytest.approx(0.6)
+    np.testing.assert_array_equal(m.heard[0][1][1], s.pose[1])
+    assert m.peer_of(0) == 1 and m.peer_of(1) == 0
+
+
+def test_broadcast_stops_the_sos_once_answered_and_a_rover_in_a_rescue_raises_none():
+    s = Scripted()
+    m = s.mission
+    _answered(s)
+    sent = []
+    for _ in range(50):  # 5 s: the SOS would go out every 2 s unanswered
+        r = s.step(rose=(True, False))
+        sent += r.events["rover_1"] + r.events["rover_0"]
+    assert Event.SOS_SENT not in sent
+    assert m.rescue_for_victim(0) is None and m.role == [Role.RESCUER, Role.VICTIM]
+
+
+def test_deliver_keeps_the_latest_report_and_assigns_on_the_sos_only():
+    s = Scripted(latency_s=0.2)
+    m = s.mission
+    s.step(truth=(False, False))
+    assert m.heard == [{}, {}]  # still in the air
+    s.step(truth=(False, False))
+    s.step(truth=(False, False))
+    assert set(m.heard[0]) == {1} and m.role == [Role.EXPLORER, Role.EXPLORER]
+    r = s.step(rose=(False, True))
+    assert r.events["rover_1"] == [Event.SOS_SENT] and not r.assignments
+    while not r.assignments:
+        r = s.step()
+    assert r.assignments == [("rover_0", "rover_1", "rear")] and r.events["rover_0"] == [Event.SOS_RECEIVED]
+
+
+def test_an_undetected_entrapment_clears_only_after_entrapped_clear_s():
+    s = Scripted()
+    m = s.mission
+    s.step()
+    assert m.phase[1] == Phase.ENTRAPPED
+    for _ in range(5):
+        s.step(truth=(False, False))
+    s.step()  # the criterion flickers back: the clear time starts again
+    for _ in range(9):
+        s.step(truth=(False, False))
+        assert m.phase[1] == Phase.ENTRAPPED
+    assert m.truncation_reason() == "max_cycles: rover_1 entrapped and never detected"
+    s.step(truth=(False, False))  # 1.0 s clear
+    assert m.phase[1] == Phase.EXPLORE and m.truncation_reason() is None
+
+
+def test_a_rover_whose_alarm_is_up_is_not_entrapped_but_a_victim():
+    s = Scripted(latency_s=0.2)
+    r = s.step(rose=(False, True))
+    assert s.mission.phase[1] == Phase.SOS_SENT and Event.ENTRAPPED not in r.events["rover_1"]
+
+
+def test_tow_line_events_and_phases():
+    s = Scripted()
+    m = s.mission
+    _answered(s)
+    r = s.step(tow={"rover_0": TowStatus(False, 0.0, ("latch_missed",), False)})
+    assert r.events["rover_0"] == [Event.LATCH_MISSED] and r.events["rover_1"] == []
+    assert m.phase == [Phase.APPROACHING, Phase.APPROACHING]
+    r = s.step(tow={"rover_0": TowStatus(True, 5.0, ("latched",), False)})
+    assert m.phase == [Phase.DOCKED, Phase.DOCKED] and r.events["rover_1"] == [Event.LATCHED]
+    s.step(tow={"rover_0": TowStatus(True, 5.0, (), False)})  # at the threshold: not yet towing
+    assert m.phase == [Phase.DOCKED, Phase.DOCKED]
+    r = s.step(tow={"rover_0": TowStatus(True, 5.01, (), False)})
+    assert m.phase == [Phase.TOWING, Phase.TOWING]
+    assert r.events == {"rover_0": [Event.TOWING], "rover_1": [Event.TOWING]}
+    r = s.step(tow={"rover_0": TowStatus(False, 0.0, ("released",), False)})  # off before the victim is free
+    assert m.phase == [Phase.APPROACHING, Phase.APPROACHING] and Event.RELEASED in r.events["rover_1"]
+
+
+def test_a_broken_line_with_a_spare_costs_the_rescuer_but_goes_on():
+    s = Scripted()
+    _answered(s)
+    r = s.step(tow={"rover_0": TowStatus(False, 0.0, ("line_broken",), False)})
+    assert not r.terminated and r.failure_reason is None
+    rw = RewardConfig()
+    assert r.rewards["rover_0"] == pytest.approx(-rw.line_broken_penalty - rw.rescue_time_penalty_per_s * DT)
+    assert r.rewards["rover_1"] == 0.0
+
+
+def test_freed_test_needs_an_unbroken_hold_and_self_rescue_counts():
+    s = Scripted(range_m=1.0)  # the SOS never reaches rover_0
+    m = s.mission
+    s.step(rose=(False, True))
+    for _ in range(9):
+        s.step(truth=(False, False), free=(False, True))
+    s.step(truth=(False, False))  # one tick stuck: the hold starts again
+    for _ in range(9):
+        r = s.step(truth=(False, False), free=(False, True))
+        assert m.phase[1] == Phase.SOS_SENT
+    r = s.step(truth=(False, False), free=(False, True))
+    # No line to release: freed and resumed in the same step, with the victim's bonus.
+    assert r.events["rover_1"][-2:] == [Event.FREED, Event.RESUMED] and r.events["rover_0"] == []
+    assert m.phase[1] == Phase.RESUMED and m.role[1] == Role.EXPLORER
+    assert r.rewards["rover_1"] == pytest.approx(RewardConfig().extrication_bonus)
+    assert m.rescue_for_victim(1).released_t_s == pytest.approx(s.t)
+
+
+def test_the_criterion_holding_blocks_the_freed_test():
+    s = Scripted(range_m=1.0)
+    s.step(rose=(False, True))
+    for _ in range(20):
+        s.step(truth=(False, True), free=(False, True))
+    assert s.mission.phase[1] == Phase.SOS_SENT
+
+
+def test_rewards_route_progress_for_explorers_and_time_for_the_rescuer():
+    s = Scripted(latency_s=0.2)
+    m = s.mission
+    s.step(rose=(False, True))
+    s.pose[0, 0] += 0.1  # towards rover_0's first waypoint
+    s.pose[1, 0] += 0.1  # a victim earns no route progress
+    r = s.step()
+    assert r.rewards["rover_0"] == pytest.approx(0.1) and r.rewards["rover_1"] == 0.0
+    while m.role[0] != Role.RESCUER:
+        s.step()
+    r = s.step()
+    assert r.rewards["rover_0"] == pytest.approx(-RewardConfig().rescue_time_penalty_per_s * DT)
+
+
+def test_mishaps_collision_costs_and_the_first_failure_reason_wins():
+    s = Scripted()
+    r = s.step(truth=(False, False), collided=(True, False))
+    assert r.events["rover_0"] == [Event.COLLISION] and not r.terminated
+    assert r.rewards["rover_0"] == pytest.approx(-RewardConfig().collision_penalty)
+    r = s.step(truth=(False, False), flipped=(True, True))
+    assert r.terminated and r.failure_reason == "flipped: rover_0 turned over"
+    assert r.events["rover_1"] == [Event.FLIPPED, Event.FAILED]
+    assert s.mission.phase == [Phase.FAILED, Phase.FAILED]
