@@ -35,7 +35,7 @@ from rescue_env.sim.scenario_kinds import HazardKind, Scenario, parse_scenario
 
 
 def agent_names(num_rovers: int) -> tuple[str, ...]:
-    """The agents' names in index order: ``rover_0``, ``rover_1``, ...."""
+    """The agents' names in index order: ``rover_0``, ``rover_1`` and so on."""
     return tuple(f"rover_{i}" for i in range(num_rovers))
 
 
