@@ -131,17 +131,20 @@ from rescue_env.envs.towing import TowRigs
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.layout import MissionLayout, make_layout
-from rescue_env.mission.mission import Mission, MissionInputs, MissionStep, moving_freely
+from rescue_env.mission.mission import Mission
 from rescue_env.mission.observation_builder import (
     ObservationBuilder,
     ObservationInputs,
     read_docking_sensor,
     tow_link,
 )
+from rescue_env.mission.rules import moving_freely
+from rescue_env.mission.step_io import MissionInputs, MissionStep
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.render import MissionRenderer, RenderConfig
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import criterion_for
+from rescue_env.sim.scenario_kinds import mission_terrain_kind
 from rescue_env.sim.sensors import Encoders, make_velocity_reference
 from rescue_env.sim.world import RoverStates, World, flipped
 
@@ -239,9 +242,7 @@ class RoverRescueEnv(ParallelEnv):
             raise ValueError(f"reset option 'start' must be one of {STARTS}, got {start!r}")
         streams = self._seeds.episode(seed, 6)
         terrain_seq, layout_seq, encoder_seq, reference_seq, channel_seq, docking_seq = streams
-        terrain_kind = "flat" if scenario == "flat" else (cfg.terrain or "rocky")
-        if scenario == "rocky":
-            terrain_kind = "rocky"
+        terrain_kind = str(mission_terrain_kind(scenario, cfg.terrain))
         terrain_seed = (
             cfg.terrain_seed if cfg.terrain_seed is not None else int(terrain_seq.generate_state(1)[0])
         )

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rescue_env.mission.mission import TowStatus
 from rescue_env.mission.observation_builder import TowReading
+from rescue_env.mission.step_io import TowStatus
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.tow_line import TowCommand, TowConfig, TowLine, tow_band
 from rescue_env.sim.tow_rig import TowRig

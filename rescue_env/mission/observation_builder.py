@@ -21,8 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rescue_env.mission.mission import PHASE_INDEX, ROLE_INDEX, Mission, tow_point_xy
+from rescue_env.mission.docking import tow_point_xy
+from rescue_env.mission.mission import Mission
 from rescue_env.mission.observation import OBS_INDEX, obs_bounds, obs_layout
+from rescue_env.mission.phases import PHASE_INDEX, ROLE_INDEX
 
 #: Noise (std, m) of the short-range docking sensor.
 DOCKING_SENSOR_NOISE_M = 0.01
