@@ -11,7 +11,7 @@ keeps a finished agent in place with zero observations and rewards until the
 episode ends. (The mission ends
 every agent at once, but the wrapper keeps the route correct for envs that do
 not.) Each rover then learns from its own role's rewards (explorer, victim,
-rescuer; see :mod:`rescue_env.mission.mission`) with shared weights; the role and
+rescuer; see :mod:`rescue_env.mission.rules`) with shared weights; the role and
 phase one-hots in the observation tell the policy which one it plays.
 
 Two gaps of SuperSuit 3.11 are bridged here:

@@ -57,14 +57,14 @@ episode.
 ## Rewards
 
 Per step, as a Python float: the mission's own rescuer reward
-(:mod:`rescue_env.mission.mission`: +1 per metre the claw gets closer to the victim's
+(:mod:`rescue_env.mission.rules`: +1 per metre the claw gets closer to the victim's
 tow point, -0.05 per second, +5 at the latch, -0.2 per step in a collision,
 -20 for a flip), plus
 
 * a docking shaping term ``Phi(s') - Phi(s)`` with the potential
   ``Phi = -min(L_dubins, d + heading_weight_m_per_rad * dpsi + lateral_weight * e)``,
   where for the
-  rescuer's centre and the docking pose (:func:`rescue_env.mission.mission.docking_goal_pose`
+  rescuer's centre and the docking pose (:func:`rescue_env.mission.docking.docking_goal_pose`
   on the victim's true pose: claw ``dock_gap_m`` from the hook, facing it)
   ``L_dubins`` is the length of the shortest path at the rover's minimum
   turning radius that ends there backing in (a reversed Dubins path), ``d`` the

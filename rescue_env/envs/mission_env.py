@@ -64,7 +64,7 @@ patch.
 
 ## Rewards
 
-Per role, see :mod:`rescue_env.mission.mission`: explorers earn route progress
+Per role, see :mod:`rescue_env.mission.rules`: explorers earn route progress
 (1 per metre); the rescuer earns approach progress of its claw towards the
 victim's tow point (1 per metre), +5 at the latch and +10 when the victim is
 freed, minus 0.05 per second of rescue; the victim earns +10 when freed;

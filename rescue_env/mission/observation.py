@@ -17,7 +17,7 @@ rover's own reference sensor, tracker or visual odometry):
 ``pose``            ``x_m, y_m, cos_yaw, sin_yaw``: estimated pose in the world frame
 ``detector``        ``p_diverged, p_stationary, p_entrapped, alarm`` (alarm 0/1)
 ``role``            one-hot over ``explorer, victim, rescuer``
-``phase``           one-hot over the mission phases (:data:`rescue_env.mission.mission.PHASES`)
+``phase``           one-hot over the mission phases (:data:`rescue_env.mission.phases.PHASES`)
 ``peer``            ``peer_dx_m, peer_dy_m, peer_cos_dyaw, peer_sin_dyaw, peer_age_s,
                     peer_valid``: the peer (the victim for a rescuer, the rescuer for a
                     victim, the nearest rover for an explorer) from its last comms

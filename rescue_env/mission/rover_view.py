@@ -39,7 +39,7 @@ class RoverView:
         odom_speed_mps, measured_speed_mps: signed forward speeds from the wheel
             odometry and from the reference sensor.
         p_entrapped, alarm: the onboard detector's posterior and alarm flag.
-        role, phase: names from :data:`rescue_env.mission.mission.ROLES` / ``PHASES``.
+        role, phase: names from :data:`rescue_env.mission.phases.ROLES` / ``PHASES``.
         peer_pose: the peer's last reported pose (world), or None if nothing was heard.
         peer_age_s: age of that report.
         tow_latched, tow_in_capture: the claw is closed / the hook is in its jaws.
