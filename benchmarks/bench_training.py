@@ -39,7 +39,7 @@ def _make_venv(n_envs: int, seed: int, env=None):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from agents.training.train import ENV_ENTRY
+    from agents.training.config import ENV_ENTRY
 
     cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if n_envs > 1 else None
@@ -56,7 +56,7 @@ def stand_in_env(step_s: float):
     """
     import gymnasium
 
-    from agents.training.train import ENV_ENTRY
+    from agents.training.config import ENV_ENTRY
 
     real = gymnasium.make(ENV_ENTRY)
     _, info = real.reset(seed=0)
@@ -86,7 +86,7 @@ def lockstep_bound(steps: int, seed: int = 0) -> dict:
     sum of both envs' step times over the sum of the pairwise maxima."""
     import gymnasium
 
-    from agents.training.train import ENV_ENTRY
+    from agents.training.config import ENV_ENTRY
 
     envs = [gymnasium.make(ENV_ENTRY) for _ in range(2)]
     rng = np.random.default_rng(seed)
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from agents.learned import shipped_metadata
-    from agents.training.train import evaluate
+    from agents.training.evaluation import evaluate
 
     figures: dict = {}
     if not args.skip_docking:

@@ -28,7 +28,9 @@ from dataclasses import asdict, fields
 import numpy as np
 
 from agents.learned import LearnedRescuer
-from agents.training.train import TrainConfig, run_episode, train
+from agents.training.config import TrainConfig
+from agents.training.evaluation import run_episode
+from agents.training.train import train
 from rescue_env.envs.approach import ApproachConfig
 
 

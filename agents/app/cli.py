@@ -99,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="noise std on the demonstrations' executed throttle and steering, or comma-separated "
         "levels for equal blocks of the episodes, e.g. 0.2,0.3 (default: 0)",
     )
-    train.set_defaults(func=_lazy("agents.training.train:cli_train"))
+    train.set_defaults(func=_lazy("agents.app.train_commands:cli_train"))
 
     evaluate = sub.add_parser("evaluate", help="evaluate an approach policy against the scripted rescuer")
     evaluate.add_argument("--policy", default="learned", help="learned, scripted, or a path")
@@ -107,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=1000)
     evaluate.add_argument("--json", action="store_true")
     evaluate.add_argument("--workers", type=int, default=1, help="processes (seeded episodes: same results)")
-    evaluate.set_defaults(func=_lazy("agents.training.train:cli_evaluate"))
+    evaluate.set_defaults(func=_lazy("agents.app.train_commands:cli_evaluate"))
 
     return parser
 

@@ -6,11 +6,11 @@ leaves 30 minutes of training too few episodes. The warm start copies the
 baseline first and lets PPO improve on it:
 
 1. **Demonstrations** (:func:`collect_demonstrations`): the scripted rescuer
-   (:class:`agents.training.train.ScriptedRescuer`) drives Approach-v0 episodes on
+   (:class:`agents.training.evaluation.ScriptedRescuer`) drives Approach-v0 episodes on
    seeds :data:`BC_SEED_BASE` + k, disjoint from the training workers' seeds
    (``seed + rank``), the periodic evaluation's (``TRAIN_EVAL_SEED_BASE`` + k)
    and ``rover-rescue evaluate``'s (1000..1049), split over worker processes
-   like :func:`agents.training.train.run_episodes`. Each step records the
+   like :func:`agents.training.evaluation.run_episodes`. Each step records the
    observation, the scripted action, the reward and the end flags. With
    ``noise`` > 0 the env executes the scripted throttle and steering plus
    Gaussian noise while the recorded label stays the scripted action
@@ -67,6 +67,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.training.config import noise_levels
+from agents.training.evaluation import ScriptedRescuer, map_seeds
+from detector.validation import non_negative_float, positive_float, positive_int, unit_float
+
 #: First seed of the demonstration episodes (disjoint from every training and evaluation seed).
 BC_SEED_BASE = 2_000_000
 #: The tow command every demonstration step executes and records: inside the latch band.
@@ -103,17 +107,6 @@ class Demonstration:
         return len(self.actions)
 
 
-def _check_noise(noise: float) -> float:
-    if (
-        isinstance(noise, bool)
-        or not isinstance(noise, (int, float))
-        or not math.isfinite(noise)
-        or noise < 0
-    ):
-        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
-    return float(noise)
-
-
 def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     """Run the scripted rescuer on ``env`` (an ``ApproachEnv``) for the episode of ``seed``.
 
@@ -122,9 +115,7 @@ def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     Gaussian noise added to the executed throttle and steering (clipped to [-1, 1]; drawn
     from a generator seeded by ``seed``); the recorded action is always the noise-free one.
     """
-    from agents.training.train import ScriptedRescuer
-
-    noise = _check_noise(noise)
+    noise = non_negative_float("noise", noise)
     start = time.process_time()
     rng = np.random.default_rng([int(seed), 7])
     policy = ScriptedRescuer()
@@ -162,13 +153,11 @@ def noise_schedule(levels: float | Sequence[float], episodes: int) -> list[float
     consecutive, equal blocks (episode ``k`` gets ``levels[k * len(levels) // episodes]``).
 
     Several levels widen the states the demonstrations visit (measured: the module docstring).
-    Every level is validated, so a config can check its noise with ``noise_schedule(noise, 1)``.
+    Every level is validated (:func:`agents.training.config.noise_levels`).
     """
-    if isinstance(levels, (int, float)) and not isinstance(levels, bool):
+    levels = noise_levels("noise", levels)
+    if not isinstance(levels, tuple):
         levels = (levels,)
-    levels = [_check_noise(v) for v in levels]
-    if not levels:
-        raise ValueError("noise needs at least one level, got none")
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
         raise ValueError(f"episodes must be an int >= 0, got {episodes!r}")
     return [levels[k * len(levels) // episodes] for k in range(episodes)]
@@ -198,18 +187,15 @@ def collect_demonstrations(
     ``env_overrides``: :class:`rescue_env.envs.approach.ApproachConfig` fields of the episodes.
     ``noise``: one level for every episode or one per seed (see :func:`noise_schedule`).
     """
-    from agents.training.train import _int_at_least, map_seeds
-
-    _int_at_least("collect_demonstrations", "workers", workers, 1)
+    positive_int("collect_demonstrations.workers", workers)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("collect_demonstrations needs at least one seed, got none")
-    if isinstance(noise, (int, float)) and not isinstance(noise, bool):
-        levels = noise_schedule(noise, len(seeds))
-    else:
-        levels = [_check_noise(v) for v in noise]
-        if len(levels) != len(seeds):
-            raise ValueError(f"noise needs one level per seed ({len(seeds)}), got {len(levels)}")
+    levels = noise_levels("noise", noise)
+    if not isinstance(levels, tuple):
+        levels = noise_schedule(levels, len(seeds))
+    elif len(levels) != len(seeds):
+        raise ValueError(f"noise needs one level per seed ({len(seeds)}), got {len(levels)}")
     return map_seeds(
         _demo_chunk, seeds, workers, dict(env_overrides or {}), dict(zip(seeds, levels, strict=True))
     )
@@ -220,8 +206,7 @@ def collect_demonstrations(
 
 def episode_weights(demos: Sequence[Demonstration], failure_weight: float = 0.0) -> np.ndarray:
     """Per-episode sample weight: 1 for a latch, ``failure_weight`` otherwise."""
-    if not (math.isfinite(failure_weight) and 0.0 <= failure_weight <= 1.0):
-        raise ValueError(f"failure_weight must be in [0, 1], got {failure_weight!r}")
+    unit_float("failure_weight", failure_weight)
     return np.array([1.0 if d.success else float(failure_weight) for d in demos])
 
 
@@ -317,8 +302,7 @@ def set_action_std(model, observations: np.ndarray, std: float) -> float:
     import torch
     from stable_baselines3.common.distributions import StateDependentNoiseDistribution
 
-    if not (math.isfinite(std) and std > 0):
-        raise ValueError(f"std must be positive and finite, got {std!r}")
+    positive_float("std", std)
     policy = model.policy
     with torch.no_grad():
         value = math.log(std)
@@ -370,12 +354,9 @@ def behaviour_clone(
     """
     import torch
 
-    from agents.training.train import _int_at_least
-
-    for name, value in (("epochs", epochs), ("batch_size", batch_size)):
-        _int_at_least("behaviour_clone", name, value, 1)
-    if not (math.isfinite(learning_rate) and learning_rate > 0):
-        raise ValueError(f"learning_rate must be positive and finite, got {learning_rate!r}")
+    positive_int("behaviour_clone.epochs", epochs)
+    positive_int("behaviour_clone.batch_size", batch_size)
+    positive_float("behaviour_clone.learning_rate", learning_rate)
     start = time.perf_counter()
     kept, weights = _kept(demos, failure_weight)
     obs = np.concatenate([vec_normalize.normalize_obs(d.observations) for d in kept]).astype(np.float32)

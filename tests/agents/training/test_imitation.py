@@ -1,17 +1,13 @@
-"""Behaviour-cloning warm start: demonstrations, statistics, cloning, a tiny BC + PPO run, errors."""
+"""Behaviour cloning: demonstrations, noise levels, statistics, cloning, errors."""
 
 from __future__ import annotations
-
-import json
 
 import gymnasium
 import numpy as np
 import pytest
 
-from agents.learned import LearnedRescuer
 from agents.training.imitation import (
     ARMED_TOW,
-    BC_SEED_BASE,
     Demonstration,
     behaviour_clone,
     collect_demonstrations,
@@ -22,13 +18,9 @@ from agents.training.imitation import (
     running_returns,
     set_action_std,
 )
-from agents.training.train import EVALUATE_SEED, TRAIN_EVAL_SEED_BASE, TrainConfig, train
 from rescue_env.envs.approach import ApproachConfig, ApproachEnv
 from rescue_env.mission.observation import OBS_SIZE
 from rescue_env.sim.tow_line import TowCommand, tow_band
-
-QUICK = ApproachConfig.quick()
-QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard_kinds": QUICK.hazard_kinds}
 
 
 class _SpacesOnly(gymnasium.Env):
@@ -234,101 +226,6 @@ def test_a_demonstration_records_the_scripted_labels_and_noise_only_moves_the_ro
         collect_demonstrations([])
 
 
-@pytest.fixture(scope="module")
-def bc_run(tmp_path_factory):
-    """Two short demonstrations in two workers, cloning, its held-out check, then a few PPO steps."""
-    out = tmp_path_factory.mktemp("train_bc")
-    config = TrainConfig(
-        timesteps=64,
-        n_envs=2,
-        n_steps=16,
-        batch_size=32,
-        n_epochs=2,
-        eval_freq=32,
-        eval_episodes=1,
-        checkpoint_freq=0,
-        max_steps=12,
-        env_overrides=QUICK_OVERRIDES,
-        out=str(out),
-        progress_bar=False,
-        bc_episodes=2,
-        bc_max_steps=20,  # too short to latch: the failures count through bc_failure_weight
-        bc_failure_weight=1.0,
-        bc_epochs=5,
-    )
-    return config, train(config), out
-
-
-def test_tiny_bc_then_ppo_run_trains_saves_and_records_the_phase(bc_run):
-    config, summary, out = bc_run
-    for name in ("bc_model.zip", "bc_model_vecnormalize.pkl", "best_model.zip", "final_model.zip"):
-        assert (out / name).is_file(), name
-    meta = json.loads((out / "training.json").read_text())
-    bc = meta["bc"]
-    assert (
-        bc["episodes"] == 2 and bc["kept_episodes"] == 2 and bc["seeds"] == [BC_SEED_BASE, BC_SEED_BASE + 1]
-    )
-    assert bc["samples"] == bc["demo_steps"] == 40 and bc["max_steps"] == 20
-    assert bc["action_mse_after"] < bc["action_mse_before"]
-    assert bc["held_out"]["seeds"] == [TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE]
-    assert 0.0 <= bc["held_out"]["success_rate"] <= 1.0
-    assert bc["demonstrations_wall_time_s"] > 0 and bc["demo_cpu_time_s"] > 0
-    assert meta["total_wall_time_s"] >= meta["wall_time_s"] + bc["demonstrations_wall_time_s"]
-    assert meta["timesteps"] == 64
-    # The clone's held-out check is the periodic evaluation's entry at step 0.
-    evaluations = np.load(out / "eval" / "evaluations.npz")
-    assert evaluations["timesteps"].tolist() == [0, 32, 64]
-    assert evaluations["results"][0].mean() == pytest.approx(bc["held_out"]["mean_return"], abs=1e-3)
-    assert evaluations["successes"][0].mean() == bc["held_out"]["success_rate"]
-    assert meta["command"].endswith("--bc-episodes 2 --bc-noise 0")
-    assert BC_SEED_BASE > TRAIN_EVAL_SEED_BASE + 10_000 and BC_SEED_BASE > EVALUATE_SEED + 10_000
-
-
-def test_tiny_bc_run_fine_tunes_from_the_clone_with_its_statistics(bc_run):
-    config, summary, out = bc_run
-    clone = LearnedRescuer.load(out / "bc_model.zip")
-    final = LearnedRescuer.load(out / "final_model.zip")
-    # The statistics start from the 40 demonstration observations, then PPO's steps add to them.
-    assert 40 < clone.normalizer.obs_rms.count < 41
-    assert final.normalizer.obs_rms.count > clone.normalizer.obs_rms.count + 60
-    assert type(final.model).__name__ == "PPO"
-    assert final.model.learning_rate == config.finetune_learning_rate
-    assert final.model.clip_range(1.0) == pytest.approx(config.finetune_clip_range)
-    obs = np.random.default_rng(0).uniform(-1, 1, OBS_SIZE).astype(np.float32)
-    assert final(obs).shape == (3,) and np.isfinite(final(obs)).all()
-
-
-def test_train_command_flags_flow_into_the_config(monkeypatch):
-    from agents.app.cli import main
-    from agents.training import train as training
-
-    seen = {}
-
-    def fake_train(config):
-        seen["config"] = config
-        return {
-            "algo": "ppo",
-            "timesteps": 1,
-            "wall_time_s": 1.0,
-            "env_steps_per_s": 1.0,
-            "best_evaluation": None,
-            "bc": None,
-            "total_wall_time_s": 1.0,
-        }
-
-    monkeypatch.setattr(training, "train", fake_train)
-    assert main(["train", "--bc-episodes", "60", "--bc-noise", "0.1", "--timesteps", "1000"]) == 0
-    config = seen["config"]
-    assert config.bc_episodes == 60 and config.bc_noise == 0.1 and config.timesteps == 1000
-    assert main(["train", "--timesteps", "1000"]) == 0
-    assert seen["config"].bc_episodes == 0
-    assert main(["train", "--bc-episodes", "4", "--bc-noise", "0.2,0.3", "--timesteps", "1000"]) == 0
-    assert seen["config"].bc_noise == (0.2, 0.3)
-    assert training.format_noise(seen["config"].bc_noise) == "0.2,0.3"
-    with pytest.raises(SystemExit):
-        main(["train", "--bc-noise", "0.2,x"])
-
-
 def test_noise_levels_cover_consecutive_equal_blocks_of_the_episodes():
     assert noise_schedule(0.1, 3) == [0.1, 0.1, 0.1]
     assert noise_schedule((0.2, 0.3), 4) == [0.2, 0.2, 0.3, 0.3]
@@ -339,26 +236,3 @@ def test_noise_levels_cover_consecutive_equal_blocks_of_the_episodes():
             noise_schedule(bad, 2)
     with pytest.raises(ValueError, match="one level per seed"):
         collect_demonstrations([1, 2], noise=[0.1])
-
-
-def test_train_config_rejects_bad_bc_values():
-    for field, value in (
-        ("bc_episodes", -1),
-        ("bc_episodes", 2.5),
-        ("bc_max_steps", 0),
-        ("bc_noise", -0.1),
-        ("bc_noise", float("nan")),
-        ("bc_noise", (0.2, -0.1)),
-        ("bc_noise", ()),
-        ("bc_failure_weight", 1.5),
-        ("bc_epochs", 0),
-        ("bc_batch_size", 0),
-        ("bc_learning_rate", 0.0),
-        ("bc_action_std", -0.1),
-        ("finetune_learning_rate", float("inf")),
-        ("finetune_clip_range", 0.0),
-    ):
-        with pytest.raises(ValueError, match=field):
-            TrainConfig(**{field: value})
-    with pytest.raises(ValueError, match="bc_episodes needs algo 'ppo'"):
-        TrainConfig(algo="sac", bc_episodes=2)

@@ -1,24 +1,17 @@
-"""Training and evaluation commands: a tiny PPO run trains, saves and loads; evaluate reports; errors."""
+"""Training runs: tiny PPO, SAC and behaviour-cloning runs train, save every output, load and act."""
 
 from __future__ import annotations
 
-import functools
 import json
-from dataclasses import asdict, replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from agents.learned import LearnedRescuer, stats_path_for
-from agents.training.train import (
-    EpisodeResult,
-    TrainConfig,
-    evaluate,
-    plot_learning_curve,
-    summarize,
-    train,
-)
+from agents.training.config import EVALUATE_SEED, TRAIN_EVAL_SEED_BASE, TrainConfig
+from agents.training.evaluation import evaluate
+from agents.training.imitation import BC_SEED_BASE
+from agents.training.train import train
 from rescue_env.envs.approach import ApproachConfig
 from rescue_env.mission.observation import OBS_SIZE
 
@@ -88,28 +81,13 @@ def test_tiny_ppo_run_loads_with_its_statistics_and_acts(tiny_run):
     assert checkpoint.normalizer is not None  # found under SB3's checkpoint naming
 
 
-def test_evaluate_command_runs_with_tiny_episodes(tiny_run, capsys, monkeypatch):
+def test_the_run_folder_is_an_evaluable_policy(tiny_run):
     config, summary, out = tiny_run
-    from agents.app.cli import main
-    from agents.training import train as training
-
-    # The command runs the task itself; here its episodes are the quick ones, 15 steps long.
-    quick = functools.partial(training.evaluate, env_overrides={**QUICK_OVERRIDES, "max_steps": 15})
-    monkeypatch.setattr(training, "evaluate", quick)
-    assert main(["evaluate", "--policy", str(out), "--episodes", "1", "--seed", "7", "--json"]) == 0
-    report = json.loads(capsys.readouterr().out)  # --json prints JSON only
-    for key in ("success_rate", "mean_time_to_dock_s", "collision_rate", "scripted_success_rate"):
-        assert key in report
-    assert 0.0 <= report["success_rate"] <= 1.0 and report["episodes"] == 1
-
-
-def test_evaluate_compares_on_the_same_seeds(tiny_run):
-    config, summary, out = tiny_run
-    report = evaluate(str(out), episodes=2, seed=3, env_overrides={**QUICK_OVERRIDES, "max_steps": 15})
-    seeds = [row["seed"] for row in report["per_episode"]["policy"]]
-    assert seeds == [row["seed"] for row in report["per_episode"]["scripted"]] == [3, 4]
-    starts = [row["start_distance_m"] for row in report["per_episode"]["policy"]]
-    assert starts == [row["start_distance_m"] for row in report["per_episode"]["scripted"]]
+    report = evaluate(
+        str(out), episodes=1, seed=7, env_overrides={**QUICK_OVERRIDES, "max_steps": 15}, with_scripted=False
+    )
+    assert report["policy"] == str(out / "best_model.zip") and report["episodes"] == 1
+    assert "scripted_success_rate" not in report and 0.0 <= report["success_rate"] <= 1.0
 
 
 def test_tiny_sac_run_trains_and_loads(tmp_path):
@@ -133,63 +111,65 @@ def test_tiny_sac_run_trains_and_loads(tmp_path):
     assert rescuer(np.zeros(OBS_SIZE, np.float32)).shape == (3,)
 
 
-def test_summarize_counts_success_time_and_collisions():
-    def row(seed, success, collision, t):
-        return EpisodeResult(seed, success, collision, False, t, 10, 0.0, "high_centered", "flat", 5.0, 0.2)
-
-    s = summarize(
-        [
-            row(0, True, False, 20.0),
-            row(1, True, False, 30.0),
-            row(2, False, True, None),
-            row(3, False, False, None),
-        ]
+@pytest.fixture(scope="module")
+def bc_run(tmp_path_factory):
+    """Two short demonstrations in two workers, cloning, its held-out check, then a few PPO steps."""
+    out = tmp_path_factory.mktemp("train_bc")
+    config = TrainConfig(
+        timesteps=64,
+        n_envs=2,
+        n_steps=16,
+        batch_size=32,
+        n_epochs=2,
+        eval_freq=32,
+        eval_episodes=1,
+        checkpoint_freq=0,
+        max_steps=12,
+        env_overrides=QUICK_OVERRIDES,
+        out=str(out),
+        progress_bar=False,
+        bc_episodes=2,
+        bc_max_steps=20,  # too short to latch: the failures count through bc_failure_weight
+        bc_failure_weight=1.0,
+        bc_epochs=5,
     )
-    assert s["success_rate"] == 0.5 and s["collision_rate"] == 0.25 and s["mean_time_to_dock_s"] == 25.0
-    assert summarize([row(0, False, False, None)])["mean_time_to_dock_s"] is None
-    with pytest.raises(ValueError, match="at least one"):
-        summarize([])
+    return config, train(config), out
 
 
-def test_train_config_rejects_bad_values():
-    for field, value in (
-        ("algo", "dqn"),
-        ("timesteps", 0),
-        ("n_envs", 1.5),
-        ("gamma", 1.5),
-        ("learning_rate", float("nan")),
-        ("near_start_probability", -0.1),
-        ("net_arch", ()),
-        ("batch_size", 100),  # 512 * 2 is not a multiple of 100
-    ):
-        with pytest.raises(ValueError, match=field if field != "batch_size" else "batch_size"):
-            TrainConfig(**{field: value})
-    with pytest.raises(ValueError, match="unknown ApproachConfig"):
-        TrainConfig(env_overrides={"colour": "red"})
+def test_tiny_bc_then_ppo_run_trains_saves_and_records_the_phase(bc_run):
+    config, summary, out = bc_run
+    for name in ("bc_model.zip", "bc_model_vecnormalize.pkl", "best_model.zip", "final_model.zip"):
+        assert (out / name).is_file(), name
+    meta = json.loads((out / "training.json").read_text())
+    bc = meta["bc"]
+    assert (
+        bc["episodes"] == 2 and bc["kept_episodes"] == 2 and bc["seeds"] == [BC_SEED_BASE, BC_SEED_BASE + 1]
+    )
+    assert bc["samples"] == bc["demo_steps"] == 40 and bc["max_steps"] == 20
+    assert bc["action_mse_after"] < bc["action_mse_before"]
+    assert bc["held_out"]["seeds"] == [TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE]
+    assert 0.0 <= bc["held_out"]["success_rate"] <= 1.0
+    assert bc["demonstrations_wall_time_s"] > 0 and bc["demo_cpu_time_s"] > 0
+    assert meta["total_wall_time_s"] >= meta["wall_time_s"] + bc["demonstrations_wall_time_s"]
+    assert meta["timesteps"] == 64
+    # The clone's held-out check is the periodic evaluation's entry at step 0.
+    evaluations = np.load(out / "eval" / "evaluations.npz")
+    assert evaluations["timesteps"].tolist() == [0, 32, 64]
+    assert evaluations["results"][0].mean() == pytest.approx(bc["held_out"]["mean_return"], abs=1e-3)
+    assert evaluations["successes"][0].mean() == bc["held_out"]["success_rate"]
+    assert meta["command"].endswith("--bc-episodes 2 --bc-noise 0")
+    assert BC_SEED_BASE > TRAIN_EVAL_SEED_BASE + 10_000 and BC_SEED_BASE > EVALUATE_SEED + 10_000
 
 
-def test_evaluate_rejects_bad_arguments(tmp_path):
-    with pytest.raises(ValueError, match="episodes"):
-        evaluate("scripted", episodes=0)
-    with pytest.raises(ValueError, match="seed"):
-        evaluate("scripted", episodes=1, seed=-1)
-    with pytest.raises(ValueError, match="neither best_model.zip nor final_model.zip"):
-        evaluate(str(tmp_path), episodes=1)
-    with pytest.raises(ValueError, match="is not 'learned'"):
-        evaluate(str(tmp_path / "missing.zip"), episodes=1)
-
-
-def test_learning_curve_from_monitor_logs(tmp_path):
-    monitor = tmp_path / "monitor"
-    monitor.mkdir()
-    lines = ['#{"t_start": 0, "env_id": "x"}', "r,l,t,is_success"]
-    lines += [f"{k * 0.1:.2f},{100 + k},{k + 1.0},{k % 2 == 0}" for k in range(30)]
-    (monitor / "0.monitor.csv").write_text("\n".join(lines) + "\n")
-    png = plot_learning_curve(tmp_path, tmp_path / "curve.png")
-    assert png.stat().st_size > 10_000
-
-
-def test_train_config_is_json_ready():
-    config = replace(TrainConfig(), env_overrides={"max_steps": 5})
-    assert asdict(config)["env_overrides"] == {"max_steps": 5}
-    assert Path(TrainConfig().out) == Path("out/train")
+def test_tiny_bc_run_fine_tunes_from_the_clone_with_its_statistics(bc_run):
+    config, summary, out = bc_run
+    clone = LearnedRescuer.load(out / "bc_model.zip")
+    final = LearnedRescuer.load(out / "final_model.zip")
+    # The statistics start from the 40 demonstration observations, then PPO's steps add to them.
+    assert 40 < clone.normalizer.obs_rms.count < 41
+    assert final.normalizer.obs_rms.count > clone.normalizer.obs_rms.count + 60
+    assert type(final.model).__name__ == "PPO"
+    assert final.model.learning_rate == config.finetune_learning_rate
+    assert final.model.clip_range(1.0) == pytest.approx(config.finetune_clip_range)
+    obs = np.random.default_rng(0).uniform(-1, 1, OBS_SIZE).astype(np.float32)
+    assert final(obs).shape == (3,) and np.isfinite(final(obs)).all()
