@@ -352,12 +352,33 @@ def behaviour_clone(
     (``vec_normalize.gamma``), both with Adam for ``epochs`` passes; then
     :func:`set_action_std` sets the exploration to ``action_std``.
     """
-    import torch
-
     positive_int("behaviour_clone.epochs", epochs)
     positive_int("behaviour_clone.batch_size", batch_size)
     positive_float("behaviour_clone.learning_rate", learning_rate)
     start = time.perf_counter()
+    kept, obs, actions, returns, sample_w = _cloning_data(vec_normalize, demos, failure_weight)
+    before = action_error(model, obs, actions)
+    value_mse = _fit(model.policy, obs, actions, returns, sample_w, epochs, batch_size, learning_rate, seed)
+    after = action_error(model, obs, actions)
+    log_std = set_action_std(model, obs, action_std)
+    return CloneResult(
+        episodes=len(demos),
+        kept_episodes=len(kept),
+        samples=len(obs),
+        epochs=epochs,
+        action_mse_before=before,
+        action_mse_after=after,
+        value_mse_after=value_mse,
+        log_std=log_std,
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+def _cloning_data(
+    vec_normalize, demos: Sequence[Demonstration], failure_weight: float
+) -> tuple[list[Demonstration], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The kept demonstrations and, over all their steps (float32): normalised observations, action
+    labels, discounted normalised returns and sample weights."""
     kept, weights = _kept(demos, failure_weight)
     obs = np.concatenate([vec_normalize.normalize_obs(d.observations) for d in kept]).astype(np.float32)
     actions = np.concatenate([d.actions for d in kept]).astype(np.float32)
@@ -367,8 +388,24 @@ def behaviour_clone(
     sample_w = np.concatenate([np.full(d.steps, w) for d, w in zip(kept, weights, strict=True)]).astype(
         np.float32
     )
-    before = action_error(model, obs, actions)
-    policy = model.policy
+    return kept, obs, actions, returns, sample_w
+
+
+def _fit(
+    policy,
+    obs: np.ndarray,
+    actions: np.ndarray,
+    returns: np.ndarray,
+    sample_w: np.ndarray,
+    epochs: int,
+    batch_size: int,
+    learning_rate: float,
+    seed: int,
+) -> float:
+    """Adam on the weighted actor and value losses, minibatches shuffled by a generator seeded with
+    ``seed``; returns the value net's weighted mean squared error afterwards."""
+    import torch
+
     policy.set_training_mode(True)
     params = [
         *policy.mlp_extractor.parameters(),
@@ -380,7 +417,6 @@ def behaviour_clone(
     obs_t, act_t = torch.as_tensor(obs), torch.as_tensor(actions)
     ret_t, w_t = torch.as_tensor(returns), torch.as_tensor(sample_w)
     n = len(obs_t)
-    value_mse = float("nan")
     for _ in range(epochs):
         order = torch.randperm(n, generator=generator)
         for k in range(0, n, batch_size):
@@ -395,20 +431,7 @@ def behaviour_clone(
     policy.set_training_mode(False)
     with torch.no_grad():
         _, value, _ = _mean_and_value(policy, obs_t)
-        value_mse = float((w_t * (value - ret_t) ** 2).sum() / w_t.sum())
-    after = action_error(model, obs, actions)
-    log_std = set_action_std(model, obs, action_std)
-    return CloneResult(
-        episodes=len(demos),
-        kept_episodes=len(kept),
-        samples=n,
-        epochs=epochs,
-        action_mse_before=before,
-        action_mse_after=after,
-        value_mse_after=value_mse,
-        log_std=log_std,
-        wall_time_s=time.perf_counter() - start,
-    )
+        return float((w_t * (value - ret_t) ** 2).sum() / w_t.sum())
 
 
 __all__ = [
