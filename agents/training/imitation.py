@@ -1,9 +1,6 @@
 """Behaviour cloning from the scripted rescuer: the warm start of ``rover-rescue train --bc-episodes N``.
 
-Plain PPO on ``RoverRescue/Approach-v0`` sees its first latches late (a reset
-replays the pre-SOS mission, so the env runs ~76 steps/s on 2 cores), which
-leaves 30 minutes of training too few episodes. The warm start copies the
-baseline first and lets PPO improve on it:
+The warm start copies the baseline first and lets PPO improve on it:
 
 1. **Demonstrations** (:func:`collect_demonstrations`): the scripted rescuer
    (:class:`agents.training.evaluation.ScriptedRescuer`) drives Approach-v0 episodes on
@@ -17,11 +14,6 @@ baseline first and lets PPO improve on it:
    (DART-style noise injection: the data then shows how the expert recovers
    from small errors, which a cloned policy makes); ``noise`` may also give
    levels for consecutive blocks of the episodes (:func:`noise_schedule`).
-   Measured on the held-out seeds: noise-free demonstrations gave clones
-   that stalled or backed into the victim (30% on 10 seeds, 38% after PPO
-   on 50); 120 episodes at 0.2 or at 0.3 gave 60-65% on 20 seeds with no
-   collision; both blocks together (``--bc-noise 0.2,0.3``), 80% on 50 for the
-   shipped clone and 92% for one with another weight initialisation.
 2. **Statistics** (:func:`init_normalization`): the ``VecNormalize``
    observation statistics start from the demonstration observations and its
    return statistics from the demonstrations' running discounted returns,
@@ -42,20 +34,15 @@ closes only on a hook inside the capture distance and angle, and the latch
 still needs the hook to stay there for the claw's closing time
 (:class:`rescue_env.sim.tow_line.TowLine`), so this is the same latch rule; what it
 removes is a label the clone cannot learn: the scripted latch is a few steps
-of ~470 in an episode, and a mean-squared-error clone of it never reaches
-the latch band (the policy shipped before this change reached the capture
-region on 4 of 6 held-out seeds, backed on into the victim and never
-latched; the same policy with the claw armed docked 8 of 16, against 20%
-over 50 seeds unarmed).
+of an episode's hundreds, and a mean-squared-error clone of it never reaches
+the latch band.
 
 Weighting: each episode's samples count with weight 1 if it latched and
 ``failure_weight`` (0 by default: successful episodes only) otherwise.
 
 Not done: DAgger (the clone drives, the scripted rescuer labels). The scripted
 rescuer keeps a plan and a docking state machine that follow its own driving;
-riding along a clone, its labels stop matching what the observation shows
-(tried: a round of 20 clone-driven episodes took the held-out success of a
-20-episode clone from 3/10 to 0/10).
+riding along a clone, its labels stop matching what the observation shows.
 """
 
 from __future__ import annotations
@@ -71,8 +58,18 @@ from agents.training.config import noise_levels
 from agents.training.evaluation import ScriptedRescuer, map_seeds
 from detector.validation import non_negative_float, positive_float, positive_int, unit_float
 
+# Why a warm start at all: plain PPO on Approach-v0 sees its first latches late (a reset replays the
+# pre-SOS mission, so the env runs ~76 steps/s on 2 cores), which leaves 30 minutes of training too
+# few episodes.
+# Why no DAgger: a round of 20 clone-driven episodes labelled by the scripted rescuer took the
+# held-out success of a 20-episode clone from 3/10 to 0/10.
+
 #: First seed of the demonstration episodes (disjoint from every training and evaluation seed).
 BC_SEED_BASE = 2_000_000
+# Armed because a clone of the scripted latch (a few steps of ~470) never latched: a policy
+# trained that way reached the capture region on 4 of 6 held-out seeds, backed on into the victim
+# and never latched; the same policy with the claw armed docked 8 of 16, against 20% over 50 seeds
+# unarmed.
 #: The tow command every demonstration step executes and records: inside the latch band.
 ARMED_TOW = 1.0
 
@@ -152,9 +149,13 @@ def noise_schedule(levels: float | Sequence[float], episodes: int) -> list[float
     """The noise of each of ``episodes`` demonstrations: one level for all, or levels for
     consecutive, equal blocks (episode ``k`` gets ``levels[k * len(levels) // episodes]``).
 
-    Several levels widen the states the demonstrations visit (measured: the module docstring).
-    Every level is validated (:func:`agents.training.config.noise_levels`).
+    Several levels widen the states the demonstrations visit. Every level is validated
+    (:func:`agents.training.config.noise_levels`).
     """
+    # Measured on the held-out seeds: noise-free demonstrations gave clones that stalled or backed
+    # into the victim (30% on 10 seeds, 38% after PPO on 50); 120 episodes at 0.2 or at 0.3 gave
+    # 60-65% on 20 seeds with no collision; both blocks together (--bc-noise 0.2,0.3), 80% on 50
+    # for the shipped clone and 92% for one with another weight initialisation.
     levels = noise_levels("noise", levels)
     if not isinstance(levels, tuple):
         levels = (levels,)
