@@ -143,7 +143,7 @@ def throughput(steps: int, blocks: int = 6, seed: int = 0, env=None) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1000)
@@ -152,8 +152,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--blocks", type=int, default=6, help="alternating blocks per side")
     parser.add_argument("--skip-docking", action="store_true")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
 
+
+def measure(args: argparse.Namespace) -> dict:
+    """Every figure of the module docstring: ``docking`` (unless skipped), ``training``,
+    ``throughput``, ``throughput_ceiling`` and ``lockstep_bound``."""
     from agents.learned import shipped_metadata
     from agents.training.evaluation import evaluate
 
@@ -177,26 +181,27 @@ def main(argv: list[str] | None = None) -> int:
     ceiling = throughput(args.throughput_steps, args.blocks, env=stand_in_env(step_s))
     figures["throughput_ceiling"] = {"stand_in_step_ms": round(1e3 * step_s, 2), **ceiling}
     figures["lockstep_bound"] = lockstep_bound(args.throughput_steps // 2)
-    if args.json:
-        print(json.dumps(figures))
-        return 0
-    if "docking" in figures:
-        d = figures["docking"]
+    return figures
 
-        def fmt(v):
-            return "n/a" if v is None else f"{v:.1f} s"
 
-        print(f"Docking on {d['episodes']} held-out seeds from {d['seed']} (Approach-v0):")
-        print(f"  {'':22s} {'success':>8s} {'time to dock':>13s} {'collisions':>11s}")
-        print(
-            f"  {'shipped PPO policy':22s} {d['success_rate']:8.2f} {fmt(d['mean_time_to_dock_s']):>13s} "
-            f"{d['collision_rate']:11.2f}"
-        )
-        print(
-            f"  {'scripted rescuer':22s} {d['scripted_success_rate']:8.2f} "
-            f"{fmt(d['scripted_mean_time_to_dock_s']):>13s} {d['scripted_collision_rate']:11.2f}"
-        )
-        print(f"  (evaluation wall time {d['wall_time_s']:.0f} s)")
+def _print_docking(d: dict) -> None:
+    def fmt(v):
+        return "n/a" if v is None else f"{v:.1f} s"
+
+    print(f"Docking on {d['episodes']} held-out seeds from {d['seed']} (Approach-v0):")
+    print(f"  {'':22s} {'success':>8s} {'time to dock':>13s} {'collisions':>11s}")
+    print(
+        f"  {'shipped PPO policy':22s} {d['success_rate']:8.2f} {fmt(d['mean_time_to_dock_s']):>13s} "
+        f"{d['collision_rate']:11.2f}"
+    )
+    print(
+        f"  {'scripted rescuer':22s} {d['scripted_success_rate']:8.2f} "
+        f"{fmt(d['scripted_mean_time_to_dock_s']):>13s} {d['scripted_collision_rate']:11.2f}"
+    )
+    print(f"  (evaluation wall time {d['wall_time_s']:.0f} s)")
+
+
+def _print_training_and_throughput(figures: dict) -> None:
     t = figures["training"]
     print(
         f"Shipped policy training: {t['algo']} {t['timesteps']} steps, {t['n_envs']} workers, "
@@ -223,6 +228,17 @@ def main(argv: list[str] | None = None) -> int:
         f"  lockstep bound: two Approach-v0 envs stepped in turn in one process, {b['pairs']} pairs: "
         f"their summed step time is {b['ratio']:.2f}x the summed slower-of-each-pair, what lockstep leaves"
     )
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse_args(argv)
+    figures = measure(args)
+    if args.json:
+        print(json.dumps(figures))
+        return 0
+    if "docking" in figures:
+        _print_docking(figures["docking"])
+    _print_training_and_throughput(figures)
     return 0
 
 
