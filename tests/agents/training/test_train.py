@@ -19,24 +19,30 @@ QUICK = ApproachConfig.quick()
 QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard_kinds": QUICK.hazard_kinds}
 
 
+def _tiny_ppo(out, **overrides) -> TrainConfig:
+    """64 PPO steps in two SubprocVecEnv workers on quick 12-step episodes, evaluated every 32 steps."""
+    settings = {
+        "timesteps": 64,
+        "n_envs": 2,
+        "n_steps": 16,
+        "batch_size": 32,
+        "n_epochs": 2,
+        "eval_freq": 32,
+        "eval_episodes": 1,
+        "checkpoint_freq": 32,
+        "max_steps": 12,
+        "env_overrides": QUICK_OVERRIDES,
+        "out": str(out),
+        "progress_bar": False,
+    }
+    return TrainConfig(**{**settings, **overrides})
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     """A few hundred PPO steps in two SubprocVecEnv workers, with evaluation and checkpoints."""
     out = tmp_path_factory.mktemp("train")
-    config = TrainConfig(
-        timesteps=64,
-        n_envs=2,
-        n_steps=16,
-        batch_size=32,
-        n_epochs=2,
-        eval_freq=32,
-        eval_episodes=1,
-        checkpoint_freq=32,
-        max_steps=12,
-        env_overrides=QUICK_OVERRIDES,
-        out=str(out),
-        progress_bar=False,
-    )
+    config = _tiny_ppo(out)
     return config, train(config), out
 
 
@@ -115,19 +121,9 @@ def test_tiny_sac_run_trains_and_loads(tmp_path):
 def bc_run(tmp_path_factory):
     """Two short demonstrations in two workers, cloning, its held-out check, then a few PPO steps."""
     out = tmp_path_factory.mktemp("train_bc")
-    config = TrainConfig(
-        timesteps=64,
-        n_envs=2,
-        n_steps=16,
-        batch_size=32,
-        n_epochs=2,
-        eval_freq=32,
-        eval_episodes=1,
+    config = _tiny_ppo(
+        out,
         checkpoint_freq=0,
-        max_steps=12,
-        env_overrides=QUICK_OVERRIDES,
-        out=str(out),
-        progress_bar=False,
         bc_episodes=2,
         bc_max_steps=20,  # too short to latch: the failures count through bc_failure_weight
         bc_failure_weight=1.0,
