@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -72,6 +73,11 @@ def test_train_approach_example_runs(tmp_path):
         text=True,
         timeout=300,
         cwd=ROOT,
+        # This tree's packages, not whichever copy the interpreter has installed.
+        env={
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+        },
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert (out / "best_model.zip").is_file() and (out / "learning_curve.png").is_file()
