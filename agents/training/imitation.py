@@ -1,27 +1,19 @@
 """Behaviour cloning from the scripted rescuer: the warm start of ``rover-rescue train --bc-episodes N``.
 
-Plain PPO on ``RoverRescue/Approach-v0`` sees its first latches late (a reset
-replays the pre-SOS mission, so the env runs ~76 steps/s on 2 cores), which
-leaves 30 minutes of training too few episodes. The warm start copies the
-baseline first and lets PPO improve on it:
+The warm start copies the baseline first and lets PPO improve on it:
 
 1. **Demonstrations** (:func:`collect_demonstrations`): the scripted rescuer
-   (:class:`agents.training.train.ScriptedRescuer`) drives Approach-v0 episodes on
+   (:class:`agents.training.evaluation.ScriptedRescuer`) drives Approach-v0 episodes on
    seeds :data:`BC_SEED_BASE` + k, disjoint from the training workers' seeds
    (``seed + rank``), the periodic evaluation's (``TRAIN_EVAL_SEED_BASE`` + k)
    and ``rover-rescue evaluate``'s (1000..1049), split over worker processes
-   like :func:`agents.training.train.run_episodes`. Each step records the
+   like :func:`agents.training.evaluation.run_episodes`. Each step records the
    observation, the scripted action, the reward and the end flags. With
    ``noise`` > 0 the env executes the scripted throttle and steering plus
    Gaussian noise while the recorded label stays the scripted action
    (DART-style noise injection: the data then shows how the expert recovers
    from small errors, which a cloned policy makes); ``noise`` may also give
    levels for consecutive blocks of the episodes (:func:`noise_schedule`).
-   Measured on the held-out seeds: noise-free demonstrations gave clones
-   that stalled or backed into the victim (30% on 10 seeds, 38% after PPO
-   on 50); 120 episodes at 0.2 or at 0.3 gave 60-65% on 20 seeds with no
-   collision; both blocks together (``--bc-noise 0.2,0.3``), 80% on 50 for the
-   shipped clone and 92% for one with another weight initialisation.
 2. **Statistics** (:func:`init_normalization`): the ``VecNormalize``
    observation statistics start from the demonstration observations and its
    return statistics from the demonstrations' running discounted returns,
@@ -42,20 +34,15 @@ closes only on a hook inside the capture distance and angle, and the latch
 still needs the hook to stay there for the claw's closing time
 (:class:`rescue_env.sim.tow_line.TowLine`), so this is the same latch rule; what it
 removes is a label the clone cannot learn: the scripted latch is a few steps
-of ~470 in an episode, and a mean-squared-error clone of it never reaches
-the latch band (the policy shipped before this change reached the capture
-region on 4 of 6 held-out seeds, backed on into the victim and never
-latched; the same policy with the claw armed docked 8 of 16, against 20%
-over 50 seeds unarmed).
+of an episode's hundreds, and a mean-squared-error clone of it never reaches
+the latch band.
 
 Weighting: each episode's samples count with weight 1 if it latched and
 ``failure_weight`` (0 by default: successful episodes only) otherwise.
 
 Not done: DAgger (the clone drives, the scripted rescuer labels). The scripted
 rescuer keeps a plan and a docking state machine that follow its own driving;
-riding along a clone, its labels stop matching what the observation shows
-(tried: a round of 20 clone-driven episodes took the held-out success of a
-20-episode clone from 3/10 to 0/10).
+riding along a clone, its labels stop matching what the observation shows.
 """
 
 from __future__ import annotations
@@ -67,8 +54,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.training.config import noise_levels
+from agents.training.evaluation import ScriptedRescuer, map_seeds
+from detector.validation import non_negative_float, positive_float, positive_int, unit_float
+
+# Why a warm start at all: plain PPO on Approach-v0 sees its first latches late (a reset replays the
+# pre-SOS mission, so the env runs ~76 steps/s on 2 cores), which leaves 30 minutes of training too
+# few episodes.
+# Why no DAgger: a round of 20 clone-driven episodes labelled by the scripted rescuer took the
+# held-out success of a 20-episode clone from 3/10 to 0/10.
+
 #: First seed of the demonstration episodes (disjoint from every training and evaluation seed).
 BC_SEED_BASE = 2_000_000
+# Armed because a clone of the scripted latch (a few steps of ~470) never latched: a policy
+# trained that way reached the capture region on 4 of 6 held-out seeds, backed on into the victim
+# and never latched; the same policy with the claw armed docked 8 of 16, against 20% over 50 seeds
+# unarmed.
 #: The tow command every demonstration step executes and records: inside the latch band.
 ARMED_TOW = 1.0
 
@@ -103,17 +104,6 @@ class Demonstration:
         return len(self.actions)
 
 
-def _check_noise(noise: float) -> float:
-    if (
-        isinstance(noise, bool)
-        or not isinstance(noise, (int, float))
-        or not math.isfinite(noise)
-        or noise < 0
-    ):
-        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
-    return float(noise)
-
-
 def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     """Run the scripted rescuer on ``env`` (an ``ApproachEnv``) for the episode of ``seed``.
 
@@ -122,9 +112,7 @@ def record_demonstration(env, seed: int, noise: float = 0.0) -> Demonstration:
     Gaussian noise added to the executed throttle and steering (clipped to [-1, 1]; drawn
     from a generator seeded by ``seed``); the recorded action is always the noise-free one.
     """
-    from agents.training.train import ScriptedRescuer
-
-    noise = _check_noise(noise)
+    noise = non_negative_float("noise", noise)
     start = time.process_time()
     rng = np.random.default_rng([int(seed), 7])
     policy = ScriptedRescuer()
@@ -161,14 +149,16 @@ def noise_schedule(levels: float | Sequence[float], episodes: int) -> list[float
     """The noise of each of ``episodes`` demonstrations: one level for all, or levels for
     consecutive, equal blocks (episode ``k`` gets ``levels[k * len(levels) // episodes]``).
 
-    Several levels widen the states the demonstrations visit (measured: the module docstring).
-    Every level is validated, so a config can check its noise with ``noise_schedule(noise, 1)``.
+    Several levels widen the states the demonstrations visit. Every level is validated
+    (:func:`agents.training.config.noise_levels`).
     """
-    if isinstance(levels, (int, float)) and not isinstance(levels, bool):
+    # Measured on the held-out seeds: noise-free demonstrations gave clones that stalled or backed
+    # into the victim (30% on 10 seeds, 38% after PPO on 50); 120 episodes at 0.2 or at 0.3 gave
+    # 60-65% on 20 seeds with no collision; both blocks together (--bc-noise 0.2,0.3), 80% on 50
+    # for the shipped clone and 92% for one with another weight initialisation.
+    levels = noise_levels("noise", levels)
+    if not isinstance(levels, tuple):
         levels = (levels,)
-    levels = [_check_noise(v) for v in levels]
-    if not levels:
-        raise ValueError("noise needs at least one level, got none")
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
         raise ValueError(f"episodes must be an int >= 0, got {episodes!r}")
     return [levels[k * len(levels) // episodes] for k in range(episodes)]
@@ -198,18 +188,15 @@ def collect_demonstrations(
     ``env_overrides``: :class:`rescue_env.envs.approach.ApproachConfig` fields of the episodes.
     ``noise``: one level for every episode or one per seed (see :func:`noise_schedule`).
     """
-    from agents.training.train import _int_at_least, map_seeds
-
-    _int_at_least("collect_demonstrations", "workers", workers, 1)
+    positive_int("collect_demonstrations.workers", workers)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("collect_demonstrations needs at least one seed, got none")
-    if isinstance(noise, (int, float)) and not isinstance(noise, bool):
-        levels = noise_schedule(noise, len(seeds))
-    else:
-        levels = [_check_noise(v) for v in noise]
-        if len(levels) != len(seeds):
-            raise ValueError(f"noise needs one level per seed ({len(seeds)}), got {len(levels)}")
+    levels = noise_levels("noise", noise)
+    if not isinstance(levels, tuple):
+        levels = noise_schedule(levels, len(seeds))
+    elif len(levels) != len(seeds):
+        raise ValueError(f"noise needs one level per seed ({len(seeds)}), got {len(levels)}")
     return map_seeds(
         _demo_chunk, seeds, workers, dict(env_overrides or {}), dict(zip(seeds, levels, strict=True))
     )
@@ -220,8 +207,7 @@ def collect_demonstrations(
 
 def episode_weights(demos: Sequence[Demonstration], failure_weight: float = 0.0) -> np.ndarray:
     """Per-episode sample weight: 1 for a latch, ``failure_weight`` otherwise."""
-    if not (math.isfinite(failure_weight) and 0.0 <= failure_weight <= 1.0):
-        raise ValueError(f"failure_weight must be in [0, 1], got {failure_weight!r}")
+    unit_float("failure_weight", failure_weight)
     return np.array([1.0 if d.success else float(failure_weight) for d in demos])
 
 
@@ -317,8 +303,7 @@ def set_action_std(model, observations: np.ndarray, std: float) -> float:
     import torch
     from stable_baselines3.common.distributions import StateDependentNoiseDistribution
 
-    if not (math.isfinite(std) and std > 0):
-        raise ValueError(f"std must be positive and finite, got {std!r}")
+    positive_float("std", std)
     policy = model.policy
     with torch.no_grad():
         value = math.log(std)
@@ -368,15 +353,33 @@ def behaviour_clone(
     (``vec_normalize.gamma``), both with Adam for ``epochs`` passes; then
     :func:`set_action_std` sets the exploration to ``action_std``.
     """
-    import torch
-
-    from agents.training.train import _int_at_least
-
-    for name, value in (("epochs", epochs), ("batch_size", batch_size)):
-        _int_at_least("behaviour_clone", name, value, 1)
-    if not (math.isfinite(learning_rate) and learning_rate > 0):
-        raise ValueError(f"learning_rate must be positive and finite, got {learning_rate!r}")
+    positive_int("behaviour_clone.epochs", epochs)
+    positive_int("behaviour_clone.batch_size", batch_size)
+    positive_float("behaviour_clone.learning_rate", learning_rate)
     start = time.perf_counter()
+    kept, obs, actions, returns, sample_w = _cloning_data(vec_normalize, demos, failure_weight)
+    before = action_error(model, obs, actions)
+    value_mse = _fit(model.policy, obs, actions, returns, sample_w, epochs, batch_size, learning_rate, seed)
+    after = action_error(model, obs, actions)
+    log_std = set_action_std(model, obs, action_std)
+    return CloneResult(
+        episodes=len(demos),
+        kept_episodes=len(kept),
+        samples=len(obs),
+        epochs=epochs,
+        action_mse_before=before,
+        action_mse_after=after,
+        value_mse_after=value_mse,
+        log_std=log_std,
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+def _cloning_data(
+    vec_normalize, demos: Sequence[Demonstration], failure_weight: float
+) -> tuple[list[Demonstration], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The kept demonstrations and, over all their steps (float32): normalised observations, action
+    labels, discounted normalised returns and sample weights."""
     kept, weights = _kept(demos, failure_weight)
     obs = np.concatenate([vec_normalize.normalize_obs(d.observations) for d in kept]).astype(np.float32)
     actions = np.concatenate([d.actions for d in kept]).astype(np.float32)
@@ -386,8 +389,24 @@ def behaviour_clone(
     sample_w = np.concatenate([np.full(d.steps, w) for d, w in zip(kept, weights, strict=True)]).astype(
         np.float32
     )
-    before = action_error(model, obs, actions)
-    policy = model.policy
+    return kept, obs, actions, returns, sample_w
+
+
+def _fit(
+    policy,
+    obs: np.ndarray,
+    actions: np.ndarray,
+    returns: np.ndarray,
+    sample_w: np.ndarray,
+    epochs: int,
+    batch_size: int,
+    learning_rate: float,
+    seed: int,
+) -> float:
+    """Adam on the weighted actor and value losses, minibatches shuffled by a generator seeded with
+    ``seed``; returns the value net's weighted mean squared error afterwards."""
+    import torch
+
     policy.set_training_mode(True)
     params = [
         *policy.mlp_extractor.parameters(),
@@ -399,7 +418,6 @@ def behaviour_clone(
     obs_t, act_t = torch.as_tensor(obs), torch.as_tensor(actions)
     ret_t, w_t = torch.as_tensor(returns), torch.as_tensor(sample_w)
     n = len(obs_t)
-    value_mse = float("nan")
     for _ in range(epochs):
         order = torch.randperm(n, generator=generator)
         for k in range(0, n, batch_size):
@@ -414,20 +432,7 @@ def behaviour_clone(
     policy.set_training_mode(False)
     with torch.no_grad():
         _, value, _ = _mean_and_value(policy, obs_t)
-        value_mse = float((w_t * (value - ret_t) ** 2).sum() / w_t.sum())
-    after = action_error(model, obs, actions)
-    log_std = set_action_std(model, obs, action_std)
-    return CloneResult(
-        episodes=len(demos),
-        kept_episodes=len(kept),
-        samples=n,
-        epochs=epochs,
-        action_mse_before=before,
-        action_mse_after=after,
-        value_mse_after=value_mse,
-        log_std=log_std,
-        wall_time_s=time.perf_counter() - start,
-    )
+        return float((w_t * (value - ret_t) ** 2).sum() / w_t.sum())
 
 
 __all__ = [
