@@ -41,12 +41,19 @@ team uses afterwards to move it on, away from the hazard.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from detector.validation import (
+    checked,
+    float_in,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    validate_fields,
+)
 from rescue_env.mission.geometry import RoverSpec, body_point_world, command_from_motion
 from rescue_env.mission.lane_driving import LaneDriver, LaneDriverConfig, pursuit_curvature
 from rescue_env.mission.rover_view import RoverView, action, hold_action, observation_size
@@ -59,38 +66,24 @@ _ENDED_PHASES = ("done", "failed")
 class VictimConfig:
     """Timing and speeds of the victim's behaviour (see the module docstring)."""
 
-    stop_s: float = 1.0
-    rock_cycles: int = 0
+    stop_s: float = checked(1.0, positive_float)
+    rock_cycles: int = checked(0, non_negative_int)
     """Self-rescue pulses back and forth; none by default. The scenario is a rescue: the victim
     never counts on freeing itself, and with the present hazards a single reverse pulse often
     frees it, which would leave the rescuer nothing to do."""
-    rock_pulse_s: float = 1.0
-    rock_throttle: float = 0.5
-    assist_speed_mps: float = 0.15
-    assist_min_tension: float = 0.05
+    rock_pulse_s: float = checked(1.0, positive_float)
+    rock_throttle: float = checked(0.5, float_in(0.0, 1.0), positive_float)
+    """Normalized throttle of a rocking pulse, in (0, 1]."""
+    assist_speed_mps: float = checked(0.15, positive_float)
+    assist_min_tension: float = checked(0.05, non_negative_float)
     """Line tension (fraction of the winch limit) above which the victim starts to assist."""
-    assist_min_gap_m: float = 0.06
+    assist_min_gap_m: float = checked(0.06, non_negative_float)
     """The victim stops assisting when its hook comes this close to the claw (the line went slack)."""
-    follow_distance_m: float = 1.0
+    follow_distance_m: float = checked(1.0, positive_float)
     """How far along the line the victim's steering aims."""
 
     def __post_init__(self) -> None:
-        for name in ("stop_s", "rock_pulse_s", "assist_speed_mps", "follow_distance_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"VictimConfig.{name} must be positive and finite, got {value!r}")
-        for name in ("assist_min_tension", "assist_min_gap_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"VictimConfig.{name} must be >= 0 and finite, got {value!r}")
-        if (
-            not isinstance(self.rock_cycles, int)
-            or isinstance(self.rock_cycles, bool)
-            or self.rock_cycles < 0
-        ):
-            raise ValueError(f"VictimConfig.rock_cycles must be an integer >= 0, got {self.rock_cycles!r}")
-        if not (math.isfinite(self.rock_throttle) and 0.0 < self.rock_throttle <= 1.0):
-            raise ValueError(f"VictimConfig.rock_throttle must be in (0, 1], got {self.rock_throttle!r}")
+        validate_fields(self)
 
 
 class VictimPolicy:

@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from rescue_env.mission.geometry import integrate_arc
+from detector.validation import positive_float
+from rescue_env.mission.geometry import integrate_arc, wrap_angle
 
 _TWO_PI = 2 * math.pi
 _END_TOLERANCE_M = 1e-6
@@ -85,8 +86,7 @@ def dubins_paths(
     Returns a list of ``(length_m, segments)`` where ``segments`` is a list of
     ``(curvature_1pm, length_m)`` (positive curvature = left turn), all forward.
     """
-    if not math.isfinite(turn_radius_m) or turn_radius_m <= 0:
-        raise ValueError(f"turn_radius_m must be positive and finite, got {turn_radius_m!r}")
+    positive_float("turn_radius_m", turn_radius_m)
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     theta = math.atan2(dy, dx)
     d = math.hypot(dx, dy) / turn_radius_m
@@ -103,7 +103,7 @@ def dubins_paths(
         end = np.asarray(start, dtype=float)
         for curvature, length in segments:
             end = integrate_arc(end, curvature, length)
-        yaw_err = abs((end[2] - goal[2] + math.pi) % _TWO_PI - math.pi)
+        yaw_err = abs(wrap_angle(end[2] - goal[2]))
         pos_err = math.hypot(end[0] - goal[0], end[1] - goal[1])
         if pos_err <= _END_TOLERANCE_M * max(1.0, turn_radius_m * d) and yaw_err <= _END_TOLERANCE_RAD:
             candidates.append((sum(length for _, length in segments), segments))

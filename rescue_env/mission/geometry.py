@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from detector.validation import checked, finite_float, non_negative_float, positive_float, validate_fields
 from rescue_env.sim.kinematics import AckermannGeometry
 
 
@@ -29,26 +30,24 @@ from rescue_env.sim.kinematics import AckermannGeometry
 class RoverSpec:
     """What the planner and followers must know about a rover.
 
-    Defaults are the AutoKrawler figures (REFERENCE section 2: body about
-    0.80 x 0.50 m, minimum turning radius about 1.0 m, top speed about
-    0.3 m/s) with the simulated rover's 0.54 m wheelbase. In the environment,
-    build it with :meth:`from_rover_config` so each figure has one source of
-    truth.
+    Defaults are the AutoKrawler's figures (body about 0.80 x 0.50 m,
+    minimum turning radius about 1.0 m, top speed about 0.3 m/s) with the
+    simulated rover's 0.54 m wheelbase. In the environment, build it with
+    :meth:`from_rover_config` so each figure has one source of truth.
     """
 
-    min_turn_radius_m: float = 1.0
-    max_speed_mps: float = 0.3
-    length_m: float = 0.80
-    width_m: float = 0.50
+    min_turn_radius_m: float = checked(1.0, positive_float)
+    max_speed_mps: float = checked(0.3, positive_float)
+    length_m: float = checked(0.80, positive_float)
+    width_m: float = checked(0.50, positive_float)
     """Overall width, wheels included (track + wheel width)."""
-    rear_axle_offset_m: float = 0.27
+    rear_axle_offset_m: float = checked(0.27, non_negative_float)
     """x of the chassis centre relative to the rear-axle centre (wheelbase / 2)."""
 
     def __post_init__(self) -> None:
-        for name in ("min_turn_radius_m", "max_speed_mps", "length_m", "width_m"):
-            _require_positive(f"RoverSpec.{name}", getattr(self, name))
+        validate_fields(self)
         offset = self.rear_axle_offset_m
-        if not math.isfinite(offset) or not 0.0 <= offset < self.length_m / 2:
+        if not offset < self.length_m / 2:
             raise ValueError(
                 f"RoverSpec.rear_axle_offset_m must be in [0, length_m / 2 = {self.length_m / 2}), "
                 f"got {offset!r}"
@@ -92,22 +91,6 @@ class RoverSpec:
         return x_chassis_m + self.rear_axle_offset_m
 
 
-def _require_positive(name: str, value: float) -> None:
-    if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-
-
-def require_finite(name: str, value: float) -> float:
-    """``value`` as a float, or a ValueError naming ``name``."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return out
-
-
 def as_pose(value: object, name: str = "pose") -> np.ndarray:
     """A validated float (3,) copy of ``(x, y, yaw)``."""
     try:
@@ -137,13 +120,18 @@ def as_points(value: object, name: str, min_count: int = 1) -> np.ndarray:
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Angle(s) wrapped to [-pi, pi); a float for a scalar, an array otherwise."""
+    """Angle(s) (rad) wrapped to [-pi, pi); a float for a scalar, an array otherwise."""
+    if isinstance(angle, float):
+        # The scalar case runs every control step: plain float arithmetic, the same IEEE operations.
+        return float((angle + math.pi) % (2 * math.pi) - math.pi)
     wrapped = (np.asarray(angle, dtype=float) + np.pi) % (2 * np.pi) - np.pi
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+def pose_within(pose: np.ndarray, goal: np.ndarray, tolerance_m: float, tolerance_rad: float) -> bool:
+    """Whether ``pose`` is within ``tolerance_m`` (position) and ``tolerance_rad`` (heading) of ``goal``."""
+    dyaw = abs(wrap_angle(pose[2] - goal[2]))
+    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= tolerance_m and dyaw <= tolerance_rad
 
 
 def body_point_world(pose: np.ndarray, x_body_m: float, y_body_m: float = 0.0) -> np.ndarray:
@@ -189,22 +177,22 @@ def peer_pose_world(own_pose: object, peer_rel_xy_m: object, peer_rel_yaw_rad: f
     """
     own = as_pose(own_pose, "own_pose")
     rel = as_points([peer_rel_xy_m], "peer_rel_xy_m")[0]
-    yaw = require_finite("peer_rel_yaw_rad", peer_rel_yaw_rad)
+    yaw = finite_float("peer_rel_yaw_rad", peer_rel_yaw_rad)
     xy = body_point_world(own, rel[0], rel[1])
-    return np.array([xy[0], xy[1], _wrap(own[2] + yaw)])
+    return np.array([xy[0], xy[1], wrap_angle(own[2] + yaw)])
 
 
 def motion_from_command(throttle: float, steer: float, spec: RoverSpec) -> tuple[float, float]:
     """(speed m/s, curvature 1/m) a normalized command asks for, clipped to [-1, 1]."""
-    t = min(1.0, max(-1.0, require_finite("throttle", throttle)))
-    s = min(1.0, max(-1.0, require_finite("steer", steer)))
+    t = min(1.0, max(-1.0, finite_float("throttle", throttle)))
+    s = min(1.0, max(-1.0, finite_float("steer", steer)))
     return t * spec.max_speed_mps, s * spec.max_curvature_1pm
 
 
 def command_from_motion(speed_mps: float, curvature_1pm: float, spec: RoverSpec) -> tuple[float, float]:
     """Normalized (throttle, steer) for a speed and curvature, saturated at the rover's limits."""
-    v = require_finite("speed_mps", speed_mps)
-    k = require_finite("curvature_1pm", curvature_1pm)
+    v = finite_float("speed_mps", speed_mps)
+    k = finite_float("curvature_1pm", curvature_1pm)
     throttle = min(1.0, max(-1.0, v / spec.max_speed_mps))
     steer = min(1.0, max(-1.0, k * spec.min_turn_radius_m))
     return throttle, steer

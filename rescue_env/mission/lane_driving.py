@@ -26,12 +26,22 @@ the back-off, which is for the transient stalls of rocky ground.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass
 
 import numpy as np
 
-from rescue_env.mission.geometry import RoverSpec, command_from_motion, require_finite, world_to_body
+from detector.validation import (
+    checked,
+    finite_float,
+    float_in,
+    instance_of,
+    non_negative_float,
+    non_negative_int,
+    open_unit_float,
+    positive_float,
+    validate_fields,
+)
+from rescue_env.mission.geometry import RoverSpec, command_from_motion, world_to_body
 from rescue_env.mission.rover_view import RoverView, action
 
 
@@ -44,13 +54,15 @@ def pursuit_curvature(pose: np.ndarray, target_xy: np.ndarray) -> float:
     return float(2.0 * ly / d2)
 
 
-def _check_positive(cls_name: str, obj: object, names: Sequence[str], allow_zero: bool = False) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-        if not ok:
-            kind = ">= 0" if allow_zero else "positive"
-            raise ValueError(f"{cls_name}.{name} must be {kind} and finite, got {value!r}")
+def slowdown_fraction(name: str, value: object) -> float:
+    """A check (:mod:`detector.validation`): the fraction of speed a turn sheds, in [0, 1).
+
+    Shedding all of it would stop the rover in every full-lock turn.
+    """
+    number = non_negative_float(name, value)
+    if number >= 1.0:
+        raise ValueError(f"{name} must lie in [0, 1), got {value!r}")
+    return number
 
 
 # -- stall recovery -------------------------------------------------------------------
@@ -60,38 +72,22 @@ def _check_positive(cls_name: str, obj: object, names: Sequence[str], allow_zero
 class StallRecoveryConfig:
     """When a forward command counts as "not progressing", and how the rover backs off."""
 
-    stall_speed_ratio: float = 0.3
+    stall_speed_ratio: float = checked(0.3, open_unit_float)
     """Measured speed below this fraction of the commanded speed counts as not progressing."""
-    min_command_mps: float = 0.04
+    min_command_mps: float = checked(0.04, positive_float)
     """Below this commanded forward speed nothing is judged (the rover is meant to be slow)."""
-    stall_time_s: float = 2.0
+    stall_time_s: float = checked(2.0, positive_float)
     """How long the rover must fail to progress before it backs off."""
-    backoff_time_s: float = 3.0
-    backoff_speed_mps: float = 0.15
-    backoff_steer: float = 0.6
+    backoff_time_s: float = checked(3.0, positive_float)
+    backoff_speed_mps: float = checked(0.15, positive_float)
+    backoff_steer: float = checked(0.6, float_in(-1.0, 1.0))
     """Normalized steer while reversing; its sign alternates between retries so the rover
     comes back at the obstacle from a different angle."""
-    max_retries: int = 3
+    max_retries: int = checked(3, non_negative_int)
     """Back-offs allowed for one target before :class:`StallRecovery` reports ``gave_up``."""
 
     def __post_init__(self) -> None:
-        _check_positive(
-            "StallRecoveryConfig",
-            self,
-            ("stall_speed_ratio", "min_command_mps", "stall_time_s", "backoff_time_s", "backoff_speed_mps"),
-        )
-        if not self.stall_speed_ratio < 1.0:
-            raise ValueError(
-                f"StallRecoveryConfig.stall_speed_ratio must be in (0, 1), got {self.stall_speed_ratio!r}"
-            )
-        if not (math.isfinite(self.backoff_steer) and -1.0 <= self.backoff_steer <= 1.0):
-            raise ValueError(
-                f"StallRecoveryConfig.backoff_steer must be in [-1, 1], got {self.backoff_steer!r}"
-            )
-        if not isinstance(self.max_retries, int) or self.max_retries < 0:
-            raise ValueError(
-                f"StallRecoveryConfig.max_retries must be an integer >= 0, got {self.max_retries!r}"
-            )
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -138,12 +134,10 @@ class StallRecovery:
 
     def update(self, throttle: float, steer: float, measured_speed_mps: float, dt_s: float) -> RecoveryAction:
         """Judge one control step; returns the command to send."""
-        throttle = require_finite("throttle", throttle)
-        steer = require_finite("steer", steer)
-        v_meas = require_finite("measured_speed_mps", measured_speed_mps)
-        dt = require_finite("dt_s", dt_s)
-        if dt <= 0:
-            raise ValueError(f"dt_s must be positive, got {dt_s!r}")
+        throttle = finite_float("throttle", throttle)
+        steer = finite_float("steer", steer)
+        v_meas = finite_float("measured_speed_mps", measured_speed_mps)
+        dt = positive_float("dt_s", dt_s)
         cfg = self.config
         if self._backoff_left_s > 0.0:
             self._backoff_left_s -= dt
@@ -180,21 +174,15 @@ class StallRecovery:
 class WaypointConfig:
     """Speed, lookahead and acceptance of the explorer's waypoint follower."""
 
-    cruise_speed_mps: float = 0.25
-    min_speed_mps: float = 0.08
-    lookahead_m: float = 0.9
-    acceptance_radius_m: float = 0.5
-    turn_slowdown: float = 0.4
+    cruise_speed_mps: float = checked(0.25, positive_float)
+    min_speed_mps: float = checked(0.08, positive_float)
+    lookahead_m: float = checked(0.9, positive_float)
+    acceptance_radius_m: float = checked(0.5, positive_float)
+    turn_slowdown: float = checked(0.4, slowdown_fraction)
     """Fraction of speed shed when the steering is at full lock."""
 
     def __post_init__(self) -> None:
-        _check_positive(
-            "WaypointConfig",
-            self,
-            ("cruise_speed_mps", "min_speed_mps", "lookahead_m", "acceptance_radius_m"),
-        )
-        if not 0.0 <= self.turn_slowdown < 1.0:
-            raise ValueError(f"WaypointConfig.turn_slowdown must be in [0, 1), got {self.turn_slowdown!r}")
+        validate_fields(self)
         if self.min_speed_mps > self.cruise_speed_mps:
             raise ValueError(
                 f"WaypointConfig.min_speed_mps ({self.min_speed_mps}) must not exceed cruise_speed_mps "
@@ -206,21 +194,23 @@ class WaypointConfig:
 class LaneDriverConfig:
     """Leg following, stall back-off and yielding to a peer ahead."""
 
-    legs: WaypointConfig = field(default_factory=WaypointConfig)
+    legs: WaypointConfig = checked(MISSING, instance_of(WaypointConfig), default_factory=WaypointConfig)
     """Cruise speed, lookahead and turn slow-down of leg following."""
-    recovery: StallRecoveryConfig = field(default_factory=lambda: StallRecoveryConfig(stall_time_s=6.0))
+    recovery: StallRecoveryConfig = checked(
+        MISSING,
+        instance_of(StallRecoveryConfig),
+        default_factory=lambda: StallRecoveryConfig(stall_time_s=6.0),
+    )
     """Back-off on a stall. 6 s of stall is well beyond the alarm's delay on a real entrapment."""
-    waypoint_change_m: float = 0.05
+    waypoint_change_m: float = checked(0.05, positive_float)
     """A waypoint that moved more than this is a new one (the mission advanced the route)."""
-    yield_distance_m: float = 1.3
+    yield_distance_m: float = checked(1.3, positive_float)
     """Centre distance below which a peer ahead makes the rover stop and wait (bodies are 0.8 m long)."""
-    yield_max_s: float = 5.0
+    yield_max_s: float = checked(5.0, positive_float)
+    """Longest wait (s) for one peer ahead; then the rover drives on."""
 
     def __post_init__(self) -> None:
-        for name in ("waypoint_change_m", "yield_distance_m", "yield_max_s"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"{type(self).__name__}.{name} must be positive and finite, got {value!r}")
+        validate_fields(self)
 
 
 class LaneDriver:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rescue_env.mission.geometry import RoverSpec, body_point_world, chassis_to_reference
+from rescue_env.mission.geometry import RoverSpec, body_point_world, chassis_to_reference, wrap_angle
 from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_INDEX, obs_component_names
 
@@ -87,7 +87,7 @@ class RoverView:
             dx, dy = o[_I["peer_dx_m"]], o[_I["peer_dy_m"]]
             xy = body_point_world(pose, dx, dy)
             dyaw = math.atan2(o[_I["peer_sin_dyaw"]], o[_I["peer_cos_dyaw"]])
-            peer = np.array([xy[0], xy[1], _wrap(yaw + dyaw)])
+            peer = np.array([xy[0], xy[1], wrap_angle(yaw + dyaw)])
         target = None
         if o[_I["target_valid"]] > 0.5:
             target = np.array([o[_I["target_dx_m"]], o[_I["target_dy_m"]]])
@@ -113,10 +113,6 @@ class RoverView:
     def reference_pose(self, spec: RoverSpec) -> np.ndarray:
         """The rear-axle reference pose the navigation code works with."""
         return chassis_to_reference(self.pose, spec)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def hold_action() -> np.ndarray:

@@ -12,14 +12,22 @@ map (the peer as a keep-out), falling back to leg following if no path exists.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass
 
 import numpy as np
 
 from agents.scripted.control.path import Path
 from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig
 from agents.scripted.control.team_map import TeamMap
-from rescue_env.mission.geometry import RoverSpec, command_from_motion
+from detector.validation import (
+    checked,
+    finite_float,
+    instance_of,
+    non_negative_int,
+    positive_float,
+    tuple_of,
+)
+from rescue_env.mission.geometry import RoverSpec, command_from_motion, wrap_angle
 from rescue_env.mission.lane_driving import LaneDriver, LaneDriverConfig
 from rescue_env.mission.rover_view import RoverView, action
 
@@ -28,59 +36,40 @@ from rescue_env.mission.rover_view import RoverView, action
 class ExplorerConfig(LaneDriverConfig):
     """Leg following, stall back-off and the post-rescue choreography."""
 
-    separation_distance_m: float = 1.2
+    separation_distance_m: float = checked(1.2, positive_float)
     """After a rescue, how far the former rescuer drives away from the victim before planning."""
-    separation_speed_mps: float = 0.2
-    peer_clear_m: float = 1.8
+    separation_speed_mps: float = checked(0.2, positive_float)
+    peer_clear_m: float = checked(1.8, positive_float)
     """The former victim waits until its rescuer's reported centre is this far away..."""
-    peer_wait_max_s: float = 20.0
+    peer_wait_max_s: float = checked(20.0, positive_float)
     """...or this long, whichever comes first."""
-    hazard_exit_max_m: float = 3.0
+    hazard_exit_max_m: float = checked(3.0, positive_float)
     """Most the former victim moves on in its tow direction to get clear of the hazard (a sand
     trap's channel is 1.8 m long)."""
-    exit_margin_m: float = 0.4
+    exit_margin_m: float = checked(0.4, positive_float)
     """Distance moved on past the point where the footprint became clear, before planning (and
     again after each failed plan)."""
-    goal_search_radius_m: float = 2.0
+    goal_search_radius_m: float = checked(2.0, positive_float)
     """A waypoint inside a blocked area is replaced by the nearest free point within this radius."""
-    peer_keep_out_m: float = 0.6
+    peer_keep_out_m: float = checked(0.6, positive_float)
     """Radius of the keep-out disc around the peer when planning the way back."""
-    rejoin_tolerance_m: float = 0.35
-    rejoin_tolerance_rad: float = math.radians(35.0)
-    rejoin_headings_deg: tuple[float, ...] = (0.0, -45.0, 45.0, -90.0, 90.0)
+    rejoin_tolerance_m: float = checked(0.35, positive_float)
+    rejoin_tolerance_rad: float = checked(math.radians(35.0), positive_float)
+    rejoin_headings_deg: tuple[float, ...] = checked(
+        (0.0, -45.0, 45.0, -90.0, 90.0), tuple_of(finite_float, min_length=1)
+    )
     """Headings at the waypoint tried for the way back, relative to the bearing to it."""
-    rejoin_pursuit: PursuitConfig = field(
+    rejoin_pursuit: PursuitConfig = checked(
+        MISSING,
+        instance_of(PursuitConfig),
         default_factory=lambda: PursuitConfig(
             cruise_speed_mps=0.3, reverse_speed_mps=0.2, turn_slowdown=0.2, stop_distance_m=0.5
-        )
+        ),
     )
     """Path following on the way back: brisk, since the mission waits for both rovers' progress."""
-    replans_per_waypoint: int = 3
+    replans_per_waypoint: int = checked(3, non_negative_int)
     """After a rescue, plans to one waypoint after a re-join path ended short of it, or for a
     waypoint inside the turning circle (legs would drive on past it)."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not isinstance(self.replans_per_waypoint, int) or self.replans_per_waypoint < 0:
-            raise ValueError(
-                "ExplorerConfig.replans_per_waypoint must be an integer >= 0, "
-                f"got {self.replans_per_waypoint!r}"
-            )
-        for name in (
-            "separation_distance_m",
-            "separation_speed_mps",
-            "peer_clear_m",
-            "peer_wait_max_s",
-            "hazard_exit_max_m",
-            "exit_margin_m",
-            "goal_search_radius_m",
-            "peer_keep_out_m",
-            "rejoin_tolerance_m",
-            "rejoin_tolerance_rad",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"ExplorerConfig.{name} must be positive and finite, got {value!r}")
 
 
 class ExplorerPolicy(LaneDriver):
@@ -243,7 +232,7 @@ class ExplorerPolicy(LaneDriver):
         pursuit = self.config.rejoin_pursuit
         cost = drive_time_s(path, pursuit)
         if self._route_heading is not None:
-            turn = abs((path.goal[2] - self._route_heading + math.pi) % (2 * math.pi) - math.pi)
+            turn = abs(wrap_angle(path.goal[2] - self._route_heading))
             cost += turn * self.team_map.planner_config.turn_radius_m / pursuit.cruise_speed_mps
         return cost
 

@@ -43,7 +43,7 @@ Stages (:attr:`RescuerPolicy.stage`), driven by the observation alone:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, replace
 
 import numpy as np
 
@@ -51,21 +51,19 @@ from agents.scripted.behaviours.explorer import drive_time_s
 from agents.scripted.control.docking import DockingConfig, DockingController, docking_pose, pre_dock_pose
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import NoPathError
-from agents.scripted.control.pure_pursuit import (
-    PurePursuitFollower,
-    PursuitConfig,
-    StallRecovery,
-    StallRecoveryConfig,
-)
+from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig
 from agents.scripted.control.team_map import TeamMap
+from detector.validation import checked, float_in, instance_of, positive_float, tuple_of, validate_fields
 from rescue_env.mission.geometry import (
     RoverSpec,
     body_point_world,
     chassis_to_reference,
     command_from_motion,
+    pose_within,
     reference_to_chassis,
     world_to_body,
 )
+from rescue_env.mission.lane_driving import StallRecovery, StallRecoveryConfig
 from rescue_env.mission.rover_view import RoverView, action
 
 #: Tow command values inside the env's release / hold / latch-or-retract bands.
@@ -76,72 +74,51 @@ TOW_RELEASE, TOW_HOLD, TOW_LATCH = -1.0, 0.0, 1.0
 class RescuerConfig:
     """Planning, docking and towing parameters of the scripted rescuer."""
 
-    pre_dock_distances_m: tuple[float, ...] = (1.75, 2.25, 2.75)
+    pre_dock_distances_m: tuple[float, ...] = checked(
+        (1.75, 2.25, 2.75), tuple_of(positive_float, min_length=1)
+    )
     """Pre-dock distances tried in turn until the pose and a path to it are free."""
-    approach: PursuitConfig = field(
+    approach: PursuitConfig = checked(
+        MISSING,
+        instance_of(PursuitConfig),
         default_factory=lambda: PursuitConfig(
             cruise_speed_mps=0.3, reverse_speed_mps=0.2, turn_slowdown=0.1, stop_distance_m=0.5
-        )
+        ),
     )
     """Path following on the way to the victim: top speed on the straights (it is on call)."""
-    stall: StallRecoveryConfig = field(
-        default_factory=lambda: StallRecoveryConfig(stall_time_s=3.0, backoff_time_s=2.0, max_retries=20)
+    stall: StallRecoveryConfig = checked(
+        MISSING,
+        instance_of(StallRecoveryConfig),
+        default_factory=lambda: StallRecoveryConfig(stall_time_s=3.0, backoff_time_s=2.0, max_retries=20),
     )
-    victim_keep_out_m: float = 0.5
+    victim_keep_out_m: float = checked(0.5, positive_float)
     """Radius of the disc around the victim's centre that the planned path keeps out of."""
-    replan_victim_moved_m: float = 0.8
+    replan_victim_moved_m: float = checked(0.8, positive_float)
     """Replan when the victim's reported position moves more than this from the planned one (a
     rover in a sand trap slides back slowly; the docking stage follows small moves anyway)."""
-    docking_speed_mps: float = 0.12
+    docking_speed_mps: float = checked(0.12, positive_float)
     """Final-approach speed of the docking reverse (``DockingConfig.approach_speed_mps``)."""
-    near_pre_dock_m: float = 0.3
-    near_pre_dock_rad: float = math.radians(15.0)
+    near_pre_dock_m: float = checked(0.3, positive_float)
+    near_pre_dock_rad: float = checked(math.radians(15.0), positive_float)
     """Close enough to the pre-dock pose to start docking without a path."""
-    escape_s: float = 2.0
-    escape_speed_mps: float = 0.15
-    no_path_wait_s: float = 2.0
-    latch_timeout_s: float = 2.0
-    target_smoothing: float = 0.3
-    """Weight of each new docking-sensor fix in the running estimate of the victim's hook."""
-    tow_speed_mps: float = 0.2
+    escape_s: float = checked(2.0, positive_float)
+    escape_speed_mps: float = checked(0.15, positive_float)
+    no_path_wait_s: float = checked(2.0, positive_float)
+    latch_timeout_s: float = checked(2.0, positive_float)
+    target_smoothing: float = checked(0.3, float_in(0.0, 1.0), positive_float)
+    """Weight in (0, 1] of each new docking-sensor fix in the running estimate of the victim's hook."""
+    tow_speed_mps: float = checked(0.2, positive_float)
     """Above the victim's assist speed, so the line stays taut while it helps."""
-    release_after_freed_m: float = 0.8
+    release_after_freed_m: float = checked(0.8, positive_float)
     """After the mission declares the victim freed, tow on this far (its wheels onto firm ground)..."""
-    release_after_freed_s: float = 4.0
+    release_after_freed_s: float = checked(4.0, positive_float)
     """...or this long, whichever comes first; below ``MissionRules.release_grace_s`` (5 s), after
     which the claw opens by itself."""
-    tow_distance_m: float = 4.0
+    tow_distance_m: float = checked(4.0, positive_float)
     """Length of the straight tow run; the mission frees the victim long before it ends."""
 
     def __post_init__(self) -> None:
-        dists = tuple(self.pre_dock_distances_m)
-        if not dists or not all(math.isfinite(d) and d > 0 for d in dists):
-            raise ValueError(
-                "RescuerConfig.pre_dock_distances_m must be positive distances, "
-                f"got {self.pre_dock_distances_m!r}"
-            )
-        for name in (
-            "victim_keep_out_m",
-            "replan_victim_moved_m",
-            "docking_speed_mps",
-            "near_pre_dock_m",
-            "near_pre_dock_rad",
-            "escape_s",
-            "escape_speed_mps",
-            "no_path_wait_s",
-            "latch_timeout_s",
-            "tow_speed_mps",
-            "release_after_freed_m",
-            "release_after_freed_s",
-            "tow_distance_m",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"RescuerConfig.{name} must be positive and finite, got {value!r}")
-        if not 0.0 < self.target_smoothing <= 1.0:
-            raise ValueError(
-                f"RescuerConfig.target_smoothing must be in (0, 1], got {self.target_smoothing!r}"
-            )
+        validate_fields(self)
 
 
 class RescuerPolicy:
@@ -310,7 +287,7 @@ class RescuerPolicy:
             goal = pre_dock_pose(victim, self.spec, dock_config)
             if not planner.is_pose_free(goal):
                 continue
-            if _near(ref, goal, cfg.near_pre_dock_m, cfg.near_pre_dock_rad):
+            if pose_within(ref, goal, cfg.near_pre_dock_m, cfg.near_pre_dock_rad):
                 self._dock_config = dock_config
                 self._start_dock(view, ref)
                 return
@@ -355,7 +332,7 @@ class RescuerPolicy:
         if cmd.done:
             # The victim may have slid since the plan: dock only from near the current pre-dock pose.
             goal = pre_dock_pose(victim, self.spec, self._dock_config)
-            if not _near(ref, goal, 2 * cfg.near_pre_dock_m, 2 * cfg.near_pre_dock_rad):
+            if not pose_within(ref, goal, 2 * cfg.near_pre_dock_m, 2 * cfg.near_pre_dock_rad):
                 self.events.append("replan_at_end")
                 self._set("plan")
                 return action(0.0, 0.0)
@@ -428,8 +405,3 @@ class RescuerPolicy:
         if cmd.done:
             return action(0.0, 0.0, TOW_HOLD)
         return action(cmd.throttle, cmd.steer, TOW_HOLD)
-
-
-def _near(pose: np.ndarray, goal: np.ndarray, tol_m: float, tol_rad: float) -> bool:
-    dyaw = abs((pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
-    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= tol_m and dyaw <= tol_rad

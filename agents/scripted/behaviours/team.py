@@ -31,9 +31,8 @@ task, :mod:`rescue_env.envs.approach`, ends at the latch).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass
 from typing import Protocol
 
 import numpy as np
@@ -43,6 +42,7 @@ from agents.scripted.behaviours.rescuer import RescuerConfig, RescuerPolicy
 from agents.scripted.control.docking import DockingConfig
 from agents.scripted.control.planner import PlannerConfig
 from agents.scripted.control.team_map import MapConfig, TeamMap
+from detector.validation import checked, instance_of, positive_float, validate_fields
 from rescue_env.mission.drivers import VictimConfig, VictimPolicy
 from rescue_env.mission.geometry import RoverSpec
 from rescue_env.mission.rover_view import RoverView, hold_action, observation_size
@@ -62,11 +62,14 @@ class RolePolicy(Protocol):
 class TeamConfig:
     """Configuration of every behaviour in the scripted team."""
 
-    explorer: ExplorerConfig = field(default_factory=ExplorerConfig)
-    victim: VictimConfig = field(default_factory=VictimConfig)
-    rescuer: RescuerConfig = field(default_factory=RescuerConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-    map: MapConfig = field(default_factory=MapConfig)
+    explorer: ExplorerConfig = checked(MISSING, instance_of(ExplorerConfig), default_factory=ExplorerConfig)
+    victim: VictimConfig = checked(MISSING, instance_of(VictimConfig), default_factory=VictimConfig)
+    rescuer: RescuerConfig = checked(MISSING, instance_of(RescuerConfig), default_factory=RescuerConfig)
+    planner: PlannerConfig = checked(MISSING, instance_of(PlannerConfig), default_factory=PlannerConfig)
+    map: MapConfig = checked(MISSING, instance_of(MapConfig), default_factory=MapConfig)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
 
 
 class RoverController:
@@ -177,11 +180,10 @@ class ScriptedTeam:
         agents = list(agents)
         if not agents or len(set(agents)) != len(agents):
             raise ValueError(f"agents must be distinct names, got {agents!r}")
-        if not (isinstance(control_dt_s, (int, float)) and math.isfinite(control_dt_s) and control_dt_s > 0):
-            raise ValueError(f"control_dt_s must be positive and finite, got {control_dt_s!r}")
+        control_dt_s = positive_float("control_dt_s", control_dt_s)
         self.agents = agents
         self.spec = spec
-        self.control_dt_s = float(control_dt_s)
+        self.control_dt_s = control_dt_s
         self.config = config or TeamConfig()
         self._size = observation_size(height_patch_size)
         self.controllers = {

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from detector.validation import checked, non_negative_float, positive_float, validate_fields
+
 
 @dataclass(frozen=True, eq=False)
 class CostGrid:
@@ -36,14 +38,14 @@ class CostGrid:
             raise ValueError("CostGrid.cost contains NaN; use inf for blocked cells")
         if (cost < 0).any():
             raise ValueError(f"CostGrid.cost must be >= 0 (inf = blocked), got min {cost.min()!r}")
-        if not math.isfinite(self.cell_m) or self.cell_m <= 0:
-            raise ValueError(f"CostGrid.cell_m must be positive and finite, got {self.cell_m!r}")
+        cell_m = positive_float("CostGrid.cell_m", self.cell_m)
         origin = np.asarray(self.origin_m, dtype=float)
         if origin.shape != (2,) or not np.all(np.isfinite(origin)):
             raise ValueError(f"CostGrid.origin_m must be a finite (x, y), got {self.origin_m!r}")
         cost.setflags(write=False)
         object.__setattr__(self, "cost", cost)
         object.__setattr__(self, "origin_m", (float(origin[0]), float(origin[1])))
+        object.__setattr__(self, "cell_m", cell_m)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -101,26 +103,19 @@ def obstacle_mask(grid: CostGrid, obstacles: Sequence[Sequence[float]] | np.ndar
 class TerrainThresholds:
     """When terrain is impassable, and how much passable slope costs."""
 
-    max_slope: float = 0.35
+    max_slope: float = checked(0.35, positive_float)
     """Largest traversable slope, rise over run (0.35 is about 19 degrees)."""
-    max_step_m: float = 0.04
+    max_step_m: float = checked(0.04, positive_float)
     """Largest height relief (max - min) inside ``step_window_m``. A little under the
-    0.05 m ground clearance at which ridges and rocks high-centred the simulated
-    rover (REFERENCE section 4), so the rescuer never drives into the victim's trap."""
-    step_window_m: float = 0.3
+    0.05 m ground clearance at which ridges and rocks high-centre the simulated
+    rover, so the rescuer never drives into the victim's trap."""
+    step_window_m: float = checked(0.3, positive_float)
     """Side of the square window the relief is measured in (about a wheel's footprint)."""
-    slope_cost_weight: float = 1.0
+    slope_cost_weight: float = checked(1.0, non_negative_float)
     """Extra cost per metre at ``max_slope``, growing linearly from 0 on flat ground."""
 
     def __post_init__(self) -> None:
-        for name in ("max_slope", "max_step_m", "step_window_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"TerrainThresholds.{name} must be positive and finite, got {value!r}")
-        if not math.isfinite(self.slope_cost_weight) or self.slope_cost_weight < 0:
-            raise ValueError(
-                f"TerrainThresholds.slope_cost_weight must be >= 0 and finite, got {self.slope_cost_weight!r}"
-            )
+        validate_fields(self)
 
 
 def build_cost_grid(
@@ -144,8 +139,7 @@ def build_cost_grid(
         raise ValueError(f"height_m must be a 2-D array of at least 2 x 2 cells, got shape {h.shape}")
     if not np.all(np.isfinite(h)):
         raise ValueError("height_m must be finite everywhere")
-    if not math.isfinite(cell_m) or cell_m <= 0:
-        raise ValueError(f"cell_m must be positive and finite, got {cell_m!r}")
+    positive_float("cell_m", cell_m)
     gy, gx = np.gradient(h, cell_m)
     slope = np.hypot(gx, gy)
     relief = _window_relief(h, max(1, int(round(th.step_window_m / cell_m))))

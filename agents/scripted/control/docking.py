@@ -31,65 +31,57 @@ import numpy as np
 
 from agents.scripted.control.path import Path
 from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig
-from rescue_env.mission.geometry import RoverSpec, as_pose, body_point_world, world_to_body
+from detector.validation import (
+    checked,
+    finite_float,
+    float_in,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    validate_fields,
+)
+from rescue_env.mission.geometry import RoverSpec, as_pose, body_point_world, world_to_body, wrap_angle
 
 
 @dataclass(frozen=True)
 class DockingConfig:
     """Tow-point placement, the capture region and the final approach."""
 
-    rescuer_tow_offset_m: float = -0.42
-    """Chassis-frame x of the rescuer's tow point (its rear)."""
-    victim_tow_offset_m: float = 0.42
-    """Chassis-frame x of the victim tow point used: positive = its front, negative = its rear."""
-    capture_distance_m: float = 0.3
-    capture_angle_rad: float = math.radians(25.0)
+    rescuer_tow_offset_m: float = checked(-0.42, finite_float)
+    """Chassis-frame x of the rescuer's tow point (its rear); not zero."""
+    victim_tow_offset_m: float = checked(0.42, finite_float)
+    """Chassis-frame x of the victim tow point used: positive = its front, negative = its rear; not zero."""
+    capture_distance_m: float = checked(0.3, positive_float)
+    capture_angle_rad: float = checked(math.radians(25.0), float_in(0.0, math.pi / 2, closed=False))
     """Stricter than the claw needs (the tow line latches within 45 degrees) so that a
-    docking reported as captured always latches; :meth:`from_configs` uses the tow's own."""
-    standoff_m: float = 0.10
-    """Gap left between the tow points at the docking pose so the bodies never touch."""
-    pre_dock_distance_m: float = 1.75
-    approach_speed_mps: float = 0.08
+    docking reported as captured always latches; :meth:`from_configs` uses the tow's own.
+    Below pi/2: beyond it the tow axes would not face each other."""
+    standoff_m: float = checked(0.10, non_negative_float)
+    """Gap left between the tow points at the docking pose so the bodies never touch; below
+    ``capture_distance_m``."""
+    pre_dock_distance_m: float = checked(1.75, positive_float)
+    approach_speed_mps: float = checked(0.08, positive_float)
     """Final-approach speed: slow enough to stop inside the capture region."""
-    lookahead_m: float = 0.45
-    abort_distance_m: float = 0.6
+    lookahead_m: float = checked(0.45, positive_float)
+    abort_distance_m: float = checked(0.6, positive_float)
     """Within this distance of the docking pose a misaligned approach is abandoned..."""
-    abort_lateral_m: float = 0.15
+    abort_lateral_m: float = checked(0.15, positive_float)
     """...if the tow point is off the docking axis by more than this..."""
-    abort_angle_rad: float = math.radians(15.0)
+    abort_angle_rad: float = checked(math.radians(15.0), positive_float)
     """...or the heading is off by more than this."""
-    max_attempts: int = 4
+    max_attempts: int = checked(4, positive_int)
 
     def __post_init__(self) -> None:
+        validate_fields(self)
         for name in ("rescuer_tow_offset_m", "victim_tow_offset_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value == 0:
-                raise ValueError(f"DockingConfig.{name} must be finite and non-zero, got {value!r}")
-        positive = (
-            "capture_distance_m",
-            "capture_angle_rad",
-            "pre_dock_distance_m",
-            "approach_speed_mps",
-            "lookahead_m",
-            "abort_distance_m",
-            "abort_lateral_m",
-            "abort_angle_rad",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"DockingConfig.{name} must be positive and finite, got {value!r}")
-        if not math.isfinite(self.standoff_m) or not 0 <= self.standoff_m < self.capture_distance_m:
+            if getattr(self, name) == 0.0:
+                # A tow point on the chassis centre has no tow axis to line up.
+                raise ValueError(f"DockingConfig.{name} must be non-zero, got {getattr(self, name)!r}")
+        if not self.standoff_m < self.capture_distance_m:
             raise ValueError(
                 f"DockingConfig.standoff_m must be in [0, capture_distance_m = {self.capture_distance_m}), "
                 f"got {self.standoff_m!r}"
             )
-        if self.capture_angle_rad >= math.pi / 2:
-            raise ValueError(
-                f"DockingConfig.capture_angle_rad must be below pi/2, got {self.capture_angle_rad!r}"
-            )
-        if not isinstance(self.max_attempts, int) or self.max_attempts < 1:
-            raise ValueError(f"DockingConfig.max_attempts must be an integer >= 1, got {self.max_attempts!r}")
 
     @classmethod
     def from_configs(
@@ -284,7 +276,7 @@ class DockingController:
             if self._follower is None:
                 self._follower = self._line(rescuer, towards_dock=True)
             to_go = err.along_m - cfg.standoff_m
-            heading_err = abs(_wrap(rescuer[2] - self._dock[2]))
+            heading_err = abs(wrap_angle(rescuer[2] - self._dock[2]))
             misaligned = abs(err.lateral_m) > cfg.abort_lateral_m or heading_err > cfg.abort_angle_rad
             cmd = self._follower.command(rescuer)
             if cmd.done or to_go <= 0.0:
@@ -314,7 +306,3 @@ class DockingController:
         self._follower = self._line(rescuer, towards_dock=False)
         cmd = self._follower.command(rescuer)
         return DockingCommand(cmd.throttle, cmd.steer, "pull_out", err, self._attempts, captured)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi

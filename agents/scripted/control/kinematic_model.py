@@ -16,41 +16,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rescue_env.mission.geometry import (
-    RoverSpec,
-    as_pose,
-    integrate_arc,
-    motion_from_command,
-    require_finite,
+from detector.validation import (
+    checked,
+    finite_float,
+    float_in,
+    non_negative_float,
+    positive_float,
+    validate_fields,
 )
+from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, motion_from_command, wrap_angle
+
+_traction = float_in(0.0, 1.0)
 
 
 @dataclass(frozen=True)
 class KinematicModelConfig:
     """Time step, actuator lags and slip noise of the kinematic rover."""
 
-    dt_s: float = 0.05
-    steer_time_constant_s: float = 0.0
+    dt_s: float = checked(0.05, positive_float)
+    steer_time_constant_s: float = checked(0.0, non_negative_float)
     """First-order lag of the executed curvature; 0 = instantaneous."""
-    speed_time_constant_s: float = 0.0
+    speed_time_constant_s: float = checked(0.0, non_negative_float)
     """First-order lag of the executed speed; 0 = instantaneous."""
-    curvature_noise_std_1pm: float = 0.0
+    curvature_noise_std_1pm: float = checked(0.0, non_negative_float)
     """Std of white noise added to the executed curvature each step (slip)."""
-    speed_noise_frac: float = 0.0
+    speed_noise_frac: float = checked(0.0, non_negative_float)
     """Std of the relative white noise on the executed speed each step."""
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.dt_s) or self.dt_s <= 0:
-            raise ValueError(f"KinematicModelConfig.dt_s must be positive and finite, got {self.dt_s!r}")
-        for name in (
-            "steer_time_constant_s",
-            "speed_time_constant_s",
-            "curvature_noise_std_1pm",
-            "speed_noise_frac",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"KinematicModelConfig.{name} must be >= 0 and finite, got {value!r}")
+        validate_fields(self)
 
     @property
     def noisy(self) -> bool:
@@ -95,12 +89,10 @@ class KinematicRover:
     def step(self, speed_mps: float, curvature_1pm: float, traction: float = 1.0) -> np.ndarray:
         """Advance one ``dt_s`` toward the commanded speed and curvature; returns the new pose."""
         v_max = self.spec.max_speed_mps
-        v_cmd = min(v_max, max(-v_max, require_finite("speed_mps", speed_mps)))
+        v_cmd = min(v_max, max(-v_max, finite_float("speed_mps", speed_mps)))
         k_max = self.spec.max_curvature_1pm
-        k_cmd = min(k_max, max(-k_max, require_finite("curvature_1pm", curvature_1pm)))
-        traction = require_finite("traction", traction)
-        if not 0.0 <= traction <= 1.0:
-            raise ValueError(f"traction must be in [0, 1], got {traction!r}")
+        k_cmd = min(k_max, max(-k_max, finite_float("curvature_1pm", curvature_1pm)))
+        traction = _traction("traction", traction)
         dt = self.config.dt_s
         self._speed = _lag(self._speed, v_cmd, self.config.speed_time_constant_s, dt)
         self._curvature = _lag(self._curvature, k_cmd, self.config.steer_time_constant_s, dt)
@@ -110,7 +102,7 @@ class KinematicRover:
             k += self.config.curvature_noise_std_1pm * self._rng.standard_normal()
         self._ground_speed = v * traction
         self._pose = integrate_arc(self._pose, k, self._ground_speed * dt)
-        self._pose[2] = (self._pose[2] + math.pi) % (2 * math.pi) - math.pi
+        self._pose[2] = wrap_angle(self._pose[2])
         self.time_s += dt
         return self.pose
 

@@ -38,8 +38,18 @@ from agents.scripted.control.costmap import (
     distance_to_blocked_m,
 )
 from agents.scripted.control.path import Path
+from detector.validation import (
+    at_least,
+    boolean,
+    checked,
+    float_in,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    validate_fields,
+)
 from rescue_env.mission.dubins import dubins_length_m, dubins_paths
-from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, require_finite
+from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, pose_within, wrap_angle
 
 __all__ = [
     "CostGrid",
@@ -65,85 +75,50 @@ class NoPathError(RuntimeError):
 class PlannerConfig:
     """Search resolution, motion primitives, costs and tolerances of the Hybrid A* planner."""
 
-    turn_radius_m: float = 1.2
+    turn_radius_m: float = checked(1.2, positive_float)
     """Radius of the sharpest primitive. Kept above the rover's minimum (1.0 m) so the
     follower still has steering authority to correct errors on the tightest arcs."""
-    safety_margin_m: float = 0.10
+    safety_margin_m: float = checked(0.10, non_negative_float)
     """Clearance added to the footprint; also covers the grid's discretisation (~cell / sqrt 2)."""
-    clearance_band_m: float = 0.5
+    clearance_band_m: float = checked(0.5, non_negative_float)
     """Width of the band beyond the inflated obstacles in which cells cost extra."""
-    clearance_cost: float = 1.0
+    clearance_cost: float = checked(1.0, non_negative_float)
     """Extra cost per metre right at the inflated boundary, fading to 0 across the band."""
-    n_footprint_circles: int = 3
-    xy_resolution_m: float = 0.2
+    n_footprint_circles: int = checked(3, positive_int)
+    xy_resolution_m: float = checked(0.2, positive_float)
     """Size of the (x, y) bins that decide when two search states count as the same."""
-    yaw_bins: int = 72
-    step_m: float = 0.4
+    yaw_bins: int = checked(72, at_least(8))
+    step_m: float = checked(0.4, positive_float)
     """Arc length of one motion primitive."""
-    n_steer: int = 5
+    n_steer: int = checked(5, positive_int)
     """Curvatures per gear, evenly spread over [-1, 1] / turn_radius_m (odd keeps straight)."""
-    allow_reverse: bool = True
-    reverse_cost_factor: float = 2.5
+    allow_reverse: bool = checked(True, boolean)
+    reverse_cost_factor: float = checked(2.5, positive_float)
     """Reverse metres cost this many forward metres: reversing is blind and slow."""
-    switch_cost_m: float = 2.0
+    switch_cost_m: float = checked(2.0, non_negative_float)
     """Cost of every gear change (a stop and a cusp the follower must handle)."""
-    steer_cost_per_m: float = 0.05
+    steer_cost_per_m: float = checked(0.05, non_negative_float)
     """Extra cost per metre at full curvature: prefers straight driving."""
-    steer_change_cost_m: float = 0.1
+    steer_change_cost_m: float = checked(0.1, non_negative_float)
     """Cost of going from straight to full lock between primitives: discourages weaving."""
-    heuristic_weight: float = 1.5
+    heuristic_weight: float = checked(1.5, float_in(1.0, math.inf))
     """Weighted A* (>1 trades optimality for speed; 1 = plain A*)."""
-    heuristic_cell_m: float = 0.3
-    dubins_table_extent_m: float = 6.0
+    heuristic_cell_m: float = checked(0.3, positive_float)
+    dubins_table_extent_m: float = checked(6.0, positive_float)
     """Half-width of the goal-centred table of obstacle-free Dubins distances that makes the
     heuristic heading-aware near the goal (beyond it the 2-D distance dominates anyway)."""
-    bidirectional: bool = True
+    bidirectional: bool = checked(True, boolean)
     """Grow a second tree backward from the goal (see :meth:`HybridAStarPlanner.search`)."""
-    analytic_every: int = 4
+    analytic_every: int = checked(4, positive_int)
     """Try the Dubins shot to the goal every this many expansions (and at the start)."""
-    goal_tolerance_m: float = 0.15
-    goal_tolerance_rad: float = math.radians(8.0)
-    path_spacing_m: float = 0.1
-    max_expansions: int = 10_000
-    """Budget over both trees; at roughly 0.2 ms an expansion a failed search ends in ~2 s."""
+    goal_tolerance_m: float = checked(0.15, positive_float)
+    goal_tolerance_rad: float = checked(math.radians(8.0), positive_float)
+    path_spacing_m: float = checked(0.1, positive_float)
+    max_expansions: int = checked(10_000, positive_int)
+    """Budget over both trees: it bounds the time a search that finds nothing takes."""
 
     def __post_init__(self) -> None:
-        positive = (
-            "turn_radius_m",
-            "xy_resolution_m",
-            "step_m",
-            "heuristic_cell_m",
-            "dubins_table_extent_m",
-            "goal_tolerance_m",
-            "goal_tolerance_rad",
-            "path_spacing_m",
-            "reverse_cost_factor",
-            "heuristic_weight",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"PlannerConfig.{name} must be positive and finite, got {value!r}")
-        for name in ("safety_margin_m", "clearance_band_m", "clearance_cost", "switch_cost_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"PlannerConfig.{name} must be >= 0 and finite, got {value!r}")
-        for name in ("steer_cost_per_m", "steer_change_cost_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"PlannerConfig.{name} must be >= 0 and finite, got {value!r}")
-        for name, low in (
-            ("n_footprint_circles", 1),
-            ("yaw_bins", 8),
-            ("n_steer", 1),
-            ("analytic_every", 1),
-            ("max_expansions", 1),
-        ):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < low:
-                raise ValueError(f"PlannerConfig.{name} must be an integer >= {low}, got {value!r}")
-        if self.heuristic_weight < 1.0:
-            raise ValueError(f"PlannerConfig.heuristic_weight must be >= 1, got {self.heuristic_weight!r}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -350,14 +325,12 @@ class HybridAStarPlanner:
         start_p = as_pose(start, "start")
         goal_p = as_pose(goal, "goal")
         cfg = self.config
-        tol_m = cfg.goal_tolerance_m if tolerance_m is None else require_finite("tolerance_m", tolerance_m)
+        tol_m = cfg.goal_tolerance_m if tolerance_m is None else positive_float("tolerance_m", tolerance_m)
         tol_rad = (
             cfg.goal_tolerance_rad
             if tolerance_rad is None
-            else require_finite("tolerance_rad", tolerance_rad)
+            else positive_float("tolerance_rad", tolerance_rad)
         )
-        if tol_m <= 0 or tol_rad <= 0:
-            raise ValueError(f"tolerance_m and tolerance_rad must be positive, got {tol_m!r} and {tol_rad!r}")
         if not self.is_pose_free(start_p):
             raise NoPathError(f"start pose {start_p.round(3).tolist()} collides with an (inflated) obstacle")
         if not self.is_pose_free(goal_p):
@@ -508,7 +481,7 @@ class _Tree:
             return None
         self.closed.add(key)
         pose = self.node_pose[node]
-        if not self.backward and _within(pose, self.target, *self.tolerance):
+        if not self.backward and pose_within(pose, self.target, *self.tolerance):
             return self._segments(node, [])
         # The backward root's shot (start to goal) is the forward root's: skip the repeat.
         if self.expansions % cfg.analytic_every == 0 and (self.expansions or not self.backward):
@@ -540,7 +513,7 @@ class _Tree:
             ],
             axis=-1,
         )
-        ends[:, 2] = (ends[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        ends[:, 2] = wrap_angle(ends[:, 2])
         h = self._heuristic(ends)
         g_new = self.node_g[node] + self.base_cost * (1.0 + extra) + self.steer_cost
         parent_prim = self.node_prim[node]
@@ -586,11 +559,6 @@ class _Tree:
             else:
                 merged.append((k, length))
         return merged
-
-
-def _within(pose: np.ndarray, goal: np.ndarray, tol_m: float, tol_rad: float) -> bool:
-    dyaw = abs((pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
-    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= tol_m and dyaw <= tol_rad
 
 
 def plan_path(

@@ -14,83 +14,59 @@ radius leave the follower that margin to correct errors.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from agents.scripted.control.path import Path
+from detector.validation import checked, non_negative_float, positive_float, validate_fields
 from rescue_env.mission.geometry import (
     RoverSpec,
     as_points,
     as_pose,
     command_from_motion,
     world_to_body,
+    wrap_angle,
 )
 from rescue_env.mission.lane_driving import (
     StallRecovery,
     StallRecoveryConfig,
     WaypointConfig,
     pursuit_curvature,
+    slowdown_fraction,
 )
-
-
-def _check_positive(cls_name: str, obj: object, names: Sequence[str], allow_zero: bool = False) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-        if not ok:
-            kind = ">= 0" if allow_zero else "positive"
-            raise ValueError(f"{cls_name}.{name} must be {kind} and finite, got {value!r}")
 
 
 @dataclass(frozen=True)
 class PursuitConfig:
     """Speeds, lookahead and slow-down rules of the path follower."""
 
-    cruise_speed_mps: float = 0.25
+    cruise_speed_mps: float = checked(0.25, positive_float)
     """Forward speed on straight path (the AutoKrawler's nominal speed)."""
-    reverse_speed_mps: float = 0.12
+    reverse_speed_mps: float = checked(0.12, positive_float)
     """Reverse is slower: the rover backs up blind."""
-    min_speed_mps: float = 0.04
+    min_speed_mps: float = checked(0.04, positive_float)
     """Floor of every slow-down, so the rover still creeps onto the goal."""
-    lookahead_min_m: float = 0.45
-    lookahead_time_s: float = 2.0
+    lookahead_min_m: float = checked(0.45, positive_float)
+    lookahead_time_s: float = checked(2.0, non_negative_float)
     """Lookahead = lookahead_min_m + lookahead_time_s * target speed, up to lookahead_max_m."""
-    lookahead_max_m: float = 1.2
-    turn_slowdown: float = 0.5
+    lookahead_max_m: float = checked(1.2, positive_float)
+    turn_slowdown: float = checked(0.5, slowdown_fraction)
     """Fraction of speed shed at full-lock curvature (scaled linearly below it)."""
-    curvature_preview_m: float = 0.8
+    curvature_preview_m: float = checked(0.8, non_negative_float)
     """How far ahead the path's curvature is inspected for the turn slow-down."""
-    stop_distance_m: float = 0.8
+    stop_distance_m: float = checked(0.8, positive_float)
     """Speed ramps down linearly over this distance before the goal and before each cusp."""
-    goal_tolerance_m: float = 0.08
+    goal_tolerance_m: float = checked(0.08, positive_float)
     """A run (and the path) is finished once less than this remains, or it has been passed."""
-    off_path_m: float = 1.0
+    off_path_m: float = checked(1.0, positive_float)
     """Cross-track error beyond which the command reports ``off_path`` (time to replan)."""
-    search_window_m: float = 1.5
+    search_window_m: float = checked(1.5, positive_float)
     """The nearest path point is looked for this far ahead of the last progress, so a
     path that crosses itself never makes progress jump."""
 
     def __post_init__(self) -> None:
-        _check_positive(
-            "PursuitConfig",
-            self,
-            (
-                "cruise_speed_mps",
-                "reverse_speed_mps",
-                "min_speed_mps",
-                "lookahead_min_m",
-                "lookahead_max_m",
-                "goal_tolerance_m",
-                "off_path_m",
-                "search_window_m",
-                "stop_distance_m",
-            ),
-        )
-        _check_positive("PursuitConfig", self, ("lookahead_time_s", "curvature_preview_m"), allow_zero=True)
-        if not 0.0 <= self.turn_slowdown < 1.0:
-            raise ValueError(f"PursuitConfig.turn_slowdown must be in [0, 1), got {self.turn_slowdown!r}")
+        validate_fields(self)
         if self.lookahead_max_m < self.lookahead_min_m:
             raise ValueError(
                 f"PursuitConfig.lookahead_max_m ({self.lookahead_max_m}) must be >= lookahead_min_m "
@@ -194,7 +170,7 @@ class PurePursuitFollower:
         if last == first:
             pose = path.poses[last]
             lat = float(world_to_body(pose, p[:2])[1])
-            return float(path.s_m[last]), last, lat, _wrap(p[2] - pose[2]), 0.0
+            return float(path.s_m[last]), last, lat, wrap_angle(p[2] - pose[2]), 0.0
         lo = max(first, min(self._segment, last - 1))
         if self._localised:
             s_limit = path.s_m[lo] + self.config.search_window_m
@@ -219,7 +195,7 @@ class PurePursuitFollower:
             # Past the run's end: how far, along the direction of travel there.
             end = path.poses[last]
             overshoot = max(0.0, gear * float(world_to_body(end, p[:2])[0]))
-        return s, seg, lat, _wrap(p[2] - ref[2]), overshoot
+        return s, seg, lat, wrap_angle(p[2] - ref[2]), overshoot
 
     def _point_at(self, s: float, first: int, last: int, gear: int) -> np.ndarray:
         """The path point at arc length ``s`` within the run; beyond its end, straight on."""
@@ -272,10 +248,6 @@ class PurePursuitFollower:
             done=self._done,
             off_path=abs(lateral) > self.config.off_path_m,
         )
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 # -- waypoint following ---------------------------------------------------------------

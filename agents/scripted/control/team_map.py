@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, replace
 
 import numpy as np
 
 from agents.scripted.control.costmap import CostGrid, TerrainThresholds, build_cost_grid, obstacle_mask
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig
+from detector.validation import checked, instance_of, positive_float, validate_fields
 from rescue_env.mission.geometry import RoverSpec
 
 
@@ -36,16 +37,15 @@ from rescue_env.mission.geometry import RoverSpec
 class MapConfig:
     """How the prior map is turned into a planning grid."""
 
-    thresholds: TerrainThresholds = field(default_factory=TerrainThresholds)
-    flat_margin_m: float = 8.0
+    thresholds: TerrainThresholds = checked(
+        MISSING, instance_of(TerrainThresholds), default_factory=TerrainThresholds
+    )
+    flat_margin_m: float = checked(8.0, positive_float)
     """On flat ground, the grid spans the rovers' positions plus this margin on every side."""
-    flat_cell_m: float = 0.1
+    flat_cell_m: float = checked(0.1, positive_float)
 
     def __post_init__(self) -> None:
-        for name in ("flat_margin_m", "flat_cell_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"MapConfig.{name} must be positive and finite, got {value!r}")
+        validate_fields(self)
 
 
 def polygon_mask(grid: CostGrid, polygon: Sequence[Sequence[float]]) -> np.ndarray:
