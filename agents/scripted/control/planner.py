@@ -37,6 +37,7 @@ from agents.scripted.control.costmap import (
     build_cost_grid,
     distance_to_blocked_m,
 )
+from agents.scripted.control.heuristic import DubinsTable, wavefront_distance_m
 from agents.scripted.control.path import Path
 from detector.validation import (
     at_least,
@@ -48,7 +49,7 @@ from detector.validation import (
     positive_int,
     validate_fields,
 )
-from rescue_env.mission.dubins import dubins_length_m, dubins_paths
+from rescue_env.mission.dubins import dubins_paths
 from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, pose_within, wrap_angle
 
 __all__ = [
@@ -158,7 +159,13 @@ class HybridAStarPlanner:
         self._blocked = np.pad(inflated, 1, constant_values=True)
         self._step_cost = np.pad(step_cost, 1, constant_values=0.0)
         self._primitives = self._build_primitives()
-        self._dubins_table = self._build_dubins_table()
+        self._dubins_table = DubinsTable(
+            cfg.turn_radius_m,
+            cfg.xy_resolution_m,
+            cfg.yaw_bins,
+            cfg.dubins_table_extent_m,
+            cfg.reverse_cost_factor if cfg.allow_reverse else None,
+        )
 
     # -- collision and cost lookups -------------------------------------------------
 
@@ -215,79 +222,12 @@ class HybridAStarPlanner:
 
     # -- heuristic ------------------------------------------------------------------
 
-    def _build_dubins_table(self) -> np.ndarray:
-        """Dubins length from poses on a grid in the goal frame to the goal: (nx, ny, nyaw)."""
-        cfg = self.config
-        n = int(round(cfg.dubins_table_extent_m / cfg.xy_resolution_m))
-        axis = np.arange(-n, n + 1) * cfg.xy_resolution_m
-        # Half the search's heading resolution is plenty for a heuristic and halves the set-up.
-        n_yaw = max(8, cfg.yaw_bins // 2)
-        yaws = np.arange(n_yaw) * (2 * math.pi / n_yaw)
-        # Mirror symmetry: (x, y, yaw) and (x, -y, -yaw) are equally far, so compute y >= 0 only.
-        x, y, yaw = np.meshgrid(axis, axis[n:], yaws, indexing="ij")
-        upper = dubins_length_m(np.stack([x, y, yaw], axis=-1), cfg.turn_radius_m)
-        mirrored = upper[:, :0:-1, (-np.arange(n_yaw)) % n_yaw]
-        return np.concatenate([mirrored, upper], axis=1)
-
-    def _dubins_heuristic(self, from_poses: np.ndarray, to_poses: np.ndarray) -> np.ndarray:
-        """Table lookup of the obstacle-free Dubins length between poses (broadcast); 0 off the table."""
-        cfg = self.config
-        table = self._dubins_table
-        n = (table.shape[0] - 1) // 2
-        c, s = np.cos(to_poses[:, 2]), np.sin(to_poses[:, 2])
-        dx, dy = from_poses[:, 0] - to_poses[:, 0], from_poses[:, 1] - to_poses[:, 1]
-        ix = np.rint((c * dx + s * dy) / cfg.xy_resolution_m).astype(np.intp) + n
-        iy = np.rint((-s * dx + c * dy) / cfg.xy_resolution_m).astype(np.intp) + n
-        n_yaw = table.shape[2]
-        it = np.rint((from_poses[:, 2] - to_poses[:, 2]) * (n_yaw / (2 * math.pi))).astype(np.intp) % n_yaw
-        inside = (ix >= 0) & (ix <= 2 * n) & (iy >= 0) & (iy <= 2 * n)
-        out = np.zeros(ix.shape)
-        out[inside] = table[ix[inside], iy[inside], it[inside]]
-        if cfg.allow_reverse:
-            # Reversing from A to B is driving forward from A turned round to B turned round:
-            # in the goal frame that is the table at the mirrored position.
-            rev = cfg.reverse_cost_factor * table[2 * n - ix[inside], 2 * n - iy[inside], it[inside]]
-            out[inside] = np.minimum(out[inside], rev)
-        return out
-
     def _distance_field(self, goal_probe_xy: np.ndarray) -> tuple[np.ndarray, float]:
-        """Obstacle-aware distance (m) from every coarse cell to the goal, by wavefront."""
-        fine_free = ~self._blocked[1:-1, 1:-1]
-        f = max(1, int(round(self.config.heuristic_cell_m / self.grid.cell_m)))
-        ny, nx = fine_free.shape
-        py, px = -ny % f, -nx % f
-        padded = np.pad(fine_free, ((0, py), (0, px)), constant_values=False)
-        # A coarse cell is free if any fine cell in it is: optimistic, so coarsening
-        # never closes a passage that the fine search could use.
-        free = padded.reshape((ny + py) // f, f, (nx + px) // f, f).any(axis=(1, 3))
-        coarse = f * self.grid.cell_m
-        ox, oy = self.grid.origin_m
-        gx = int((goal_probe_xy[0] - ox) // coarse)
-        gy = int((goal_probe_xy[1] - oy) // coarse)
-        dist = np.full(free.shape, np.inf)
-        if not (0 <= gy < free.shape[0] and 0 <= gx < free.shape[1]) or not free[gy, gx]:
-            return dist, coarse
-        dist[gy, gx] = 0.0
-        diag = math.sqrt(2.0) * coarse
-        moves = [
-            (dy, dx, diag if dy and dx else coarse) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx
-        ]
-        padded_dist = np.full((free.shape[0] + 2, free.shape[1] + 2), np.inf)
-        inner = (slice(1, -1), slice(1, -1))
-        blocked = ~free
-        while True:
-            padded_dist[inner] = dist
-            new = dist.copy()
-            for dy, dx, w in moves:
-                np.minimum(
-                    new,
-                    padded_dist[1 + dy : 1 + dy + dist.shape[0], 1 + dx : 1 + dx + dist.shape[1]] + w,
-                    out=new,
-                )
-            new[blocked] = np.inf
-            if np.array_equal(new, dist):
-                return dist, coarse
-            dist = new
+        """Obstacle-aware distance (m) from every coarse cell to the goal; the coarse cell size (m)."""
+        free = ~self._blocked[1:-1, 1:-1]
+        return wavefront_distance_m(
+            free, self.grid.cell_m, self.grid.origin_m, self.config.heuristic_cell_m, goal_probe_xy
+        )
 
     # -- search ---------------------------------------------------------------------
 
@@ -463,9 +403,9 @@ class _Tree:
         out = np.full(len(poses), np.inf)
         out[inside] = field[iy[inside], ix[inside]]
         if self.backward:
-            dub = planner._dubins_heuristic(self.target[None, :], poses)
+            dub = planner._dubins_table.lengths_m(self.target[None, :], poses)
         else:
-            dub = planner._dubins_heuristic(poses, self.target[None, :])
+            dub = planner._dubins_table.lengths_m(poses, self.target[None, :])
         return np.maximum(out, dub)
 
     def step(self) -> list[tuple[float, float]] | None:
