@@ -1,25 +1,17 @@
-"""The scripted rescue team: each behaviour on hand-made observations, then whole missions in PyBullet."""
+"""The scripted rescue team: its inputs, the switch between behaviours, then whole missions in PyBullet."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
 
-from agents.scripted.behaviours.explorer import ExplorerConfig, ExplorerPolicy
-from agents.scripted.behaviours.rescuer import TOW_RELEASE, RescuerPolicy
-from agents.scripted.behaviours.team import ScriptedTeam
+from agents.scripted.behaviours.team import ScriptedTeam, TeamConfig
 from agents.scripted.control.docking import DockingConfig
-from agents.scripted.control.pure_pursuit import StallRecoveryConfig
-from agents.scripted.control.team_map import TeamMap, polygon_mask
 from agents.scripted.episode import run_episode, summarize
-from rescue_env.mission.drivers import VictimConfig, VictimPolicy
 from rescue_env.mission.geometry import RoverSpec
-from rescue_env.mission.mission import PHASES, ROLES
-from rescue_env.mission.observation import OBS_INDEX, OBS_SIZE
-from rescue_env.mission.rover_view import RoverView, observation_size
-from rescue_env.sim.tow_line import LATCH_ABOVE, RELEASE_BELOW
+from rescue_env.mission.observation import OBS_SIZE
+from rescue_env.mission.rover_view import observation_size
+from tests.rescue_env.mission.test_rover_view import observation
 
 SPEC = RoverSpec()
 DOCKING = {
@@ -29,68 +21,7 @@ DOCKING = {
 DT = 0.1
 
 
-def observation(
-    pose=(0.0, 0.0, 0.0),
-    role="explorer",
-    phase="explore",
-    waypoint=(5.0, 0.0),
-    peer=None,
-    target=None,
-    meas_vx=0.0,
-    latched=False,
-    capture=False,
-    tension=0.0,
-    alarm=False,
-) -> np.ndarray:
-    """A mission observation with the given components (world-frame pose, peer and waypoint)."""
-    o = np.zeros(OBS_SIZE, dtype=np.float32)
-    x, y, yaw = pose
-    c, s = math.cos(yaw), math.sin(yaw)
-    o[OBS_INDEX["x_m"]], o[OBS_INDEX["y_m"]] = x, y
-    o[OBS_INDEX["cos_yaw"]], o[OBS_INDEX["sin_yaw"]] = c, s
-    o[OBS_INDEX[f"role_{role}"]] = 1.0
-    o[OBS_INDEX[f"phase_{phase}"]] = 1.0
-    o[OBS_INDEX["meas_vx_mps"]] = meas_vx
-    o[OBS_INDEX["alarm"]] = float(alarm)
-    dx, dy = waypoint[0] - x, waypoint[1] - y
-    o[OBS_INDEX["waypoint_dx_m"]], o[OBS_INDEX["waypoint_dy_m"]] = c * dx + s * dy, -s * dx + c * dy
-    o[OBS_INDEX["waypoint_distance_m"]] = math.hypot(dx, dy)
-    if peer is not None:
-        px, py, pyaw = peer
-        ddx, ddy = px - x, py - y
-        o[OBS_INDEX["peer_dx_m"]], o[OBS_INDEX["peer_dy_m"]] = c * ddx + s * ddy, -s * ddx + c * ddy
-        o[OBS_INDEX["peer_cos_dyaw"]], o[OBS_INDEX["peer_sin_dyaw"]] = (
-            math.cos(pyaw - yaw),
-            math.sin(pyaw - yaw),
-        )
-        o[OBS_INDEX["peer_valid"]] = 1.0
-    if target is not None:
-        o[OBS_INDEX["target_dx_m"]], o[OBS_INDEX["target_dy_m"]] = target
-        o[OBS_INDEX["target_valid"]] = 1.0
-    o[OBS_INDEX["tow_latched"]] = float(latched)
-    o[OBS_INDEX["tow_in_capture"]] = float(capture)
-    o[OBS_INDEX["tow_tension"]] = tension
-    return o
-
-
-def view(**kwargs) -> RoverView:
-    return RoverView.from_observation(observation(**kwargs), OBS_SIZE)
-
-
-def flat_map(around=((0.0, 0.0),), obstacles=()) -> TeamMap:
-    known = {"heights_m": np.zeros((1, 1)), "origin_m": (0.0, 0.0), "cell_m": 1.0, "obstacles": obstacles}
-    return TeamMap.from_known_map(known, np.asarray(around), SPEC)
-
-
-# -- decoding and the team's input checks -------------------------------------------------------------
-
-
-def test_view_decodes_world_frame_peer_and_waypoint():
-    v = view(pose=(1.0, 2.0, math.pi / 2), peer=(3.0, 2.0, 0.0), waypoint=(1.0, 5.0), role="rescuer")
-    np.testing.assert_allclose(v.peer_pose, [3.0, 2.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(v.waypoint, [1.0, 5.0], atol=1e-5)
-    assert v.role == "rescuer" and v.phase == "explore" and v.target is None
-    assert set(ROLES) >= {v.role} and set(PHASES) >= {v.phase}
+# -- the team's input checks -------------------------------------------------------------
 
 
 def test_team_rejects_bad_observations_naming_the_agent():
@@ -111,6 +42,10 @@ def test_team_rejects_bad_observations_naming_the_agent():
         ScriptedTeam(["rover_0"], SPEC, DOCKING, 0.0)
     with pytest.raises(ValueError, match="distinct"):
         ScriptedTeam(["rover_0", "rover_0"], SPEC, DOCKING, DT)
+    with pytest.raises(ValueError, match="mapping"):
+        team.act([observation()])
+    with pytest.raises(ValueError, match=r"TeamConfig\.planner"):
+        TeamConfig(planner=None)
     assert observation_size(5) == OBS_SIZE - 49 + 25
 
 
@@ -134,78 +69,61 @@ def test_team_acts_for_any_number_of_rovers_and_is_deterministic():
     assert np.all(first[-1][:, 0] > 0) and np.all(first[-1][:, 1] > 0)
 
 
-# -- behaviours on hand-made observations ----------------------------------------------------------------
+# -- switching behaviours ----------------------------------------------------------------------------
 
 
-def test_explorer_follows_the_leg_then_backs_off_when_stalled():
-    recovery = StallRecoveryConfig(stall_time_s=1.0, backoff_time_s=0.5)
-    explorer = ExplorerPolicy(SPEC, ExplorerConfig(recovery=recovery))
-    moving = explorer.act(view(waypoint=(5.0, -1.0), meas_vx=0.25), DT)
-    assert moving[0] > 0.5 and moving[1] < 0  # forward, turning right towards the waypoint
-    actions = [explorer.act(view(waypoint=(5.0, -1.0), meas_vx=0.0), DT) for _ in range(12)]
-    assert any(a[0] < 0 for a in actions), "a stalled explorer never backed off"
-    assert "stall" in explorer.events or any(a[0] < 0 for a in actions[-3:])
-
-
-def test_victim_stops_waits_and_drives_with_the_line():
-    victim = VictimPolicy(SPEC, {"front": 0.42, "rear": -0.42}, VictimConfig(rock_cycles=1, rock_pulse_s=0.3))
-    first = victim.act(view(role="victim", phase="sos_sent", alarm=True), DT)
-    assert first[0] == 0.0 and victim.stage == "stop"
-    rocked = [victim.act(view(role="victim", phase="sos_sent"), DT)[0] for _ in range(20)]
-    assert min(rocked) < 0 < max(rocked) and rocked[-1] == 0.0 and victim.stage == "wait"
-    # Latched with the claw 15 cm behind the rear hook: no pull yet, then the line takes the load.
-    slack = victim.act(view(role="victim", phase="docked", latched=True, target=(-0.15, 0.0)), DT)
-    assert slack[0] == 0.0
-    pulled = victim.act(
-        view(role="victim", phase="towing", latched=True, target=(-0.15, 0.0), tension=0.3), DT
-    )
-    assert pulled[0] < 0 and victim.tow_gear == -1
-    assert abs(pulled[0]) * SPEC.max_speed_mps < 0.2  # slower than the rescuer tows
-    freed_latched = victim.act(view(role="victim", phase="freed", latched=True, target=(-0.2, 0.0)), DT)
-    assert freed_latched[0] < 0  # still driving with the line until the rescuer lets go
-    freed = victim.act(view(role="victim", phase="freed"), DT)
-    assert freed[0] == 0.0 and victim.stage == "freed"
-
-
-def test_rescuer_hooks_the_side_the_mission_chose_and_follows_the_tow_bands():
-    victim_pose = (0.0, 0.0, 0.0)
-    team_map = flat_map(around=((0.0, 0.0), (0.0, -5.0)))
-    for side, sign in (("rear", -1.0), ("front", 1.0)):
-        rescuer = RescuerPolicy(SPEC, DOCKING, team_map)
-        # The mission's docking goal: rescuer centre 0.96 m out from the victim's hook side.
-        goal = (sign * (0.42 + 0.12 + 0.42), 0.0)
-        out = rescuer.act(
-            view(pose=(0.0, -5.0, 0.0), role="rescuer", phase="approaching", peer=victim_pose, waypoint=goal),
-            DT,
-        )
-        assert rescuer.side == side and rescuer.stage == "approach", rescuer.events
-        assert np.all(np.isfinite(out)) and RELEASE_BELOW <= out[2] <= LATCH_ABOVE
-    towing = rescuer.act(
-        view(
-            pose=(2.0, 0.0, 0.0), role="rescuer", phase="towing", peer=victim_pose, latched=True, tension=0.5
+def test_a_controller_switches_behaviour_with_the_role_its_observation_shows():
+    team = ScriptedTeam(["rover_0", "rover_1"], SPEC, DOCKING, DT)
+    team.reset(None)
+    lanes = {"rover_0": observation(), "rover_1": observation(pose=(0.0, 5.0, 0.0), waypoint=(5.0, 5.0))}
+    team.act(lanes)
+    assert team.behaviour("rover_0") == "explorer/legs" and team.events == []
+    sos = {
+        "rover_0": observation(
+            role="rescuer", phase="approaching", peer=(3.0, 5.0, 0.0), waypoint=(2.0, 5.0)
         ),
-        DT,
-    )
-    assert rescuer.stage == "tow" and towing[0] > 0 and RELEASE_BELOW <= towing[2] <= LATCH_ABOVE
-    # Freed: it tows on for release_after_freed_m, then releases.
-    still = rescuer.act(view(pose=(2.2, 0.0, 0.0), role="rescuer", phase="freed", latched=True), DT)
-    assert still[0] > 0 and still[2] > RELEASE_BELOW
-    released = rescuer.act(view(pose=(3.2, 0.0, 0.0), role="rescuer", phase="freed", latched=True), DT)
-    assert released[2] == TOW_RELEASE < RELEASE_BELOW
+        "rover_1": observation(pose=(3.0, 5.0, 0.0), role="victim", phase="sos_sent", alarm=True),
+    }
+    actions = team.act(sos)
+    assert ("rover_0", "role:rescuer") in team.events and ("rover_1", "role:victim") in team.events
+    assert team.behaviour("rover_0").startswith("rescuer/") and team.behaviour("rover_1") == "victim/stop"
+    assert not actions["rover_1"].any()
+    # The rescue is over: the victim moves on in the direction it was towed (back, by default).
+    after = {
+        "rover_0": observation(phase="resumed", peer=(3.0, 5.0, 0.0)),
+        "rover_1": observation(
+            pose=(3.0, 5.0, 0.0), phase="resumed", peer=(0.0, 0.0, 0.0), waypoint=(9.0, 5.0)
+        ),
+    }
+    actions = team.act(after)
+    assert team.behaviour("rover_1") == "explorer/exit" and actions["rover_1"][0] < 0
+    assert team.behaviour("rover_0") == "explorer/separate"
+    done = {a: observation(phase="done") for a in after}
+    assert not np.any(np.stack(list(team.act(done).values())))
+    with pytest.raises(ValueError, match="rover_5"):
+        team.behaviour("rover_5")
 
 
-def test_team_map_blocks_polygon_footprints_not_their_circles():
-    class Trap:
-        kind, blocking, center_m, radius_m = "sand_trap", True, (0.0, 0.0), 2.0
-        footprint_m = ((-1.0, -0.5), (1.0, -0.5), (1.0, 0.5), (-1.0, 0.5))
+def test_a_custom_rescuer_drives_until_the_latch_then_the_scripted_one_tows():
+    calls = []
 
-    team_map = flat_map(around=((0.0, 0.0),), obstacles=(Trap(),))
-    assert team_map.blocked_at(np.array([0.9, 0.4])) and not team_map.blocked_at(np.array([0.0, 1.2]))
-    assert team_map.blocked_at(np.array([100.0, 0.0]))  # off the map
-    mask = polygon_mask(team_map.grid, Trap.footprint_m)
-    assert mask.sum() * team_map.grid.cell_m**2 == pytest.approx(2.0, rel=0.15)
-    with pytest.raises(ValueError, match="polygon"):
-        polygon_mask(team_map.grid, [(0, 0), (1, 1)])
+    class Learned:
+        def reset(self) -> None:
+            calls.append("reset")
+
+        def act(self, obs: np.ndarray) -> np.ndarray:
+            calls.append("act")
+            return np.array([0.5, -0.5, 0.0])
+
+    team = ScriptedTeam(["rover_0", "rover_1"], SPEC, DOCKING, DT, rescuer_factory=lambda agent: Learned())
+    team.reset(None)
+    rescuer = dict(role="rescuer", peer=(3.0, 0.0, 0.0), waypoint=(2.0, 0.0))
+    victim = observation(pose=(3.0, 0.0, 0.0), role="victim", phase="sos_sent")
+    out = team.act({"rover_0": observation(phase="approaching", **rescuer), "rover_1": victim})
+    assert calls == ["reset", "act"] and out["rover_0"].tolist() == [0.5, -0.5, 0.0]
+    assert out["rover_0"].dtype == np.float32 and team.behaviour("rover_0") == "rescuer/learned"
+    out = team.act({"rover_0": observation(phase="towing", latched=True, **rescuer), "rover_1": victim})
+    assert calls == ["reset", "act"] and team.controllers["rover_0"].rescuer.stage == "tow"
 
 
 # -- whole missions -------------------------------------------------------------------------------------

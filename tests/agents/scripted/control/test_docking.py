@@ -112,6 +112,10 @@ def test_docking_config_validation_and_from_configs():
         DockingConfig(rescuer_tow_offset_m=0.0)
     with pytest.raises(ValueError, match="capture_angle_rad"):
         DockingConfig(capture_angle_rad=2.0)
+    with pytest.raises(ValueError, match=r"DockingConfig\.max_attempts.*0"):
+        DockingConfig(max_attempts=0)
+    with pytest.raises(ValueError, match=r"DockingConfig\.victim_tow_offset_m.*nan"):
+        DockingConfig(victim_tow_offset_m=float("nan"))
     with pytest.raises(ValueError, match="victim_side"):
         DockingConfig.from_configs(object(), object(), "left")
     with pytest.raises(ValueError, match="victim_pose"):

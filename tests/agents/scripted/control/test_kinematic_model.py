@@ -1,4 +1,4 @@
-"""The kinematic test rover and the pose/command conventions of agents.scripted."""
+"""The kinematic test rover: exact arcs, clipped commands, traction, actuator lags and seeded slip."""
 
 from __future__ import annotations
 
@@ -8,16 +8,7 @@ import numpy as np
 import pytest
 
 from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
-from rescue_env.mission.geometry import (
-    RoverSpec,
-    chassis_to_reference,
-    command_from_motion,
-    motion_from_command,
-    peer_pose_world,
-    reference_to_chassis,
-    wrap_angle,
-)
-from rescue_env.sim.kinematics import AckermannGeometry
+from rescue_env.mission.geometry import RoverSpec
 
 SPEC = RoverSpec()
 
@@ -89,32 +80,18 @@ def test_bad_input_is_rejected():
         KinematicRover(SPEC, [0.0, 0.0])
     with pytest.raises(ValueError, match="dt_s"):
         KinematicModelConfig(dt_s=0.0)
-    with pytest.raises(ValueError, match="steer_time_constant_s"):
+    with pytest.raises(ValueError, match=r"KinematicModelConfig\.steer_time_constant_s.*-1\.0"):
         KinematicModelConfig(steer_time_constant_s=-1.0)
+    with pytest.raises(ValueError, match=r"KinematicModelConfig\.speed_noise_frac.*nan"):
+        KinematicModelConfig(speed_noise_frac=math.nan)
 
 
-def test_rover_spec_validation_and_geometry():
-    with pytest.raises(ValueError, match="min_turn_radius_m"):
-        RoverSpec(min_turn_radius_m=0.0)
-    with pytest.raises(ValueError, match="rear_axle_offset_m"):
-        RoverSpec(rear_axle_offset_m=0.5)
-    spec = RoverSpec.from_geometry(AckermannGeometry(wheelbase_m=0.6, track_m=0.4, wheel_radius_m=0.13))
-    assert spec.rear_axle_offset_m == pytest.approx(0.3)
-    assert spec.body_extent_x_m() == pytest.approx((-0.1, 0.7))
-
-
-def test_pose_and_command_conventions():
-    chassis = np.array([1.0, 2.0, math.pi / 2])
-    ref = chassis_to_reference(chassis, SPEC)
-    assert ref == pytest.approx([1.0, 2.0 - SPEC.rear_axle_offset_m, math.pi / 2])
-    assert reference_to_chassis(ref, SPEC) == pytest.approx(chassis)
-    # A peer 2 m ahead of a rover facing +y, facing back at it.
-    peer = peer_pose_world([0.0, 0.0, math.pi / 2], [2.0, 0.0], math.pi)
-    assert peer == pytest.approx([0.0, 2.0, -math.pi / 2])
-    assert motion_from_command(0.5, -1.0, SPEC) == pytest.approx((0.15, -1.0))
-    assert command_from_motion(1.0, 3.0, SPEC) == (1.0, 1.0)
-    assert command_from_motion(-0.15, 0.5, SPEC) == pytest.approx((-0.5, 0.5))
-    assert wrap_angle(3 * math.pi) == pytest.approx(-math.pi)
-    assert np.allclose(wrap_angle(np.array([0.0, 2 * math.pi + 0.1])), [0.0, 0.1])
-    with pytest.raises(ValueError, match="peer_rel_yaw_rad"):
-        peer_pose_world([0.0, 0.0, 0.0], [1.0, 0.0], float("nan"))
+def test_the_pose_heading_stays_wrapped_and_time_advances():
+    rover = KinematicRover(SPEC, [0.0, 0.0, 3.0], KinematicModelConfig(dt_s=0.1))
+    for _ in range(40):
+        pose = rover.step_command(1.0, 1.0)
+        assert -math.pi <= pose[2] < math.pi
+    assert rover.time_s == pytest.approx(4.0)
+    # The returned pose is a copy: changing it does not move the rover.
+    pose[0] += 10.0
+    assert rover.pose[0] != pose[0]

@@ -1,4 +1,4 @@
-"""Hybrid A* planner, cost grids and Dubins shots: feasible, collision-free, honest about failure."""
+"""The Hybrid A* planner and its Dubins shots: feasible, collision-free, honest about failure."""
 
 from __future__ import annotations
 
@@ -6,19 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from agents.scripted.control.costmap import (
-    CostGrid,
-    TerrainThresholds,
-    build_cost_grid,
-    distance_to_blocked_m,
-)
+from agents.scripted.control.costmap import CostGrid, build_cost_grid
 from agents.scripted.control.path import Path
 from agents.scripted.control.planner import HybridAStarPlanner, NoPathError, PlannerConfig, plan_path
-from rescue_env.mission.dubins import dubins_length_m, dubins_paths
-from rescue_env.mission.geometry import RoverSpec, integrate_arc, world_to_body
+from rescue_env.mission.geometry import RoverSpec, world_to_body
 
 SPEC = RoverSpec()
 
@@ -82,98 +74,6 @@ def check_path_geometry(path: Path, start, goal, spec: RoverSpec = SPEC) -> None
     assert np.abs(np.remainder(motion_yaw - mid_yaw + np.pi, 2 * np.pi) - np.pi).max() < 1e-6
     # Curvature feasibility, checked on the poses themselves (not on what the planner claims).
     assert max_run_curvature(path) <= spec.max_curvature_1pm * 1.02
-
-
-# -- cost grid ------------------------------------------------------------------------
-
-
-def test_cost_grid_blocks_steep_slopes_steps_and_obstacles():
-    cell = 0.1
-    h = np.zeros((100, 100))
-    xs = np.arange(100) * cell
-    h[:, 60:80] = (xs[60:80] - xs[60]) * 0.6  # a 0.6 rise-over-run ramp: too steep
-    h[:, 80:] = h[:, 79:80]
-    h[20:22, 10:40] = 0.08  # a 0.08 m ridge: taller than the clearance
-    h[40:60, 10:40] = (xs[10:40] - xs[10]) * 0.2  # a gentle 0.2 ramp: passable, but costs
-    grid = build_cost_grid(h, cell, (0.0, 0.0), obstacles=[(2.0, 8.0, 0.5)])
-    assert np.isinf(grid.cost[50, 65])
-    assert np.isinf(grid.cost[21, 20])
-    assert np.isinf(grid.cost[80, 20])  # centre of the obstacle disk at x=2, y=8
-    assert np.isfinite(grid.cost[80, 30])  # 1 m from the disk centre, radius 0.5
-    gentle = grid.cost[50, 25]
-    assert np.isfinite(gentle) and 0.0 < gentle < 1.0
-    assert grid.cost[5, 5] == 0.0
-
-
-def test_cost_grid_thresholds_are_configurable():
-    h = np.zeros((40, 40))
-    h[10:12, :] = 0.03
-    assert not np.isinf(build_cost_grid(h, 0.1).cost).any()
-    strict = build_cost_grid(h, 0.1, thresholds=TerrainThresholds(max_step_m=0.02))
-    assert np.isinf(strict.cost[10, 5])
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "match"),
-    [
-        ({"height_m": np.full((5, 5), np.nan), "cell_m": 0.1}, "height_m"),
-        ({"height_m": np.zeros(5), "cell_m": 0.1}, "height_m"),
-        ({"height_m": np.zeros((5, 5)), "cell_m": 0.0}, "cell_m"),
-        ({"height_m": np.zeros((5, 5)), "cell_m": 0.1, "obstacles": [(0, 0, -1.0)]}, "radius_m"),
-        ({"height_m": np.zeros((5, 5)), "cell_m": 0.1, "obstacles": [(0, 0)]}, "obstacles"),
-        ({"height_m": np.zeros((5, 5)), "cell_m": 0.1, "origin_m": (0.0, np.inf)}, "origin_m"),
-    ],
-)
-def test_cost_grid_rejects_bad_input(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        build_cost_grid(**kwargs)
-
-
-def test_cost_grid_rejects_nan_and_negative_costs():
-    with pytest.raises(ValueError, match="NaN"):
-        CostGrid(np.array([[0.0, np.nan]]), (0.0, 0.0), 0.1)
-    with pytest.raises(ValueError, match=">= 0"):
-        CostGrid(np.array([[0.0, -1.0]]), (0.0, 0.0), 0.1)
-    with pytest.raises(ValueError, match="TerrainThresholds.max_slope"):
-        TerrainThresholds(max_slope=-1.0)
-
-
-def test_distance_to_blocked_matches_brute_force():
-    rng = np.random.default_rng(3)
-    blocked = rng.random((40, 50)) < 0.02
-    got = distance_to_blocked_m(blocked, 0.1, max_distance_m=0.8)
-    iy, ix = np.nonzero(blocked)
-    yy, xx = np.mgrid[0:40, 0:50]
-    brute = np.min(np.hypot(yy[..., None] - iy, xx[..., None] - ix), axis=-1) * 0.1
-    assert np.allclose(got, np.minimum(brute, 0.8))
-
-
-# -- Dubins ---------------------------------------------------------------------------
-
-poses = st.tuples(
-    st.floats(-6, 6, allow_nan=False), st.floats(-6, 6, allow_nan=False), st.floats(-math.pi, math.pi)
-)
-
-
-@settings(max_examples=150, deadline=None)
-@given(start=poses, goal=poses, radius=st.floats(0.5, 2.0))
-def test_dubins_paths_end_on_the_goal_and_lengths_agree(start, goal, radius):
-    start, goal = np.array(start), np.array(goal)
-    paths = dubins_paths(start, goal, radius)
-    assert paths, "a Dubins path always exists"
-    lengths = [length for length, _ in paths]
-    assert lengths == sorted(lengths)
-    length, segments = paths[0]
-    pose = start
-    for k, seg in segments:
-        assert abs(k) <= 1 / radius + 1e-12 and seg > 0
-        pose = integrate_arc(pose, k, seg)
-    assert np.hypot(*(pose[:2] - goal[:2])) < 1e-6
-    assert abs(math.remainder(pose[2] - goal[2], 2 * math.pi)) < 1e-6
-    # A Dubins path is never shorter than the straight line between the poses.
-    assert length >= np.hypot(*(goal[:2] - start[:2])) - 1e-9
-    rel = np.array([*world_to_body(goal, start[:2]), start[2] - goal[2]])
-    assert dubins_length_m(rel, radius) == pytest.approx(length, abs=1e-9)
 
 
 # -- planner --------------------------------------------------------------------------
@@ -269,6 +169,10 @@ def test_planner_config_validation():
         PlannerConfig(yaw_bins=4)
     with pytest.raises(ValueError, match="heuristic_weight"):
         PlannerConfig(heuristic_weight=0.5)
+    with pytest.raises(ValueError, match=r"PlannerConfig\.allow_reverse.*1"):
+        PlannerConfig(allow_reverse=1)
+    with pytest.raises(ValueError, match=r"PlannerConfig\.max_expansions.*2\.5"):
+        PlannerConfig(max_expansions=2.5)
 
 
 def test_planning_is_deterministic_and_planners_are_independent():
@@ -307,3 +211,57 @@ def test_random_cluttered_queries_are_feasible_and_collision_free():
         check_path_geometry(path, start, goal)
         assert body_clearance_m(path.poses, rocks) > 0.0
     assert solved >= 7
+
+
+def test_dubins_shots_are_collision_free_and_single_gear():
+    planner = HybridAStarPlanner(flat_grid(20.0, 0.1, [(0.0, 0.0, 0.5)]), SPEC)
+    start = np.array([-5.0, 3.0, 0.0])
+    straight = planner.dubins_shot(start, np.array([4.0, 3.0, 0.0]))
+    assert straight == [(0.0, pytest.approx(9.0))]
+    # Straight through the rock: the straight shot is refused, and any other clears the rock in one gear.
+    around = planner.dubins_shot(np.array([-5.0, 0.0, 0.0]), np.array([4.0, 0.0, 0.0]))
+    assert around is None or len(around) > 1
+    if around is not None:
+        path = Path.from_segments([-5.0, 0.0, 0.0], around, 0.05)
+        assert planner.poses_free(path.poses).all() and len({int(d) for d in path.directions}) == 1
+    # A goal just behind is cheapest in reverse: one straight reverse segment.
+    behind = planner.dubins_shot(start, np.array([-6.5, 3.0, 0.0]))
+    assert behind == [(0.0, pytest.approx(-1.5))]
+    forward_only = HybridAStarPlanner(planner.grid, SPEC, PlannerConfig(allow_reverse=False))
+    loop = forward_only.dubins_shot(start, np.array([-6.5, 3.0, 0.0]))
+    assert loop is not None and all(length > 0 for _, length in loop)
+
+
+def test_the_second_tree_finds_the_same_kind_of_path_with_less_effort_into_a_pocket():
+    # The goal sits deep in a pocket open to one side: the backward tree leaves it in a few steps.
+    rocks = [(x, y, 0.3) for x in np.arange(2.0, 5.01, 0.4) for y in (-1.0, 1.0)]
+    rocks += [(5.0, y, 0.3) for y in np.arange(-1.0, 1.01, 0.4)]
+    grid = flat_grid(20.0, 0.1, rocks)
+    start, goal = np.array([-6.0, 4.0, -1.0]), np.array([3.3, 0.0, math.pi])
+    both = HybridAStarPlanner(grid, SPEC).search(start, goal)
+    one = HybridAStarPlanner(grid, SPEC, PlannerConfig(bidirectional=False)).search(start, goal)
+    for result in (both, one):
+        check_path_geometry(result.path, start, goal)
+        assert result.expansions >= 1
+    assert both.expansions <= one.expansions
+
+
+def test_a_budget_too_small_is_reported_as_such():
+    rocks = np.array([(0.0, y, 0.5) for y in np.arange(-6.0, 3.5, 0.8)])
+    planner = HybridAStarPlanner(flat_grid(20.0, 0.1, rocks), SPEC, PlannerConfig(max_expansions=3))
+    with pytest.raises(NoPathError, match="max_expansions=3") as info:
+        planner.plan([-6.0, 0.0, 0.0], [6.0, 0.5, 0.0])
+    assert "max_expansions" in info.value.reason
+
+
+def test_pose_checks_cover_the_footprint_and_the_map_edge():
+    planner = HybridAStarPlanner(flat_grid(10.0, 0.1, [(2.0, 0.0, 0.3)]), SPEC)
+    assert planner.is_pose_free([0.0, 0.0, 0.0])
+    # The rock is 1.2 m ahead of the rear axle: inside the front of the inflated body when close.
+    assert not planner.is_pose_free([1.2, 0.0, 0.0])
+    assert planner.is_pose_free([1.2, 0.0, math.pi]), "facing away, the body is behind the axle"
+    assert not planner.is_pose_free([4.9, 0.0, 0.0]), "the map edge counts as blocked"
+    free = planner.poses_free(np.zeros((2, 4, 3)))
+    assert free.shape == (2, 4) and free.all()
+    with pytest.raises(ValueError, match="last dimension 3"):
+        planner.poses_free(np.zeros((4, 2)))

@@ -1,4 +1,4 @@
-"""Pure pursuit, the waypoint follower and stall recovery, driven on the kinematic rover."""
+"""The path follower and the waypoint follower, driven on the kinematic rover."""
 
 from __future__ import annotations
 
@@ -9,16 +9,9 @@ import pytest
 
 from agents.scripted.control.kinematic_model import KinematicModelConfig, KinematicRover
 from agents.scripted.control.path import Path
-from agents.scripted.control.pure_pursuit import (
-    PurePursuitFollower,
-    PursuitConfig,
-    StallRecovery,
-    StallRecoveryConfig,
-    WaypointConfig,
-    WaypointFollower,
-    pursuit_curvature,
-)
-from rescue_env.mission.geometry import RoverSpec, world_to_body
+from agents.scripted.control.pure_pursuit import PurePursuitFollower, PursuitConfig, WaypointFollower
+from rescue_env.mission.geometry import RoverSpec
+from rescue_env.mission.lane_driving import StallRecoveryConfig
 
 SPEC = RoverSpec()
 # Actuator lags of the order of the simulated rover's steering servo and drive ramp.
@@ -33,16 +26,6 @@ def drive(follower: PurePursuitFollower, rover: KinematicRover, max_time_s: floa
         rover.step_command(cmd.throttle, cmd.steer)
         poses.append(rover.pose)
     return commands, np.array(poses)
-
-
-def test_pursuit_curvature_is_the_arc_through_the_target():
-    # A point on the unit circle to the left: the arc is that circle.
-    pose = np.array([0.0, 0.0, 0.0])
-    assert pursuit_curvature(pose, np.array([1.0, 1.0])) == pytest.approx(1.0)
-    assert pursuit_curvature(pose, np.array([1.0, -1.0])) == pytest.approx(-1.0)
-    assert pursuit_curvature(pose, np.array([3.0, 0.0])) == pytest.approx(0.0)
-    # Behind and to the left: the same circle, driven backward.
-    assert pursuit_curvature(pose, np.array([-1.0, 1.0])) == pytest.approx(1.0)
 
 
 def test_tracks_a_straight_line_from_an_offset_start():
@@ -137,50 +120,10 @@ def test_reports_off_path_and_rejects_bad_input():
         PursuitConfig(lookahead_min_m=1.0, lookahead_max_m=0.5)
     with pytest.raises(ValueError, match="PursuitConfig.cruise_speed_mps"):
         PursuitConfig(cruise_speed_mps=-0.1)
-
-
-# -- stall recovery -------------------------------------------------------------------
-
-
-def test_stall_recovery_backs_off_when_measured_speed_stays_zero():
-    dt = 0.1
-    cfg = StallRecoveryConfig(stall_time_s=2.0, backoff_time_s=1.5, max_retries=2)
-    recovery = StallRecovery(SPEC, cfg)
-    actions = [recovery.update(0.8, 0.0, 0.0, dt) for _ in range(120)]
-    events = [(i, a.event) for i, a in enumerate(actions) if a.event]
-    # Stalled for 2 s (20 steps) -> back off 1.5 s -> retry -> stalled again -> ... -> give up.
-    assert [e for _, e in events] == ["stall", "retry", "stall", "retry", "gave_up"]
-    first_stall = events[0][0]
-    assert first_stall == pytest.approx(19, abs=1)
-    backoff = [a for a in actions[first_stall : first_stall + 15]]
-    assert all(a.backing_off and a.throttle < 0 and a.steer != 0 for a in backoff)
-    # The steer alternates so the second attempt approaches from another angle.
-    second = actions[events[2][0]]
-    assert np.sign(second.steer) == -np.sign(actions[first_stall].steer)
-    assert actions[-1].gave_up and not actions[-1].backing_off
-
-
-def test_stall_recovery_stays_quiet_while_progressing_or_slow():
-    recovery = StallRecovery(SPEC)
-    # Moving at the commanded speed, or commanded too slowly to judge: no back-off ever.
-    for _ in range(200):
-        assert recovery.update(0.8, 0.2, 0.24, 0.1).event is None
-    for _ in range(200):
-        assert recovery.update(0.1, 0.0, 0.0, 0.1).event is None
-    # A brief stop shorter than stall_time_s does not trigger either.
-    for i in range(200):
-        measured = 0.0 if i % 30 < 15 else 0.24
-        assert recovery.update(0.8, 0.0, measured, 0.1).event is None
-
-
-def test_stall_recovery_rejects_bad_input():
-    recovery = StallRecovery(SPEC)
-    with pytest.raises(ValueError, match="measured_speed_mps"):
-        recovery.update(0.5, 0.0, np.nan, 0.1)
-    with pytest.raises(ValueError, match="dt_s"):
-        recovery.update(0.5, 0.0, 0.0, 0.0)
-    with pytest.raises(ValueError, match="StallRecoveryConfig.stall_speed_ratio"):
-        StallRecoveryConfig(stall_speed_ratio=1.5)
+    with pytest.raises(ValueError, match=r"PursuitConfig\.turn_slowdown.*1\.0"):
+        PursuitConfig(turn_slowdown=1.0)
+    with pytest.raises(ValueError, match=r"PursuitConfig\.min_speed_mps"):
+        PursuitConfig(min_speed_mps=0.2)
 
 
 # -- waypoint follower ----------------------------------------------------------------
@@ -263,8 +206,6 @@ def test_waypoint_follower_rejects_bad_input():
         WaypointFollower([[0.0, np.inf]], SPEC)
     with pytest.raises(ValueError, match="2 waypoints"):
         WaypointFollower([[1.0, 1.0]], SPEC, loop=True)
-    with pytest.raises(ValueError, match="WaypointConfig.acceptance_radius_m"):
-        WaypointConfig(acceptance_radius_m=0.0)
     follower = WaypointFollower([[1.0, 1.0]], SPEC)
     with pytest.raises(ValueError, match="measured_speed_mps"):
         follower.command([0.0, 0.0, 0.0], float("nan"), 0.1)
@@ -278,4 +219,3 @@ def test_followers_are_independent_instances():
     first_b = b.command([0.0, 0.0, 0.0])
     fresh = PurePursuitFollower(path, SPEC).command([0.0, 0.0, 0.0])
     assert first_b == fresh
-    assert world_to_body(np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0])).tolist() == [1.0, 0.0]
