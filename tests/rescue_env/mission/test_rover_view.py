@@ -15,11 +15,13 @@ import numpy as np
 import pytest
 
 from rescue_env.mission.geometry import RoverSpec, chassis_to_reference
-from rescue_env.mission.mission import PHASES, ROLES
 from rescue_env.mission.observation import OBS_SIZE, obs_bounds, obs_component_names, rotate_into
 from rescue_env.mission.rover_view import RoverView, action, hold_action, observation_size
 
 SPEC = RoverSpec()
+# The roles and phases, in the order of the observation's one-hot blocks.
+ROLES = tuple(name.removeprefix("role_") for name in obs_component_names() if name.startswith("role_"))
+PHASES = tuple(name.removeprefix("phase_") for name in obs_component_names() if name.startswith("phase_"))
 
 
 def observation(
