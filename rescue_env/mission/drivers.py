@@ -52,6 +52,8 @@ from detector.validation import (
     non_negative_float,
     non_negative_int,
     positive_float,
+    tuple_of,
+    unit_float,
     validate_fields,
 )
 from rescue_env.mission.geometry import RoverSpec, body_point_world, command_from_motion
@@ -183,9 +185,12 @@ class RandomDrive:
     ) -> None:
         self.agents = tuple(agents)
         self._rng = rng
-        self._segment_s = (float(segment_s[0]), float(segment_s[1]))
-        self._dt = float(control_dt_s)
-        self._scale = float(throttle_scale)
+        lo, hi = tuple_of(positive_float, length=2)("segment_s", segment_s)
+        if lo > hi:
+            raise ValueError(f"segment_s must be (min, max), got {segment_s!r}")
+        self._segment_s = (lo, hi)
+        self._dt = positive_float("control_dt_s", control_dt_s)
+        self._scale = unit_float("throttle_scale", throttle_scale)
         self._segments = {a: (0.0, np.zeros(3, dtype=np.float32)) for a in self.agents}
 
     def act(self) -> dict[str, np.ndarray]:
@@ -259,7 +264,7 @@ class TrafficDrivers:
         victim: VictimConfig | None = None,
     ) -> None:
         self.agents = tuple(agents)
-        self.control_dt_s = float(control_dt_s)
+        self.control_dt_s = positive_float("control_dt_s", control_dt_s)
         self._size = observation_size(height_patch_size)
         lane, victim = lane or LaneDriverConfig(), victim or VictimConfig()
         self._rovers = {a: _TrafficRover(spec, tow_offsets_m, lane, victim) for a in self.agents}

@@ -1,6 +1,6 @@
-"""Poses, frames and the rover facts the scripted navigation needs.
+"""Poses, frames and the rover facts that the env's drivers and the scripted navigation need.
 
-Every pose in ``agents.scripted`` is a *reference pose* ``(x, y, yaw)`` of the
+Every pose they plan and steer with is a *reference pose* ``(x, y, yaw)`` of the
 rear-axle centre in the world frame (REP-103: x forward, y left, yaw CCW from
 world x, metres and radians). The rear axle is the no-lateral-slip point of a
 car-like rover (see ``rescue_env.sim.kinematics``), so its path has exactly the

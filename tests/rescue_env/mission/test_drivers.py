@@ -157,3 +157,15 @@ def test_random_commands_hold_for_a_segment_and_stay_in_range():
     held = np.diff(np.concatenate([[0], changes]))
     # Segments of 0.5 to 1.5 s at 10 Hz hold for 5 to 15 steps.
     assert len(changes) > 5 and held.min() >= 5 and held.max() <= 15
+
+
+def test_random_drive_checks_its_arguments():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="segment_s"):
+        RandomDrive(AGENTS, rng, (2.0, 1.0), DT)
+    with pytest.raises(ValueError, match=r"segment_s\[0\]"):
+        RandomDrive(AGENTS, rng, (0.0, 1.0), DT)
+    with pytest.raises(ValueError, match="control_dt_s"):
+        RandomDrive(AGENTS, rng, (1.0, 2.0), 0.0)
+    with pytest.raises(ValueError, match="throttle_scale"):
+        RandomDrive(AGENTS, rng, (1.0, 2.0), DT, throttle_scale=1.5)
