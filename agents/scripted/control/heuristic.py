@@ -1,7 +1,7 @@
 """The Hybrid A* planner's cost-to-go estimates: a table of Dubins lengths and a 2-D wavefront.
 
-Both are lower bounds of the drive the planner will find (up to the grids'
-resolution), so the search stays close to A*'s ordering:
+Each estimates the length (m) of the drive still to go, and each knows what
+the other does not; the planner takes the larger:
 
 * :class:`DubinsTable`: the obstacle-free, curvature-bounded length from a pose
   to a goal, looked up in a table around the goal. It knows the heading, which
