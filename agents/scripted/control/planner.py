@@ -37,9 +37,20 @@ from agents.scripted.control.costmap import (
     build_cost_grid,
     distance_to_blocked_m,
 )
+from agents.scripted.control.heuristic import DubinsTable, wavefront_distance_m
 from agents.scripted.control.path import Path
-from rescue_env.mission.dubins import dubins_length_m, dubins_paths
-from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, require_finite
+from detector.validation import (
+    at_least,
+    boolean,
+    checked,
+    float_in,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    validate_fields,
+)
+from rescue_env.mission.dubins import dubins_paths
+from rescue_env.mission.geometry import RoverSpec, as_pose, integrate_arc, pose_within, wrap_angle
 
 __all__ = [
     "CostGrid",
@@ -65,85 +76,50 @@ class NoPathError(RuntimeError):
 class PlannerConfig:
     """Search resolution, motion primitives, costs and tolerances of the Hybrid A* planner."""
 
-    turn_radius_m: float = 1.2
+    turn_radius_m: float = checked(1.2, positive_float)
     """Radius of the sharpest primitive. Kept above the rover's minimum (1.0 m) so the
     follower still has steering authority to correct errors on the tightest arcs."""
-    safety_margin_m: float = 0.10
+    safety_margin_m: float = checked(0.10, non_negative_float)
     """Clearance added to the footprint; also covers the grid's discretisation (~cell / sqrt 2)."""
-    clearance_band_m: float = 0.5
+    clearance_band_m: float = checked(0.5, non_negative_float)
     """Width of the band beyond the inflated obstacles in which cells cost extra."""
-    clearance_cost: float = 1.0
+    clearance_cost: float = checked(1.0, non_negative_float)
     """Extra cost per metre right at the inflated boundary, fading to 0 across the band."""
-    n_footprint_circles: int = 3
-    xy_resolution_m: float = 0.2
+    n_footprint_circles: int = checked(3, positive_int)
+    xy_resolution_m: float = checked(0.2, positive_float)
     """Size of the (x, y) bins that decide when two search states count as the same."""
-    yaw_bins: int = 72
-    step_m: float = 0.4
+    yaw_bins: int = checked(72, at_least(8))
+    step_m: float = checked(0.4, positive_float)
     """Arc length of one motion primitive."""
-    n_steer: int = 5
+    n_steer: int = checked(5, positive_int)
     """Curvatures per gear, evenly spread over [-1, 1] / turn_radius_m (odd keeps straight)."""
-    allow_reverse: bool = True
-    reverse_cost_factor: float = 2.5
+    allow_reverse: bool = checked(True, boolean)
+    reverse_cost_factor: float = checked(2.5, positive_float)
     """Reverse metres cost this many forward metres: reversing is blind and slow."""
-    switch_cost_m: float = 2.0
+    switch_cost_m: float = checked(2.0, non_negative_float)
     """Cost of every gear change (a stop and a cusp the follower must handle)."""
-    steer_cost_per_m: float = 0.05
+    steer_cost_per_m: float = checked(0.05, non_negative_float)
     """Extra cost per metre at full curvature: prefers straight driving."""
-    steer_change_cost_m: float = 0.1
+    steer_change_cost_m: float = checked(0.1, non_negative_float)
     """Cost of going from straight to full lock between primitives: discourages weaving."""
-    heuristic_weight: float = 1.5
+    heuristic_weight: float = checked(1.5, float_in(1.0, math.inf))
     """Weighted A* (>1 trades optimality for speed; 1 = plain A*)."""
-    heuristic_cell_m: float = 0.3
-    dubins_table_extent_m: float = 6.0
+    heuristic_cell_m: float = checked(0.3, positive_float)
+    dubins_table_extent_m: float = checked(6.0, positive_float)
     """Half-width of the goal-centred table of obstacle-free Dubins distances that makes the
     heuristic heading-aware near the goal (beyond it the 2-D distance dominates anyway)."""
-    bidirectional: bool = True
+    bidirectional: bool = checked(True, boolean)
     """Grow a second tree backward from the goal (see :meth:`HybridAStarPlanner.search`)."""
-    analytic_every: int = 4
+    analytic_every: int = checked(4, positive_int)
     """Try the Dubins shot to the goal every this many expansions (and at the start)."""
-    goal_tolerance_m: float = 0.15
-    goal_tolerance_rad: float = math.radians(8.0)
-    path_spacing_m: float = 0.1
-    max_expansions: int = 10_000
-    """Budget over both trees; at roughly 0.2 ms an expansion a failed search ends in ~2 s."""
+    goal_tolerance_m: float = checked(0.15, positive_float)
+    goal_tolerance_rad: float = checked(math.radians(8.0), positive_float)
+    path_spacing_m: float = checked(0.1, positive_float)
+    max_expansions: int = checked(10_000, positive_int)
+    """Budget over both trees: it bounds the time a search that finds nothing takes."""
 
     def __post_init__(self) -> None:
-        positive = (
-            "turn_radius_m",
-            "xy_resolution_m",
-            "step_m",
-            "heuristic_cell_m",
-            "dubins_table_extent_m",
-            "goal_tolerance_m",
-            "goal_tolerance_rad",
-            "path_spacing_m",
-            "reverse_cost_factor",
-            "heuristic_weight",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"PlannerConfig.{name} must be positive and finite, got {value!r}")
-        for name in ("safety_margin_m", "clearance_band_m", "clearance_cost", "switch_cost_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"PlannerConfig.{name} must be >= 0 and finite, got {value!r}")
-        for name in ("steer_cost_per_m", "steer_change_cost_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"PlannerConfig.{name} must be >= 0 and finite, got {value!r}")
-        for name, low in (
-            ("n_footprint_circles", 1),
-            ("yaw_bins", 8),
-            ("n_steer", 1),
-            ("analytic_every", 1),
-            ("max_expansions", 1),
-        ):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < low:
-                raise ValueError(f"PlannerConfig.{name} must be an integer >= {low}, got {value!r}")
-        if self.heuristic_weight < 1.0:
-            raise ValueError(f"PlannerConfig.heuristic_weight must be >= 1, got {self.heuristic_weight!r}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -183,7 +159,13 @@ class HybridAStarPlanner:
         self._blocked = np.pad(inflated, 1, constant_values=True)
         self._step_cost = np.pad(step_cost, 1, constant_values=0.0)
         self._primitives = self._build_primitives()
-        self._dubins_table = self._build_dubins_table()
+        self._dubins_table = DubinsTable(
+            cfg.turn_radius_m,
+            cfg.xy_resolution_m,
+            cfg.yaw_bins,
+            cfg.dubins_table_extent_m,
+            cfg.reverse_cost_factor if cfg.allow_reverse else None,
+        )
 
     # -- collision and cost lookups -------------------------------------------------
 
@@ -240,79 +222,12 @@ class HybridAStarPlanner:
 
     # -- heuristic ------------------------------------------------------------------
 
-    def _build_dubins_table(self) -> np.ndarray:
-        """Dubins length from poses on a grid in the goal frame to the goal: (nx, ny, nyaw)."""
-        cfg = self.config
-        n = int(round(cfg.dubins_table_extent_m / cfg.xy_resolution_m))
-        axis = np.arange(-n, n + 1) * cfg.xy_resolution_m
-        # Half the search's heading resolution is plenty for a heuristic and halves the set-up.
-        n_yaw = max(8, cfg.yaw_bins // 2)
-        yaws = np.arange(n_yaw) * (2 * math.pi / n_yaw)
-        # Mirror symmetry: (x, y, yaw) and (x, -y, -yaw) are equally far, so compute y >= 0 only.
-        x, y, yaw = np.meshgrid(axis, axis[n:], yaws, indexing="ij")
-        upper = dubins_length_m(np.stack([x, y, yaw], axis=-1), cfg.turn_radius_m)
-        mirrored = upper[:, :0:-1, (-np.arange(n_yaw)) % n_yaw]
-        return np.concatenate([mirrored, upper], axis=1)
-
-    def _dubins_heuristic(self, from_poses: np.ndarray, to_poses: np.ndarray) -> np.ndarray:
-        """Table lookup of the obstacle-free Dubins length between poses (broadcast); 0 off the table."""
-        cfg = self.config
-        table = self._dubins_table
-        n = (table.shape[0] - 1) // 2
-        c, s = np.cos(to_poses[:, 2]), np.sin(to_poses[:, 2])
-        dx, dy = from_poses[:, 0] - to_poses[:, 0], from_poses[:, 1] - to_poses[:, 1]
-        ix = np.rint((c * dx + s * dy) / cfg.xy_resolution_m).astype(np.intp) + n
-        iy = np.rint((-s * dx + c * dy) / cfg.xy_resolution_m).astype(np.intp) + n
-        n_yaw = table.shape[2]
-        it = np.rint((from_poses[:, 2] - to_poses[:, 2]) * (n_yaw / (2 * math.pi))).astype(np.intp) % n_yaw
-        inside = (ix >= 0) & (ix <= 2 * n) & (iy >= 0) & (iy <= 2 * n)
-        out = np.zeros(ix.shape)
-        out[inside] = table[ix[inside], iy[inside], it[inside]]
-        if cfg.allow_reverse:
-            # Reversing from A to B is driving forward from A turned round to B turned round:
-            # in the goal frame that is the table at the mirrored position.
-            rev = cfg.reverse_cost_factor * table[2 * n - ix[inside], 2 * n - iy[inside], it[inside]]
-            out[inside] = np.minimum(out[inside], rev)
-        return out
-
     def _distance_field(self, goal_probe_xy: np.ndarray) -> tuple[np.ndarray, float]:
-        """Obstacle-aware distance (m) from every coarse cell to the goal, by wavefront."""
-        fine_free = ~self._blocked[1:-1, 1:-1]
-        f = max(1, int(round(self.config.heuristic_cell_m / self.grid.cell_m)))
-        ny, nx = fine_free.shape
-        py, px = -ny % f, -nx % f
-        padded = np.pad(fine_free, ((0, py), (0, px)), constant_values=False)
-        # A coarse cell is free if any fine cell in it is: optimistic, so coarsening
-        # never closes a passage that the fine search could use.
-        free = padded.reshape((ny + py) // f, f, (nx + px) // f, f).any(axis=(1, 3))
-        coarse = f * self.grid.cell_m
-        ox, oy = self.grid.origin_m
-        gx = int((goal_probe_xy[0] - ox) // coarse)
-        gy = int((goal_probe_xy[1] - oy) // coarse)
-        dist = np.full(free.shape, np.inf)
-        if not (0 <= gy < free.shape[0] and 0 <= gx < free.shape[1]) or not free[gy, gx]:
-            return dist, coarse
-        dist[gy, gx] = 0.0
-        diag = math.sqrt(2.0) * coarse
-        moves = [
-            (dy, dx, diag if dy and dx else coarse) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx
-        ]
-        padded_dist = np.full((free.shape[0] + 2, free.shape[1] + 2), np.inf)
-        inner = (slice(1, -1), slice(1, -1))
-        blocked = ~free
-        while True:
-            padded_dist[inner] = dist
-            new = dist.copy()
-            for dy, dx, w in moves:
-                np.minimum(
-                    new,
-                    padded_dist[1 + dy : 1 + dy + dist.shape[0], 1 + dx : 1 + dx + dist.shape[1]] + w,
-                    out=new,
-                )
-            new[blocked] = np.inf
-            if np.array_equal(new, dist):
-                return dist, coarse
-            dist = new
+        """Obstacle-aware distance (m) from every coarse cell to the goal; the coarse cell size (m)."""
+        free = ~self._blocked[1:-1, 1:-1]
+        return wavefront_distance_m(
+            free, self.grid.cell_m, self.grid.origin_m, self.config.heuristic_cell_m, goal_probe_xy
+        )
 
     # -- search ---------------------------------------------------------------------
 
@@ -350,14 +265,12 @@ class HybridAStarPlanner:
         start_p = as_pose(start, "start")
         goal_p = as_pose(goal, "goal")
         cfg = self.config
-        tol_m = cfg.goal_tolerance_m if tolerance_m is None else require_finite("tolerance_m", tolerance_m)
+        tol_m = cfg.goal_tolerance_m if tolerance_m is None else positive_float("tolerance_m", tolerance_m)
         tol_rad = (
             cfg.goal_tolerance_rad
             if tolerance_rad is None
-            else require_finite("tolerance_rad", tolerance_rad)
+            else positive_float("tolerance_rad", tolerance_rad)
         )
-        if tol_m <= 0 or tol_rad <= 0:
-            raise ValueError(f"tolerance_m and tolerance_rad must be positive, got {tol_m!r} and {tol_rad!r}")
         if not self.is_pose_free(start_p):
             raise NoPathError(f"start pose {start_p.round(3).tolist()} collides with an (inflated) obstacle")
         if not self.is_pose_free(goal_p):
@@ -490,9 +403,9 @@ class _Tree:
         out = np.full(len(poses), np.inf)
         out[inside] = field[iy[inside], ix[inside]]
         if self.backward:
-            dub = planner._dubins_heuristic(self.target[None, :], poses)
+            dub = planner._dubins_table.lengths_m(self.target[None, :], poses)
         else:
-            dub = planner._dubins_heuristic(poses, self.target[None, :])
+            dub = planner._dubins_table.lengths_m(poses, self.target[None, :])
         return np.maximum(out, dub)
 
     def step(self) -> list[tuple[float, float]] | None:
@@ -508,7 +421,7 @@ class _Tree:
             return None
         self.closed.add(key)
         pose = self.node_pose[node]
-        if not self.backward and _within(pose, self.target, *self.tolerance):
+        if not self.backward and pose_within(pose, self.target, *self.tolerance):
             return self._segments(node, [])
         # The backward root's shot (start to goal) is the forward root's: skip the repeat.
         if self.expansions % cfg.analytic_every == 0 and (self.expansions or not self.backward):
@@ -540,7 +453,7 @@ class _Tree:
             ],
             axis=-1,
         )
-        ends[:, 2] = (ends[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        ends[:, 2] = wrap_angle(ends[:, 2])
         h = self._heuristic(ends)
         g_new = self.node_g[node] + self.base_cost * (1.0 + extra) + self.steer_cost
         parent_prim = self.node_prim[node]
@@ -586,11 +499,6 @@ class _Tree:
             else:
                 merged.append((k, length))
         return merged
-
-
-def _within(pose: np.ndarray, goal: np.ndarray, tol_m: float, tol_rad: float) -> bool:
-    dyaw = abs((pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
-    return math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= tol_m and dyaw <= tol_rad
 
 
 def plan_path(
