@@ -94,7 +94,7 @@ def dubins_paths(
     beta = _mod2pi(goal[2] - theta)
     k = 1.0 / turn_radius_m
     curv = {"L": k, "S": 0.0, "R": -k}
-    candidates = []
+    candidates: list[tuple[float, list[tuple[float, float]]]] = []
     # Shortest first, and only as many verified as asked for: this runs inside the search loop.
     for word, t, p, q in sorted(_words(alpha, beta, d), key=lambda w: w[1] + w[2] + w[3]):
         if len(candidates) == max_paths:

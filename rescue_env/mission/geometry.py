@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
 from detector.validation import checked, finite_float, non_negative_float, positive_float, validate_fields
 from rescue_env.sim.kinematics import AckermannGeometry
+from rescue_env.sim.rover_config import RoverConfig
 
 
 @dataclass(frozen=True)
@@ -59,12 +61,8 @@ class RoverSpec:
         return cls(rear_axle_offset_m=geometry.rear_axle_offset_m, **overrides)
 
     @classmethod
-    def from_rover_config(cls, config: object) -> RoverSpec:
-        """The spec of a simulated rover, read from its ``rescue_env.sim.rover.RoverConfig``.
-
-        Read by attribute so that this package never imports the PyBullet side;
-        the environment's policies should build their spec this way.
-        """
+    def from_rover_config(cls, config: RoverConfig) -> RoverSpec:
+        """The spec of a simulated rover, from its configuration (how the env's policies build theirs)."""
         geometry = config.geometry
         return cls.from_geometry(
             geometry,
@@ -117,6 +115,14 @@ def as_points(value: object, name: str, min_count: int = 1) -> np.ndarray:
     if not np.all(np.isfinite(pts)):
         raise ValueError(f"{name} must be finite")
     return pts
+
+
+@overload
+def wrap_angle(angle: float) -> float: ...
+
+
+@overload
+def wrap_angle(angle: np.ndarray) -> np.ndarray | float: ...
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:

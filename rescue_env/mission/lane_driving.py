@@ -288,6 +288,7 @@ class LaneDriver:
 
     def _leg_step(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
         cfg = self.config.legs
+        assert self._waypoint is not None  # set by _track_waypoint before every step
         target = self._lookahead(ref)
         curvature = pursuit_curvature(ref, target)
         if self._inside_turning_circle(ref, self._waypoint):
@@ -304,6 +305,7 @@ class LaneDriver:
     def _lookahead(self, ref: np.ndarray) -> np.ndarray:
         """A point ``lookahead_m`` ahead of the rover's projection on the leg; the waypoint when near."""
         wp, a = self._waypoint, self._anchor
+        assert wp is not None and a is not None  # set by _track_waypoint before every step
         lookahead = self.config.legs.lookahead_m
         leg = wp - a
         length = float(np.hypot(*leg))
