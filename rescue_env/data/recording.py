@@ -37,12 +37,20 @@ import argparse
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from detector.criteria import CriterionThresholds, entrapment_truth
+from detector.validation import (
+    checked,
+    instance_of,
+    non_negative_float,
+    optional,
+    positive_float,
+    validate_fields,
+)
 from rescue_env.data.logs import LogMetadata, RoverLog
 from rescue_env.data.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
 from rescue_env.sim.bullet import Sim
@@ -95,27 +103,21 @@ class RecordingConfig:
             scale set to half the rover's length (see :func:`criterion_for`).
     """
 
-    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
-    rover: RoverConfig = field(default_factory=RoverConfig)
-    sensor_rate_hz: float = 100.0
-    control_rate_hz: float = 10.0
-    settle_s: float = 0.3
-    encoder: EncoderConfig = field(default_factory=EncoderConfig)
-    reference: TrackerConfig | VisualOdometryConfig = field(default_factory=TrackerConfig)
-    criterion: CriterionThresholds | None = None
+    physics: PhysicsConfig = checked(None, instance_of(PhysicsConfig), default_factory=PhysicsConfig)
+    rover: RoverConfig = checked(None, instance_of(RoverConfig), default_factory=RoverConfig)
+    sensor_rate_hz: float = checked(100.0, positive_float)
+    control_rate_hz: float = checked(10.0, positive_float)
+    settle_s: float = checked(0.3, non_negative_float)
+    encoder: EncoderConfig = checked(None, instance_of(EncoderConfig), default_factory=EncoderConfig)
+    reference: TrackerConfig | VisualOdometryConfig = checked(
+        None, instance_of(TrackerConfig, VisualOdometryConfig), default_factory=TrackerConfig
+    )
+    criterion: CriterionThresholds | None = checked(None, optional(instance_of(CriterionThresholds)))
 
     def __post_init__(self) -> None:
-        if self.criterion is None and isinstance(self.rover, RoverConfig):
+        validate_fields(self)
+        if self.criterion is None:
             object.__setattr__(self, "criterion", criterion_for(self.rover))
-        for name, kind in (
-            ("physics", PhysicsConfig),
-            ("rover", RoverConfig),
-            ("encoder", EncoderConfig),
-            ("reference", (TrackerConfig, VisualOdometryConfig)),
-            ("criterion", CriterionThresholds),
-        ):
-            if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"RecordingConfig.{name} has the wrong type: {getattr(self, name)!r}")
         self.physics.substeps_per(self.sensor_rate_hz, "RecordingConfig.sensor_rate_hz")
         self.physics.substeps_per(self.control_rate_hz, "RecordingConfig.control_rate_hz")
         ratio = self.sensor_rate_hz / self.control_rate_hz
@@ -134,12 +136,13 @@ class RecordingConfig:
                 f"RecordingConfig.reference.rate_hz={self.reference.rate_hz!r} must not exceed "
                 f"sensor_rate_hz={self.sensor_rate_hz!r}"
             )
-        if not (math.isfinite(self.settle_s) and self.settle_s >= 0):
-            raise ValueError(f"RecordingConfig.settle_s must be finite and >= 0, got {self.settle_s!r}")
 
     @classmethod
     def fast(cls, **overrides: Any) -> RecordingConfig:
-        """The cheaper physics preset: 10 solver iterations and sphere wheels (REFERENCE.md §4)."""
+        """The cheaper physics preset: 10 solver iterations and sphere wheels.
+
+        A sphere's contacts with the ground's triangles are the cheapest kind of contact.
+        """
         base = dict(physics=PhysicsConfig.fast(), rover=RoverConfig(wheel_shape="sphere"))
         base.update(overrides)
         return cls(**base)

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from detector.validation import finite_float, float_in, positive_float, required, validate_fields
 from rescue_env.sim.hazards import Hazard, HighCenteringRidge, SandTrap
 from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.scenario_kinds import SCENARIO_KINDS as SCENARIO_NAMES
@@ -97,38 +98,16 @@ STRAIGHT_PROBABILITY = 0.3
 TURN_STEER = (0.2, 0.7)
 
 
-def _finite(owner: str, name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive_duration(owner: str, name: str, value: object) -> float:
-    number = _finite(owner, name, value)
-    if number <= 0:
-        raise ValueError(f"{owner}.{name} must be positive, got {value!r}")
-    return number
-
-
 @dataclass(frozen=True)
 class CommandSegment:
     """Hold a normalised command (as :meth:`rescue_env.sim.rover.Rover.command` takes it) for a while."""
 
-    duration_s: float
-    throttle: float
-    steer: float
+    duration_s: float = required(positive_float)
+    throttle: float = required(float_in(-1.0, 1.0))
+    steer: float = required(float_in(-1.0, 1.0))
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "duration_s", _positive_duration("CommandSegment", "duration_s", self.duration_s)
-        )
-        for name in ("throttle", "steer"):
-            value = _finite("CommandSegment", name, getattr(self, name))
-            if not -1.0 <= value <= 1.0:
-                raise ValueError(f"CommandSegment.{name} must lie in [-1, 1], got {value!r}")
-            object.__setattr__(self, name, value)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -154,7 +133,7 @@ class CommandProfile:
 
     def command_at(self, t_s: float) -> tuple[float, float]:
         """``(throttle, steer)`` in force at time ``t_s`` (s from the start; segments are half-open)."""
-        t = _finite("CommandProfile.command_at", "t_s", t_s)
+        t = finite_float("CommandProfile.command_at.t_s", t_s)
         if t < 0:
             raise ValueError(f"CommandProfile.command_at: t_s must be >= 0, got {t_s!r}")
         # Tiny tolerance: control times are computed as k / rate and may land a hair before an end.
@@ -208,14 +187,12 @@ class ScenarioInstance:
             raise ValueError(f"ScenarioInstance.hazard must be a hazard or None, got {self.hazard!r}")
         if len(self.start_xy_m) != 2:
             raise ValueError(f"ScenarioInstance.start_xy_m must be (x, y), got {self.start_xy_m!r}")
-        xy = tuple(_finite("ScenarioInstance", "start_xy_m", v) for v in self.start_xy_m)
+        xy = tuple(finite_float("ScenarioInstance.start_xy_m", v) for v in self.start_xy_m)
         object.__setattr__(self, "start_xy_m", xy)
         object.__setattr__(
-            self, "start_yaw_rad", _finite("ScenarioInstance", "start_yaw_rad", self.start_yaw_rad)
+            self, "start_yaw_rad", finite_float("ScenarioInstance.start_yaw_rad", self.start_yaw_rad)
         )
-        object.__setattr__(
-            self, "duration_s", _positive_duration("ScenarioInstance", "duration_s", self.duration_s)
-        )
+        object.__setattr__(self, "duration_s", positive_float("ScenarioInstance.duration_s", self.duration_s))
 
     def start_pose(self, rover_index: int = 0) -> tuple[tuple[float, float], float]:
         """Start ``((x, y), yaw)`` of a rover; lane ``i`` lies ``i * LANE_SPACING_M`` to the left."""
@@ -404,7 +381,7 @@ def make_scenario(
     duration = (
         spec.default_duration_s
         if duration_s is None
-        else _positive_duration("make_scenario", "duration_s", duration_s)
+        else positive_float("make_scenario.duration_s", duration_s)
     )
     rover = rover if rover is not None else RoverConfig()
     if not isinstance(rover, RoverConfig):

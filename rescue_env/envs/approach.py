@@ -129,6 +129,18 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from detector.validation import (
+    checked,
+    instance_of,
+    non_negative_float,
+    one_of,
+    optional,
+    positive_float,
+    positive_int,
+    tuple_of,
+    unit_float,
+    validate_fields,
+)
 from rescue_env import APPROACH_ENV_ID
 from rescue_env.envs.actions import check_action
 from rescue_env.mission.config import MissionConfig
@@ -183,14 +195,6 @@ def approach_mission_config(**overrides: Any) -> MissionConfig:
     return base.with_overrides(**overrides) if overrides else base
 
 
-def _number(owner: str, name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return float(value)
-
-
 @dataclass(frozen=True)
 class ApproachConfig:
     """Configuration of ``RoverRescue/Approach-v0`` (see the module docstring).
@@ -218,54 +222,29 @@ class ApproachConfig:
             (metres of path per metre of offset).
     """
 
-    mission: MissionConfig | None = None
-    hazard_kinds: tuple[str, ...] = HAZARD_KINDS
-    terrains: tuple[str, ...] = TERRAINS
-    max_steps: int = 1200
-    sos_timeout_s: float = 40.0
-    max_redraws: int = 8
-    near_start_probability: float = 0.0
-    near_start_throttle_scale: float = 0.3
-    start_drive_segment_s: tuple[float, float] = (1.0, 3.0)
-    success_bonus: float = 10.0
-    failure_penalty: float = 10.0
-    heading_weight_m_per_rad: float = 2.0
-    lateral_weight: float = 2.0
+    mission: MissionConfig | None = checked(None, optional(instance_of(MissionConfig)))
+    hazard_kinds: tuple[str, ...] = checked(HAZARD_KINDS, tuple_of(one_of(*HAZARD_KINDS), min_length=1))
+    terrains: tuple[str, ...] = checked(TERRAINS, tuple_of(one_of(*TERRAINS), min_length=1))
+    max_steps: int = checked(1200, positive_int)
+    sos_timeout_s: float = checked(40.0, positive_float)
+    max_redraws: int = checked(8, positive_int)
+    near_start_probability: float = checked(0.0, unit_float)
+    near_start_throttle_scale: float = checked(0.3, unit_float)
+    start_drive_segment_s: tuple[float, float] = checked((1.0, 3.0), tuple_of(positive_float, length=2))
+    success_bonus: float = checked(10.0, non_negative_float)
+    failure_penalty: float = checked(10.0, non_negative_float)
+    heading_weight_m_per_rad: float = checked(2.0, non_negative_float)
+    lateral_weight: float = checked(2.0, non_negative_float)
     _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        owner = "ApproachConfig"
-        if self.mission is not None and not isinstance(self.mission, MissionConfig):
-            raise ValueError(f"{owner}.mission must be a MissionConfig or None, got {self.mission!r}")
-        for name, allowed in (("hazard_kinds", HAZARD_KINDS), ("terrains", TERRAINS)):
-            value = getattr(self, name)
-            if isinstance(value, str) or not isinstance(value, (tuple, list)) or not value:
-                raise ValueError(f"{owner}.{name} must be a non-empty tuple from {allowed}, got {value!r}")
-            bad = [v for v in value if v not in allowed]
-            if bad:
-                raise ValueError(f"{owner}.{name} must be drawn from {allowed}, got {value!r}")
-            object.__setattr__(self, name, tuple(value))
-        for name in ("max_steps", "max_redraws"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{owner}.{name} must be an int >= 1, got {value!r}")
-        for name in ("sos_timeout_s",):
-            if _number(owner, name, getattr(self, name)) <= 0:
-                raise ValueError(f"{owner}.{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("success_bonus", "failure_penalty", "heading_weight_m_per_rad", "lateral_weight"):
-            if _number(owner, name, getattr(self, name)) < 0:
-                raise ValueError(f"{owner}.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("near_start_probability", "near_start_throttle_scale"):
-            p = _number(owner, name, getattr(self, name))
-            if not 0.0 <= p <= 1.0:
-                raise ValueError(f"{owner}.{name} must be in [0, 1], got {p!r}")
-        seg = self.start_drive_segment_s
-        if len(seg) != 2:
-            raise ValueError(f"{owner}.start_drive_segment_s must be (min, max), got {seg!r}")
-        lo, hi = (_number(owner, "start_drive_segment_s", v) for v in seg)
-        if not 0 < lo <= hi:
-            raise ValueError(f"{owner}.start_drive_segment_s must satisfy 0 < min <= max, got {seg!r}")
-        object.__setattr__(self, "start_drive_segment_s", (lo, hi))
+        validate_fields(self)
+        lo, hi = self.start_drive_segment_s
+        if lo > hi:
+            raise ValueError(
+                f"ApproachConfig.start_drive_segment_s must be (min, max) with min <= max, "
+                f"got {self.start_drive_segment_s!r}"
+            )
         mission = self.mission if self.mission is not None else approach_mission_config()
         needed = int(math.ceil(self.sos_timeout_s * mission.control_rate_hz)) + int(self.max_steps) + 1
         if mission.max_cycles < needed:
