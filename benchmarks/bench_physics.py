@@ -151,7 +151,7 @@ class World:
                 self.rovers.append(Rover(self.sim, agent, cand.rover, (x, y, z), 0.0))
         self.drive(0)
         self.sim.step(round(cand.physics.rate_hz))  # settle and get going
-        self.step = self.sim.client.stepSimulation  # bound once, as Sim does
+        self.step = self.sim.step_simulation  # the raw step, bound once
         self.per_step_s: list[float] = []
 
     def drive(self, block: int) -> None:

@@ -51,7 +51,7 @@ def step_vs_floor(pairs: int) -> dict[str, float]:
     with ScenarioSimulation(N_ROVERS, RecordingConfig()) as world:
         instance = make_scenario("rocky", 0, duration_s=600.0, terrain_seed=TERRAIN_SEED)
         world.reset(instance)
-        step_simulation = world.sim.client.stepSimulation  # bound once, as Sim does
+        step_simulation = world.sim.step_simulation  # the raw step, bound once
         substeps = world.sim.physics.substeps_per(world.config.control_rate_hz)
         profile = instance.profile
         period = world.control_period_s

@@ -1,10 +1,15 @@
-"""The PyBullet world: one physics client, a fixed rate, a body registry and snapshots.
+"""The PyBullet world: one physics client, a fixed rate, a body registry, snapshots and body helpers.
 
-``Sim`` is the only place in the package that opens a physics connection. Every
-other module (rover, terrain, hazards) receives a ``Sim`` and calls pybullet
-through ``sim.client``, so two ``Sim`` objects in one process never share a
-world (REFERENCE.md §4: the module-level ``pybullet.*`` calls all talk to the
-first connection).
+``Sim`` is the only module of the package that talks to PyBullet. Every other
+module (rover, terrain, hazards, renderer, tow rig) receives a ``Sim`` and
+calls its helpers: they create bodies, change their dynamics, drive motors,
+apply forces, read states and contacts and render camera images, each on this
+``Sim``'s own connection. So two ``Sim`` objects in one process never share a
+world: the module-level ``pybullet.*`` calls would all talk to the first
+connection opened.
+
+Units are SI (m, kg, s, N, rad) unless a name says otherwise; positions and
+orientations are in the world frame, quaternions (x, y, z, w).
 """
 
 from __future__ import annotations
@@ -15,14 +20,26 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 
+import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from rescue_env.sim.physics_config import PhysicsConfig
+
+#: Motor control modes of :meth:`Sim.set_joint_motors` and :meth:`Sim.set_joint_motor`.
+VELOCITY_CONTROL: int = pybullet.VELOCITY_CONTROL
+POSITION_CONTROL: int = pybullet.POSITION_CONTROL
+#: Frames of :meth:`Sim.apply_external_force`'s force and point: world, or the link's own.
+WORLD_FRAME: int = pybullet.WORLD_FRAME
+LINK_FRAME: int = pybullet.LINK_FRAME
+
+Vec3 = Sequence[float]
+Quaternion = Sequence[float]
+Rgba = Sequence[float]
 
 
 @contextlib.contextmanager
@@ -53,11 +70,29 @@ def _c_stdout_silenced(active: bool = True) -> Iterator[None]:
 
 
 class Sim:
-    """One PyBullet world with a fixed step, a name->body registry and snapshots.
+    """One PyBullet world with a fixed step, a name->body registry, snapshots and body helpers.
 
     Use it as a context manager or call ``close()`` (idempotent). ``reset()``
     empties the world and re-applies the engine settings, which
-    ``resetSimulation`` silently reverts (REFERENCE.md §4).
+    ``resetSimulation`` silently reverts to PyBullet's defaults.
+
+    The per-step calls are attributes bound once to the client (a
+    ``BulletClient`` builds a new ``functools.partial`` on every attribute
+    access, about 1 us a call); they take PyBullet's own arguments:
+
+    * ``get_base_pose(body) -> (position, quaternion)`` of the base's centre of mass;
+    * ``get_base_velocity(body) -> (linear, angular)``, world frame;
+    * ``get_joint_states(body, joints)``: per joint ``(position, velocity, reaction, motor torque)``;
+    * ``set_joint_motors(body, joints, mode, targetVelocities=..., forces=...)`` and
+      ``set_joint_motor(body, joint, mode, targetPosition=..., force=..., maxVelocity=...)``,
+      with ``mode`` one of :data:`VELOCITY_CONTROL`, :data:`POSITION_CONTROL`;
+    * ``get_contact_points(bodyA, bodyB, linkIndexA=...)``: PyBullet's contact tuples
+      (index 2: body B, 7: normal on B, 9: normal force N);
+    * ``apply_external_force(body, link, force, point, frame)`` for the next step only,
+      ``frame`` one of :data:`WORLD_FRAME`, :data:`LINK_FRAME`;
+    * ``step_simulation()``: one raw engine step that does *not* advance
+      :attr:`step_count`; for benchmarks that time the physics floor, use
+      :meth:`step` everywhere else.
 
     Args:
         physics: engine settings.
@@ -77,10 +112,9 @@ class Sim:
         self._snapshots: dict[int, int] = {}  # state id -> step count at save
         self._steps = 0
         self._files_dir = Path(tempfile.mkdtemp(prefix="rover_rescue_sim_"))
-        # BulletClient builds a functools.partial on every attribute access
-        # (about 1 us per call, REFERENCE.md §4): bind the hot ones once.
+        # BulletClient builds a functools.partial on every attribute access: bind the hot ones once.
         c = self._client
-        self._step_simulation = c.stepSimulation
+        self.step_simulation = c.stepSimulation
         self.get_base_pose = c.getBasePositionAndOrientation
         self.get_base_velocity = c.getBaseVelocity
         self.get_joint_states = c.getJointStates
@@ -94,7 +128,7 @@ class Sim:
 
     @property
     def client(self) -> BulletClient:
-        """The physics client; every pybullet call of the package goes through it."""
+        """The raw physics client, for tests that probe the engine; the package uses the helpers."""
         if self._client is None:
             raise RuntimeError("Sim is closed")
         return self._client
@@ -161,7 +195,7 @@ class Sim:
         """Advance the world by ``n_substeps`` fixed physics steps."""
         if not isinstance(n_substeps, int) or n_substeps < 0:
             raise ValueError(f"n_substeps must be a non-negative integer, got {n_substeps!r}")
-        step = self._step_simulation
+        step = self.step_simulation
         if self._client is None:
             raise RuntimeError("Sim is closed")
         for _ in range(n_substeps):
@@ -227,6 +261,164 @@ class Sim:
         if not path.exists():
             path.write_text(text)
         return str(path)
+
+    # -- creating bodies --------------------------------------------------------------------------
+
+    def load_urdf(self, path: str, position_m: Vec3, orientation_xyzw: Quaternion) -> int:
+        """Load a URDF file with the inertia it states (not one PyBullet computes); returns the body id."""
+        c = self.client
+        return c.loadURDF(
+            path,
+            basePosition=position_m,
+            baseOrientation=orientation_xyzw,
+            flags=c.URDF_USE_INERTIA_FROM_FILE,
+        )
+
+    def joint_indices(self, body_id: int) -> dict[str, int]:
+        """Joint name -> joint index of a body (a joint's child link has the same index)."""
+        c = self.client
+        joints = {}
+        for j in range(c.getNumJoints(body_id)):
+            joints[c.getJointInfo(body_id, j)[1].decode()] = j
+        return joints
+
+    def create_plane(self, position_m: Vec3 | None = None) -> int:
+        """A static infinite plane, normal +z, through ``position_m`` (the origin if omitted)."""
+        c = self.client
+        shape = c.createCollisionShape(c.GEOM_PLANE)
+        if position_m is None:
+            return c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shape)
+        return c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shape, basePosition=position_m)
+
+    def create_heightfield(self, heights_m: np.ndarray, cell_m: float, center_xy_m: Sequence[float]) -> int:
+        """A static heightfield; returns the body id.
+
+        ``heights_m`` (nx, ny) holds world heights (m): ``heights_m[i, j]`` at
+        ``center_xy_m + ((i, j) - ((nx, ny) - 1) / 2) * cell_m``. Bullet
+        centres a heightfield on the middle of its height range, so the body is
+        placed there and the grid's heights come out as world heights.
+        """
+        c = self.client
+        nx, ny = heights_m.shape
+        lo, hi = float(heights_m.min()), float(heights_m.max())
+        shape = c.createCollisionShape(
+            c.GEOM_HEIGHTFIELD,
+            meshScale=[cell_m, cell_m, 1.0],
+            # PyBullet reads row index i (along x) fastest: data[i + j * nx] = h[i, j].
+            heightfieldData=heights_m.T.ravel().tolist(),
+            numHeightfieldRows=nx,
+            numHeightfieldColumns=ny,
+        )
+        return c.createMultiBody(
+            baseMass=0, baseCollisionShapeIndex=shape, basePosition=(*center_xy_m, (lo + hi) / 2)
+        )
+
+    def create_mesh_body(
+        self,
+        path: str,
+        position_m: Vec3,
+        orientation_xyzw: Quaternion,
+        rgba: Rgba,
+        mesh_scale: Vec3 | None = None,
+    ) -> int:
+        """A static body whose collision shape is the convex hull of a Wavefront ``.obj`` file.
+
+        The faces give the visual, coloured ``rgba``; ``mesh_scale`` scales
+        both along the body's x, y, z. Shapes from files, unlike shapes from
+        ``vertices=`` lists, do not leak memory when the world is reset.
+        """
+        c = self.client
+        scale = {} if mesh_scale is None else {"meshScale": mesh_scale}
+        return c.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=c.createCollisionShape(c.GEOM_MESH, fileName=path, **scale),
+            baseVisualShapeIndex=c.createVisualShape(c.GEOM_MESH, fileName=path, rgbaColor=rgba, **scale),
+            basePosition=position_m,
+            baseOrientation=orientation_xyzw,
+        )
+
+    def create_box(self, half_extents_m: Vec3, mass_kg: float, position_m: Vec3) -> int:
+        """A box body (static if ``mass_kg`` is 0), axis-aligned, centred at ``position_m``."""
+        c = self.client
+        shape = c.createCollisionShape(c.GEOM_BOX, halfExtents=half_extents_m)
+        return c.createMultiBody(mass_kg, shape, basePosition=position_m)
+
+    def create_sphere(self, radius_m: float, mass_kg: float, position_m: Vec3) -> int:
+        """A sphere body (static if ``mass_kg`` is 0) centred at ``position_m``."""
+        c = self.client
+        shape = c.createCollisionShape(c.GEOM_SPHERE, radius=radius_m)
+        return c.createMultiBody(mass_kg, shape, basePosition=position_m)
+
+    def change_dynamics(self, body_id: int, link_index: int, **params: float) -> None:
+        """Set contact and friction parameters of one link (-1: the base), PyBullet's names.
+
+        E.g. ``lateralFriction``, ``rollingFriction``, ``spinningFriction``,
+        ``contactStiffness`` (N/m) with ``contactDamping`` (N s/m).
+        """
+        self.client.changeDynamics(body_id, link_index, **params)
+
+    def set_colour(self, body_id: int, link_index: int, rgba: Rgba) -> None:
+        """Colour of one link's visual (-1: the base)."""
+        self.client.changeVisualShape(body_id, link_index, rgbaColor=rgba)
+
+    # -- placing bodies -----------------------------------------------------------------------------
+
+    def reset_base_pose(self, body_id: int, position_m: Vec3, orientation_xyzw: Quaternion) -> None:
+        """Teleport a body's base (its centre of mass) without stepping."""
+        self.client.resetBasePositionAndOrientation(body_id, position_m, orientation_xyzw)
+
+    def reset_base_velocity(self, body_id: int, linear_mps: Vec3, angular_radps: Vec3) -> None:
+        """Set a base's linear and angular velocity (world frame)."""
+        self.client.resetBaseVelocity(body_id, linear_mps, angular_radps)
+
+    def reset_joint_states(
+        self,
+        body_id: int,
+        joints: Sequence[int],
+        positions: Sequence[Sequence[float]],
+        velocities: Sequence[Sequence[float]],
+    ) -> None:
+        """Set several joints' positions and velocities in one call (one list per joint)."""
+        self.client.resetJointStatesMultiDof(
+            body_id, joints, targetValues=positions, targetVelocities=velocities
+        )
+
+    def update_contacts(self) -> None:
+        """Run one collision pass without stepping: refreshes the contact points of moved bodies."""
+        self.client.performCollisionDetection()
+
+    # -- camera ------------------------------------------------------------------------------------
+
+    def view_matrix(
+        self, target_m: Vec3, distance_m: float, yaw_deg: float, pitch_deg: float, roll_deg: float = 0.0
+    ) -> list[float]:
+        """Camera view matrix (16 floats, column-major) looking at ``target_m`` from ``distance_m``, z up."""
+        return self.client.computeViewMatrixFromYawPitchRoll(
+            target_m, distance_m, yaw_deg, pitch_deg, roll_deg, 2
+        )
+
+    def projection_matrix(self, fov_deg: float, aspect: float, near_m: float, far_m: float) -> list[float]:
+        """Perspective projection matrix (16 floats, column-major); ``fov_deg`` vertical."""
+        return self.client.computeProjectionMatrixFOV(fov_deg, aspect, near_m, far_m)
+
+    def camera_image(
+        self, width_px: int, height_px: int, view: Sequence[float], projection: Sequence[float]
+    ) -> np.ndarray:
+        """An RGB image (height_px, width_px, 3) uint8 from the software renderer (works headless)."""
+        c = self.client
+        _, _, rgba, _, _ = c.getCameraImage(
+            width_px,
+            height_px,
+            viewMatrix=view,
+            projectionMatrix=projection,
+            renderer=c.ER_TINY_RENDERER,
+            flags=c.ER_NO_SEGMENTATION_MASK,
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(height_px, width_px, 4)[:, :, :3].copy()
+
+    def euler_from_quaternion(self, orientation_xyzw: Quaternion) -> tuple[float, float, float]:
+        """(roll, pitch, yaw) in rad of a quaternion, PyBullet's convention."""
+        return self.client.getEulerFromQuaternion(orientation_xyzw)
 
     # -- snapshots --------------------------------------------------------------------------------
 

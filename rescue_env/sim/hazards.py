@@ -152,16 +152,9 @@ def _static_hull(
     rgba: tuple[float, float, float, float],
 ) -> int:
     """A static convex body from generated .obj text, placed and yawed, with its friction."""
-    c = sim.client
     path = sim.file_path(f"{file_stem}.obj", obj_text)
-    body = c.createMultiBody(
-        baseMass=0,
-        baseCollisionShapeIndex=c.createCollisionShape(c.GEOM_MESH, fileName=path),
-        baseVisualShapeIndex=c.createVisualShape(c.GEOM_MESH, fileName=path, rgbaColor=rgba),
-        basePosition=position,
-        baseOrientation=_quat_yaw(yaw_rad),
-    )
-    c.changeDynamics(body, -1, lateralFriction=friction)
+    body = sim.create_mesh_body(path, position, _quat_yaw(yaw_rad), rgba)
+    sim.change_dynamics(body, -1, lateralFriction=friction)
     return body
 
 
@@ -589,7 +582,6 @@ class SandTrap:
         ``name/side+1``.
         """
         pos = (float(self.position_m[0]), float(self.position_m[1]), self.ground_z(terrain))
-        c = sim.client
         body = -1
         for part, obj, sand in self._solids():
             friction = self.friction if sand else self.rim_friction
@@ -597,7 +589,7 @@ class SandTrap:
             part_body = _static_hull(sim, f"trap_{part}", obj, pos, self.yaw_rad, friction, rgba)
             if sand:
                 # Loose sand gives: a soft, damped contact absorbs the lugs' kicks.
-                c.changeDynamics(
+                sim.change_dynamics(
                     part_body,
                     -1,
                     contactStiffness=self.sand_stiffness_n_per_m,

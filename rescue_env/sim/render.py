@@ -91,36 +91,27 @@ class MissionRenderer:
     def camera(self, env) -> tuple[list[float], list[float]]:
         """View and projection matrices for the configured camera."""
         cfg = self.config
-        c = env.sim.client
+        sim = env.sim
         positions = np.array([r.read_base()[0] for r in env.rovers])
         if cfg.camera == "chase":
             i = env.possible_agents.index(cfg.chase_agent)
             _, quat, _, _ = env.rovers[i].read_base()
-            yaw = math.degrees(c.getEulerFromQuaternion(quat)[2])
+            yaw = math.degrees(sim.euler_from_quaternion(quat)[2])
             target = positions[i]
-            view = c.computeViewMatrixFromYawPitchRoll(target.tolist(), 3.0, yaw - 90.0, -25.0, 0.0, 2)
+            view = sim.view_matrix(target.tolist(), 3.0, yaw - 90.0, -25.0, 0.0)
         else:
             target = positions.mean(axis=0)
             spread = float(np.max(np.linalg.norm(positions[:, :2] - target[:2], axis=1)))
             distance = max(cfg.min_distance_m, 2.2 * spread + 2.0)
-            view = c.computeViewMatrixFromYawPitchRoll(target.tolist(), distance, 0.0, cfg.pitch_deg, 0.0, 2)
+            view = sim.view_matrix(target.tolist(), distance, 0.0, cfg.pitch_deg, 0.0)
         aspect = cfg.width_px / cfg.height_px
-        projection = c.computeProjectionMatrixFOV(cfg.fov_deg, aspect, 0.05, 100.0)
+        projection = sim.projection_matrix(cfg.fov_deg, aspect, 0.05, 100.0)
         return view, projection
 
     def render(self, env) -> np.ndarray:
         cfg = self.config
-        c = env.sim.client
         view, projection = self.camera(env)
-        _, _, rgba, _, _ = c.getCameraImage(
-            cfg.width_px,
-            cfg.height_px,
-            viewMatrix=view,
-            projectionMatrix=projection,
-            renderer=c.ER_TINY_RENDERER,
-            flags=c.ER_NO_SEGMENTATION_MASK,
-        )
-        image = np.asarray(rgba, dtype=np.uint8).reshape(cfg.height_px, cfg.width_px, 4)[:, :, :3].copy()
+        image = env.sim.camera_image(cfg.width_px, cfg.height_px, view, projection)
         segments = env.tow_segments()
         try:
             from PIL import Image, ImageDraw

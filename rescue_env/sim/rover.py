@@ -11,9 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet
 
-from rescue_env.sim.bullet import Sim
+from rescue_env.sim.bullet import POSITION_CONTROL, VELOCITY_CONTROL, Sim
 from rescue_env.sim.kinematics import AckermannGeometry
 from rescue_env.sim.rotations import quat_to_matrix, yaw_quaternion
 from rescue_env.sim.rover_config import FLIP_TILT_RAD, RoverConfig, TowPoint, tilt_from_quaternion
@@ -44,10 +43,6 @@ def _position(position_m: object) -> tuple[float, float, float]:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"position_m must be finite, got {position_m!r}")
     return float(arr[0]), float(arr[1]), float(arr[2]) if arr.shape == (3,) else 0.0
-
-
-_VELOCITY_CONTROL = pybullet.VELOCITY_CONTROL
-_POSITION_CONTROL = pybullet.POSITION_CONTROL
 
 
 class _Drive:
@@ -92,35 +87,28 @@ class Rover:
         self.config = config if config is not None else RoverConfig()
         self.geometry = self.config.geometry
         self._drive = _Drive(self.config, self.geometry)
-        c = sim.client
         if self.config.wheel_shape == "cylinder":
             sim.file_path("wheel.obj", wheel_obj(self.config))  # the URDF refers to it by name
         path = sim.file_path("rover.urdf", rover_urdf(self.config))
         x, y, z = _position(position_m)
         yaw = _finite(yaw_rad, "yaw_rad")
-        flags = c.URDF_USE_INERTIA_FROM_FILE
-        self.body_id = c.loadURDF(
-            path, basePosition=self._spawn_xyz(x, y, z), baseOrientation=yaw_quaternion(yaw), flags=flags
-        )
+        self.body_id = sim.load_urdf(path, self._spawn_xyz(x, y, z), yaw_quaternion(yaw))
         sim.register(name, self.body_id)
-        joints = {}
-        for j in range(c.getNumJoints(self.body_id)):
-            info = c.getJointInfo(self.body_id, j)
-            joints[info[1].decode()] = j
+        joints = sim.joint_indices(self.body_id)
         # The package-wide order (rescue_env.sim.kinematics.WHEEL_NAMES, STEER_NAMES).
         self.wheel_joints = tuple(joints[f"wheel_{s}"] for s in ("fl", "fr", "rl", "rr"))
         self.steer_joints = tuple(joints[f"steer_{s}"] for s in ("fl", "fr"))
         self._all_joints = list(self.wheel_joints + self.steer_joints)
         self.wheel_links = self.wheel_joints  # a joint's child link has the joint's index
         for link in self.wheel_links:
-            c.changeDynamics(
+            sim.change_dynamics(
                 self.body_id,
                 link,
                 lateralFriction=self.config.wheel_friction,
                 rollingFriction=0.0,
                 spinningFriction=0.0,
             )
-        c.changeDynamics(self.body_id, -1, lateralFriction=self.config.body_friction)
+        sim.change_dynamics(self.body_id, -1, lateralFriction=self.config.body_friction)
         self._gravity_n = self.config.total_mass_kg * sim.physics.gravity_mps2
         self._throttle = 0.0
         self._steer = 0.0
@@ -163,7 +151,7 @@ class Rover:
         self.sim.set_joint_motors(
             body,
             self.wheel_joints,
-            _VELOCITY_CONTROL,
+            VELOCITY_CONTROL,
             targetVelocities=self._wheel_targets.tolist(),
             forces=drive.wheel_forces,
         )
@@ -174,7 +162,7 @@ class Rover:
             set_joint_motor(
                 body,
                 joint,
-                _POSITION_CONTROL,
+                POSITION_CONTROL,
                 targetPosition=target,
                 force=drive.steer_force,
                 maxVelocity=drive.steer_rate,
@@ -193,7 +181,7 @@ class Rover:
         sim.set_joint_motors(
             self.body_id,
             self.wheel_joints,
-            sim.client.VELOCITY_CONTROL,
+            VELOCITY_CONTROL,
             targetVelocities=[0.0] * 4,
             forces=[0.0] * 4,
         )
@@ -326,14 +314,14 @@ class Rover:
         """
         x, y, z = _position(position_m)
         yaw = _finite(yaw_rad, "yaw_rad")
-        c = self.sim.client
+        sim = self.sim
         base_z = z + rest_height_m(self.config)
         quat = yaw_quaternion(yaw)
-        c.resetBasePositionAndOrientation(self.body_id, (x, y, base_z + CONTACT_FLUSH_LIFT_M), quat)
-        c.performCollisionDetection()
-        c.resetBasePositionAndOrientation(self.body_id, (x, y, base_z), quat)
-        c.resetBaseVelocity(self.body_id, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        sim.reset_base_pose(self.body_id, (x, y, base_z + CONTACT_FLUSH_LIFT_M), quat)
+        sim.update_contacts()
+        sim.reset_base_pose(self.body_id, (x, y, base_z), quat)
+        sim.reset_base_velocity(self.body_id, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         # One call for all six joints: bit-identical to one resetJointState each, a fifth of the cost.
         zeros = [[0.0]] * len(self._all_joints)
-        c.resetJointStatesMultiDof(self.body_id, self._all_joints, targetValues=zeros, targetVelocities=zeros)
+        sim.reset_joint_states(self.body_id, self._all_joints, zeros, zeros)
         self.command(0.0, 0.0)

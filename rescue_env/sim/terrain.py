@@ -302,10 +302,8 @@ def build_terrain(sim: Sim, config: TerrainConfig | None = None, seed: int = 0) 
 
 
 def _build_flat(sim: Sim, config: TerrainConfig) -> Terrain:
-    c = sim.client
-    shape = c.createCollisionShape(c.GEOM_PLANE)
-    body = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shape)
-    c.changeDynamics(body, -1, lateralFriction=config.friction)
+    body = sim.create_plane()
+    sim.change_dynamics(body, -1, lateralFriction=config.friction)
     sim.register("terrain", body)
     return Terrain(config, body, np.zeros((1, 1)), (0.0, 0.0), 1.0)
 
@@ -441,7 +439,6 @@ def _segment_distance(
 
 
 def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> Terrain:
-    c = sim.client
     nx, ny = config.grid_shape
     cell = config.cell_m
     heights = smooth_noise(rng, (nx, ny), cell, config.undulation_length_m, config.undulation_std_m)
@@ -449,30 +446,14 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
     origin = (config.center_m[0] - (nx - 1) * cell / 2, config.center_m[1] - (ny - 1) * cell / 2)
     if config.level_keep_clear:
         heights = level_zones(heights, origin, cell, config.keep_clear, config.level_blend_m)
-    lo, hi = float(heights.min()), float(heights.max())
-    shape = c.createCollisionShape(
-        c.GEOM_HEIGHTFIELD,
-        meshScale=[cell, cell, 1.0],
-        # PyBullet reads row index i (along x) fastest: data[i + j * nx] = h[i, j].
-        heightfieldData=heights.T.ravel().tolist(),
-        numHeightfieldRows=nx,
-        numHeightfieldColumns=ny,
-    )
-    # Bullet centres a heightfield on the middle of its height range.
-    body = c.createMultiBody(
-        baseMass=0, baseCollisionShapeIndex=shape, basePosition=(*config.center_m, (lo + hi) / 2)
-    )
-    c.changeDynamics(body, -1, lateralFriction=config.friction)
-    c.changeVisualShape(body, -1, rgbaColor=(0.72, 0.45, 0.3, 1.0))
+    body = sim.create_heightfield(heights, cell, config.center_m)
+    sim.change_dynamics(body, -1, lateralFriction=config.friction)
+    sim.set_colour(body, -1, (0.72, 0.45, 0.3, 1.0))
     sim.register("terrain", body)
     # A floor just under the lowest point catches anything that leaves the
     # heightfield's edge instead of letting it fall forever.
-    floor = c.createMultiBody(
-        baseMass=0,
-        baseCollisionShapeIndex=c.createCollisionShape(c.GEOM_PLANE),
-        basePosition=(0, 0, lo - 0.01),
-    )
-    c.changeDynamics(floor, -1, lateralFriction=config.friction)
+    floor = sim.create_plane((0, 0, float(heights.min()) - 0.01))
+    sim.change_dynamics(floor, -1, lateralFriction=config.friction)
     sim.register("terrain_floor", floor)
     terrain = Terrain(config, body, heights, origin, cell)
 
@@ -510,16 +491,14 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
         scale = [r, r * aspect, half_h]
         ground = float(terrain.height_at(x, y))
         center_z = ground + protrusion - half_h
-        rock_body = c.createMultiBody(
-            baseMass=0,
-            baseCollisionShapeIndex=c.createCollisionShape(c.GEOM_MESH, fileName=template, meshScale=scale),
-            baseVisualShapeIndex=c.createVisualShape(
-                c.GEOM_MESH, fileName=template, meshScale=scale, rgbaColor=(0.45, 0.4, 0.37, 1.0)
-            ),
-            basePosition=(x, y, center_z),
-            baseOrientation=(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
+        rock_body = sim.create_mesh_body(
+            template,
+            (x, y, center_z),
+            (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
+            (0.45, 0.4, 0.37, 1.0),
+            mesh_scale=scale,
         )
-        c.changeDynamics(rock_body, -1, lateralFriction=config.rock_friction)
+        sim.change_dynamics(rock_body, -1, lateralFriction=config.rock_friction)
         kind = "boulder" if blocking else "rock"
         sim.register(f"{kind}_{idx}", rock_body)
         terrain.add_obstacle(

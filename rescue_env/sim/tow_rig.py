@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from rescue_env.sim.bullet import WORLD_FRAME
 from rescue_env.sim.tow_line import TowCommand, TowLine, capture_geometry
 
 
@@ -50,7 +51,6 @@ class TowRig:
         self._pose = sim.get_base_pose
         self._vel = sim.get_base_velocity
         self._force = sim.apply_external_force
-        self._world_frame = sim.client.WORLD_FRAME
         self.last_force_n = 0.0
 
     def _point_state(self, body: int, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,6 +96,6 @@ class TowRig:
         self.last_force_n = tension
         if tension > 0.0:
             f = unit * tension
-            self._force(self.victim.body_id, -1, f.tolist(), vp.tolist(), self._world_frame)
-            self._force(self.rescuer.body_id, -1, (-f).tolist(), rp.tolist(), self._world_frame)
+            self._force(self.victim.body_id, -1, f.tolist(), vp.tolist(), WORLD_FRAME)
+            self._force(self.rescuer.body_id, -1, (-f).tolist(), rp.tolist(), WORLD_FRAME)
         return tension

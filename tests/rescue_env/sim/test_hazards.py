@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from detector.criteria import entrapment_truth
-from rescue_env.sim.bullet import Sim
+from rescue_env.sim.bullet import WORLD_FRAME, Sim
 from rescue_env.sim.hazards import HighCenteringRidge, SandTrap
 from rescue_env.sim.kinematics import forward_kinematics
 from rescue_env.sim.rover import Rover
@@ -114,7 +114,7 @@ def drive(
             if force is not None and (f := force(rover)) is not None:
                 # External forces last one physics step.
                 point = rover.tow_point_world("rear").tolist()
-                sim.apply_external_force(rover.body_id, -1, f, point, sim.client.WORLD_FRAME)
+                sim.apply_external_force(rover.body_id, -1, f, point, WORLD_FRAME)
             sim.step(1)
         if not record:
             continue

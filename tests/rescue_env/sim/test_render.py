@@ -9,6 +9,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 import rescue_env
 from rescue_env.envs.mission_env import RoverRescueEnv, display_available
+from rescue_env.sim.bullet import Sim
 from rescue_env.sim.render import MissionRenderer, RenderConfig, project
 
 FAST = dict(scenario="flat", fidelity="fast", settle_s=0.1, max_cycles=20)
@@ -56,13 +57,9 @@ def test_human_mode_headless_raises_a_clear_error():
 
 
 def test_projection_matches_the_camera():
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
-
-    client = BulletClient(connection_mode=pybullet.DIRECT)
-    view = client.computeViewMatrixFromYawPitchRoll([1.0, 2.0, 0.0], 5.0, 30.0, -40.0, 0.0, 2)
-    proj = client.computeProjectionMatrixFOV(50.0, 4 / 3, 0.05, 100.0)
-    client.disconnect()
+    with Sim() as sim:
+        view = sim.view_matrix([1.0, 2.0, 0.0], 5.0, 30.0, -40.0, 0.0)
+        proj = sim.projection_matrix(50.0, 4 / 3, 0.05, 100.0)
     uv, front = project(np.array([[1.0, 2.0, 0.0]]), view, proj, 320, 240)
     assert front.all()
     np.testing.assert_allclose(uv[0], [160.0, 120.0], atol=1e-6)  # the target is the image centre

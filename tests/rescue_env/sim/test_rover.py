@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rescue_env.mission.config import fidelity_preset
-from rescue_env.sim.bullet import Sim
+from rescue_env.sim.bullet import LINK_FRAME, Sim
 from rescue_env.sim.kinematics import AckermannGeometry, ackermann_steer_angles
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rover import Rover
@@ -201,9 +201,7 @@ def test_idle_wheels_roll_freely_while_braked_ones_hold(flat_rover):
     def pushed(seconds: float = 1.0) -> float:
         start = rover.read_base()[0][0]
         for _ in range(round(seconds * sim.physics.rate_hz)):
-            sim.apply_external_force(
-                rover.body_id, -1, (10.0, 0.0, 0.0), (0.0, 0.0, 0.0), sim.client.LINK_FRAME
-            )
+            sim.apply_external_force(rover.body_id, -1, (10.0, 0.0, 0.0), (0.0, 0.0, 0.0), LINK_FRAME)
             sim.step(1)
         return float(rover.read_base()[0][0] - start)
 
@@ -348,7 +346,7 @@ def test_a_reset_start_does_not_depend_on_what_ran_before(shape, drive):
 def test_flipped_rover_is_detected(flat_rover):
     sim, rover = flat_rover.sim, flat_rover
     upside_down = (1.0, 0.0, 0.0, 0.0)
-    sim.client.resetBasePositionAndOrientation(rover.body_id, (0, 0, 0.5), upside_down)
+    sim.reset_base_pose(rover.body_id, (0, 0, 0.5), upside_down)
     sim.step(200)
     assert rover.is_flipped()
     assert rover.tilt_rad() > math.radians(150)
@@ -369,10 +367,7 @@ def test_contacts_between_two_rovers_are_reported(sim, drive):
 def test_chassis_contacts_report_what_rests_on_the_body(flat_rover):
     sim, rover = flat_rover.sim, flat_rover
     assert rover.chassis_contacts() == {}  # only the wheels touch the ground
-    c = sim.client
-    box = c.createMultiBody(
-        2.0, c.createCollisionShape(c.GEOM_BOX, halfExtents=(0.05, 0.05, 0.05)), basePosition=(0, 0, 0.5)
-    )
+    box = sim.create_box((0.05, 0.05, 0.05), 2.0, (0, 0, 0.5))
     sim.step(200)
     contacts = rover.chassis_contacts()
     assert set(contacts) == {box}
