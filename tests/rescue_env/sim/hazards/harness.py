@@ -1,14 +1,16 @@
-"""Hazards entrap a rover physically, the victim cannot free itself, and a moderate tow does.
+"""The hazard tests' harness: a rover driven onto a hazard, judged by the formal criterion, then its own
+attempts and a tow.
 
 A rover drives straight at nominal speed onto each hazard; the seed varies
 its lateral offset, heading, the hazard's yaw and position, and the terrain
 (even seeds flat, odd seeds rocky). The approach runs once per (hazard, seed)
-in a module fixture, which keeps a snapshot of the entrapped state for the
-escape and tow tests. "Entrapped" is the paper's formal criterion on ground
-truth (odometry through the Ackermann kinematics against the true twist,
+and test session (the ``approaches`` fixture of this folder's conftest), which
+keeps a snapshot of the entrapped state for the escape and tow tests.
+"Entrapped" is the paper's formal criterion on ground truth (odometry through
+the Ackermann kinematics against the true twist,
 ``detector.criteria.entrapment_truth`` with the rover's ``criterion_for``
-tolerances, as recordings and the mission use it); "freed" means that afterwards full
-reverse moves the rover at more than 60% of its top speed.
+tolerances, as recordings and the mission use it); "freed" means that
+afterwards full reverse moves the rover at more than 60% of its top speed.
 """
 
 from __future__ import annotations
@@ -131,6 +133,8 @@ def drive(
 
 @dataclass
 class Approach:
+    """A rover driven onto a hazard, with a snapshot of the entrapped state."""
+
     kind: str
     seed: int
     sim: Sim
@@ -187,14 +191,6 @@ def tow(run: Approach, force_n: float, wheels: str, direction_deg: float = 180.0
     return freed(run)
 
 
-@pytest.fixture(scope="module")
-def approaches():
-    runs = {(kind, seed): approach(kind, seed) for kind in APPROACH_S for seed in FAST_SEEDS}
-    yield runs
-    for run in runs.values():
-        run.sim.close()
-
-
 def assert_entrapped(run: Approach) -> None:
     """The formal criterion holds, the wheels turn at the command, the rover is upright."""
     where = f"{run.kind} seed {run.seed}"
@@ -208,69 +204,8 @@ def assert_entrapped(run: Approach) -> None:
     assert not run.rover.is_flipped(), where
 
 
-@pytest.mark.parametrize("seed", FAST_SEEDS)
-def test_ridge_high_centres_the_rover_with_every_wheel_in_the_air(approaches, seed):
-    run = approaches[("ridge", seed)]
-    assert_entrapped(run)
-    assert float(np.mean(run.window.belly)) > 0.95  # REFERENCE.md §4 measured 87-99% on round ridges
-    assert run.rover.wheel_load_fraction() < 0.05
-    assert float(np.mean(run.window.planar_speed)) < 0.005
-
-
-@pytest.mark.parametrize("seed", FAST_SEEDS)
-def test_sand_trap_entraps_the_rover_on_its_wheels(approaches, seed):
-    run = approaches[("sand_trap", seed)]
-    assert_entrapped(run)
-    assert float(np.mean(run.window.belly)) < 0.1  # not high-centred: the wheels carry it
-    # In the hollow: past the lip's foot, short of the bank.
-    trap = run.hazard
-    x = run.rover.read_base()[0][0] - trap.position_m[0]
-    assert -trap.floor_length_m < x < 0.0
-
-
-def test_sand_trap_jiggles_more_than_the_ridge(approaches):
-    # Measured over the same window: the trapped rover's lugs keep kicking a body that rests on its
-    # wheels; the high-centred one's wheels spin in the air.
-    def rms(run: Approach, part: str) -> float:
-        return float(np.sqrt(np.mean(np.square(getattr(run.window, part)))))
-
-    for part in ("v", "w"):
-        ridge = max(rms(approaches[("ridge", s)], part) for s in FAST_SEEDS)
-        trap = min(rms(approaches[("sand_trap", s)], part) for s in FAST_SEEDS)
-        assert trap > 3 * ridge + 1e-3, (part, trap, ridge)
-
-
-@pytest.mark.parametrize("kind", ["ridge", "sand_trap"])
-@pytest.mark.parametrize("attempt", ["reverse", "rocking"])
-def test_the_victim_cannot_free_itself(approaches, kind, attempt):
-    stuck = [seed for seed in FAST_SEEDS if not own_attempt(approaches[(kind, seed)], attempt)]
-    assert stuck == list(FAST_SEEDS)
-
-
-@pytest.mark.parametrize(
-    "kind, wheels",
-    [("ridge", "braked"), ("ridge", "reverse"), ("sand_trap", "idle"), ("sand_trap", "reverse")],
-)
-def test_a_tow_of_45_newtons_frees_the_victim(approaches, kind, wheels):
-    free = [seed for seed in FAST_SEEDS if tow(approaches[(kind, seed)], TOW_N, wheels)]
-    assert free == list(FAST_SEEDS)
-    assert not approaches[(kind, FAST_SEEDS[-1])].rover.is_flipped()
-
-
-@pytest.mark.parametrize("kind", ["ridge", "sand_trap"])
-def test_a_weak_pull_does_not_free_the_victim(approaches, kind):
-    # The hazard holds against small disturbances: the rescue needs a real tow.
-    assert not tow(approaches[(kind, 0)], 5.0, "reverse")
-
-
-def test_a_sideways_tow_frees_the_ridges_victim(approaches):
-    assert tow(approaches[("ridge", 1)], TOW_N, "braked", direction_deg=90.0)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("kind", ["ridge", "sand_trap"])
-def test_over_20_seeds_entrapped_unescapable_and_towable(kind):
-    wheels = "braked" if kind == "ridge" else "reverse"
+def many_seeds_failures(kind: str, wheels: str) -> dict[str, list[int]]:
+    """Over ``SLOW_SEEDS``: the seeds not entrapped, escaped by reversing or rocking, or not towed free."""
     failures: dict[str, list[int]] = {"entrapped": [], "reverse": [], "rocking": [], "tow": []}
     for seed in SLOW_SEEDS:
         run = approach(kind, seed)
@@ -286,58 +221,7 @@ def test_over_20_seeds_entrapped_unescapable_and_towable(kind):
                 failures["tow"].append(seed)
         finally:
             run.sim.close()
-    assert all(len(seeds) <= 0.05 * len(SLOW_SEEDS) for seeds in failures.values()), failures
-
-
-def test_same_seed_is_bit_identical_also_with_interleaved_sims():
-    def states(worlds: list, seconds: float = 5.0) -> list[list[tuple]]:
-        out: list[list[tuple]] = [[] for _ in worlds]
-        for _ in range(round(seconds * 10)):
-            for k, (sim, rover) in enumerate(worlds):
-                sim.step(20)
-                out[k].append(
-                    tuple(np.concatenate(rover.read_base())) + tuple(np.concatenate(rover.read_joints()))
-                )
-        return out
-
-    def world() -> tuple[Sim, Rover]:
-        sim, _, rover, _ = build_world("ridge", 3)  # rocky terrain, rover reaches the ledge
-        rover.command(rover.config.nominal_throttle, 0.3)
-        return sim, rover
-
-    lone = world()
-    (reference,) = states([lone])
-    lone[0].close()
-    pair = [world(), world()]
-    first, second = states(pair)
-    for sim, _ in pair:
-        sim.close()
-    assert first == reference
-    assert second == reference
-
-
-@pytest.mark.parametrize(
-    "factory, field",
-    [
-        (lambda: HighCenteringRidge(height_m=0.0), "height_m"),
-        (lambda: HighCenteringRidge(position_m=(math.nan, 0.0)), "position_m"),
-        (lambda: HighCenteringRidge(yaw_rad=math.inf), "yaw_rad"),
-        (lambda: HighCenteringRidge(friction=-1.0), "friction"),
-        (lambda: HighCenteringRidge(top_length_m=0.4), "half_base_m"),
-        (lambda: HighCenteringRidge(far_face_deg=95.0), "far_face_deg"),
-        (lambda: SandTrap(half_width_m=-0.4), "half_width_m"),
-        (lambda: SandTrap(mouth_half_width_m=0.2), "mouth_half_width_m"),
-        (lambda: SandTrap(friction=1.5), "friction"),
-        (lambda: SandTrap(rim_friction=math.nan), "rim_friction"),
-        (lambda: SandTrap(floor_height_m=0.5), "floor_height_m"),
-        (lambda: SandTrap(wall_slope_deg=85.0), "wall_slope_deg"),
-        (lambda: SandTrap(floor_length_m=2.0), "channel_length_m"),
-        (lambda: SandTrap(sand_damping_n_s_per_m=0.0), "sand_damping_n_s_per_m"),
-    ],
-)
-def test_bad_hazard_config_is_rejected_naming_the_field(factory, field):
-    with pytest.raises(ValueError, match=field):
-        factory()
+    return failures
 
 
 def _top(sim: Sim, x: float, y: float) -> tuple[float, int]:
@@ -345,78 +229,8 @@ def _top(sim: Sim, x: float, y: float) -> tuple[float, int]:
     return hit[3][2], hit[0]
 
 
-def test_ridge_geometry_matches_its_description():
-    with Sim() as sim:
-        terrain = build_terrain(sim, TerrainConfig(kind="flat"))
-        ridge = HighCenteringRidge(position_m=(1.0, 2.0), yaw_rad=math.pi / 2)  # crossed along +y
-        ob = ridge.build(sim, terrain, name="ridge")
-        assert terrain.obstacles == (ob,) and sim.body("ridge") == ob.body_id
-        near_top = 2.0 - ridge.half_base_m + ridge.near_run_m
-        margin = 1e-3  # PyBullet's hull margin
-        for y in (near_top + 0.01, near_top + ridge.top_length_m - 0.01):
-            assert _top(sim, 1.0, y)[0] == pytest.approx(ridge.height_m + margin, abs=1e-3)
-        assert _top(sim, 1.5, near_top + 0.1)[0] == pytest.approx(ridge.height_m + margin, abs=1e-3)
-        # Half-way up the near face, and just beyond the foot of the steep far face.
-        assert _top(sim, 1.0, 2.0 - ridge.half_base_m + ridge.near_run_m / 2)[0] == pytest.approx(
-            ridge.height_m / 2 + margin, abs=2e-3
-        )
-        assert _top(sim, 1.0, 2.0 + ridge.half_base_m + 0.01)[1] == terrain.body_id
-        xs = [p[0] for p in ob.footprint_m]
-        assert max(xs) - min(xs) == pytest.approx(ridge.length_m)
-        assert 35 < ridge.near_face_deg < 50
-        assert sim.client.getDynamicsInfo(ob.body_id, -1)[1] == pytest.approx(ridge.friction)
-
-
-def test_sand_trap_geometry_matches_its_description():
-    with Sim() as sim:
-        terrain = build_terrain(sim, TerrainConfig(kind="flat"))
-        trap = SandTrap(position_m=(-3.0, 0.0))
-        ob = trap.build(sim, terrain, name="trap")
-        parts = {name.split("/")[-1]: body for name, body in sim.bodies.items() if name.startswith("trap")}
-        assert set(parts) == {"trap", "rim", "lip", "back", "side-1", "side+1"}
-        assert ob.body_id == parts["trap"] == sim.body("trap")
-        friction = {name: sim.client.getDynamicsInfo(body, -1)[1] for name, body in parts.items()}
-        assert friction.pop("rim") == pytest.approx(trap.rim_friction)
-        assert all(f == pytest.approx(trap.friction) for f in friction.values())
-        margin = 1e-3
-        lip_foot = -3.0 - trap.floor_length_m
-        rock_edge = lip_foot - trap.lip_run_m - trap.lip_top_m
-        # Sand floor, the sand strip and the rock rim at rim height, the ramp half-way up, the bank.
-        assert _top(sim, -3.3, 0.0) == (pytest.approx(trap.floor_height_m + margin, abs=1e-3), parts["trap"])
-        assert _top(sim, rock_edge + 0.03, 0.2) == (
-            pytest.approx(trap.wall_height_m + margin, abs=1e-3),
-            parts["lip"],
-        )
-        assert _top(sim, rock_edge - 0.1, -0.2) == (
-            pytest.approx(trap.wall_height_m + margin, abs=1e-3),
-            parts["rim"],
-        )
-        ramp_mid = -3.0 - trap.channel_length_m + trap.ramp_run_m / 2
-        assert _top(sim, ramp_mid, 0.0)[0] == pytest.approx(trap.wall_height_m / 2 + margin, abs=2e-3)
-        assert _top(sim, -3.0 + 0.1, 0.0) == (
-            pytest.approx(trap.back_wall_height_m + margin, abs=1e-3),
-            parts["back"],
-        )
-        side_top = trap.half_width_m + trap.wall_run_m + trap.wall_top_m / 2
-        assert _top(sim, -3.4, side_top) == (
-            pytest.approx(trap.wall_height_m + margin, abs=1e-3),
-            parts["side+1"],
-        )
-        # The lip is steeper than sand's traction allows climbing, and higher than the ground clearance.
-        assert math.tan(math.radians(trap.lip_slope_deg)) > 3 * trap.friction
-        assert trap.wall_height_m - trap.floor_height_m > 0.05
-
-
-@pytest.mark.parametrize(
-    "hazard",
-    [
-        HighCenteringRidge(position_m=(0.5, -1.0), yaw_rad=0.4),
-        SandTrap(position_m=(-2.0, 1.0), yaw_rad=-0.3),
-    ],
-    ids=["ridge", "sand_trap"],
-)
-def test_height_above_ground_matches_the_built_surface(hazard):
-    # The numpy description a height patch uses agrees with what the rover touches.
+def assert_height_matches_the_built_surface(hazard: HighCenteringRidge | SandTrap) -> None:
+    """The numpy description a height patch uses agrees with what the rover touches."""
     with Sim() as sim:
         terrain = build_terrain(sim, TerrainConfig(kind="flat"))
         ob = hazard.build(sim, terrain)
