@@ -12,9 +12,11 @@ positive to the left.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
 
 import numpy as np
+
+from detector.validation import checked, positive_float, validate_fields
 
 WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 STEER_NAMES = ("front_left", "front_right")
@@ -22,17 +24,20 @@ STEER_NAMES = ("front_left", "front_right")
 
 @dataclass(frozen=True)
 class AckermannGeometry:
-    """Geometry the kinematics needs; ``RoverConfig.geometry`` builds one."""
+    """Geometry the kinematics needs; ``RoverConfig.geometry`` builds one.
 
-    wheelbase_m: float
-    track_m: float
-    wheel_radius_m: float
+    Attributes:
+        wheelbase_m: front-to-rear axle distance.
+        track_m: left-to-right wheel centre distance.
+        wheel_radius_m: rolling radius of every wheel.
+    """
+
+    wheelbase_m: float = checked(MISSING, positive_float)
+    track_m: float = checked(MISSING, positive_float)
+    wheel_radius_m: float = checked(MISSING, positive_float)
 
     def __post_init__(self) -> None:
-        for name in ("wheelbase_m", "track_m", "wheel_radius_m"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"AckermannGeometry.{name} must be positive and finite, got {value!r}")
+        validate_fields(self)
 
     def wheel_positions_m(self) -> np.ndarray:
         """(4, 2) contact positions (x, y) relative to the rear-axle centre."""

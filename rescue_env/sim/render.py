@@ -19,7 +19,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from detector.validation import (
+    at_least,
+    boolean,
+    checked,
+    float_in,
+    instance_of,
+    one_of,
+    positive_float,
+    validate_fields,
+)
+
 CAMERAS = ("overview", "chase")
+MAX_IMAGE_PX = 4096
 _LINE_COLOUR = (255, 220, 40)
 _PHASE_COLOURS = {
     "explore": (200, 200, 200),
@@ -35,32 +47,39 @@ _PHASE_COLOURS = {
 }
 
 
+def _image_size(name: str, value: object) -> int:
+    """Pixels along one side of the image: an int in [16, ``MAX_IMAGE_PX``]."""
+    size = at_least(16)(name, value)
+    if size > MAX_IMAGE_PX:
+        raise ValueError(f"{name} must be an integer in [16, {MAX_IMAGE_PX}], got {value!r}")
+    return size
+
+
 @dataclass(frozen=True)
 class RenderConfig:
-    """Image size (pixels), camera and field of view (degrees)."""
+    """How to picture the mission.
 
-    width_px: int = 480
-    height_px: int = 360
-    camera: str = "overview"
-    chase_agent: str = "rover_0"
-    fov_deg: float = 50.0
-    min_distance_m: float = 5.0
-    pitch_deg: float = -55.0
-    overlay: bool = True
+    Attributes:
+        width_px, height_px: image size, each in [16, 4096].
+        camera: one of ``CAMERAS``.
+        chase_agent: the rover the ``"chase"`` camera follows.
+        fov_deg: vertical field of view, in (1, 170).
+        min_distance_m: closest the overview camera comes to the rovers' centroid.
+        pitch_deg: the overview camera's pitch, in (-90, 0) (looking down).
+        overlay: draw the status text (phases, P(entrapped), time).
+    """
+
+    width_px: int = checked(480, _image_size)
+    height_px: int = checked(360, _image_size)
+    camera: str = checked("overview", one_of(*CAMERAS))
+    chase_agent: str = checked("rover_0", instance_of(str))
+    fov_deg: float = checked(50.0, float_in(1.0, 170.0, closed=False))
+    min_distance_m: float = checked(5.0, positive_float)
+    pitch_deg: float = checked(-55.0, float_in(-90.0, 0.0, closed=False))
+    overlay: bool = checked(True, boolean)
 
     def __post_init__(self) -> None:
-        for name in ("width_px", "height_px"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not 16 <= value <= 4096:
-                raise ValueError(f"RenderConfig.{name} must be an int in [16, 4096], got {value!r}")
-        if self.camera not in CAMERAS:
-            raise ValueError(f"RenderConfig.camera must be one of {CAMERAS}, got {self.camera!r}")
-        if not (math.isfinite(self.fov_deg) and 1.0 < self.fov_deg < 170.0):
-            raise ValueError(f"RenderConfig.fov_deg must be in (1, 170), got {self.fov_deg!r}")
-        if not (math.isfinite(self.min_distance_m) and self.min_distance_m > 0):
-            raise ValueError(f"RenderConfig.min_distance_m must be positive, got {self.min_distance_m!r}")
-        if not (math.isfinite(self.pitch_deg) and -90.0 < self.pitch_deg < 0.0):
-            raise ValueError(f"RenderConfig.pitch_deg must be in (-90, 0), got {self.pitch_deg!r}")
+        validate_fields(self)
 
 
 def project(points_world: np.ndarray, view: list[float], projection: list[float], width: int, height: int):

@@ -13,12 +13,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from detector.criteria import DEFAULT_THRESHOLDS, CriterionThresholds
+from detector.validation import (
+    at_least,
+    checked,
+    finite_float,
+    non_negative_float,
+    one_of,
+    positive_float,
+    tuple_of,
+    unit_float,
+    validate_fields,
+)
 from rescue_env.sim.kinematics import AckermannGeometry, ackermann_steer_angles
 
 WheelShape = Literal["cylinder", "sphere"]
@@ -32,9 +43,8 @@ FLIP_TILT_RAD = math.radians(60.0)
 KNUCKLE_MASS_KG = 0.05
 
 
-def _vec3(value: tuple[float, float, float], name: str) -> None:
-    if len(value) != 3 or not all(math.isfinite(float(v)) for v in value):
-        raise ValueError(f"RoverConfig.{name} must be 3 finite numbers (m), got {value!r}")
+#: A point in the body frame: three finite coordinates (m).
+_point = tuple_of(finite_float, length=3)
 
 
 @dataclass(frozen=True)
@@ -91,75 +101,37 @@ class RoverConfig:
         color_rgba: chassis colour for rendering.
     """
 
-    wheel_radius_m: float = 0.13
-    wheel_width_m: float = 0.08
-    wheelbase_m: float = 0.54
-    track_m: float = 0.42
-    ground_clearance_m: float = 0.05
-    belly_length_m: float = 0.60
-    belly_width_m: float = 0.30
-    belly_height_m: float = 0.08
-    body_length_m: float = 0.80
-    body_width_m: float = 0.30
-    body_height_m: float = 0.30
-    chassis_mass_kg: float = 4.0
-    wheel_mass_kg: float = 0.25
-    max_speed_mps: float = 0.30
-    nominal_speed_mps: float = 0.25
-    min_turn_radius_m: float = 1.0
-    wheel_torque_limit_nm: float = 2.0
-    steer_torque_limit_nm: float = 5.0
-    steer_rate_limit_radps: float = 2.0
-    wheel_friction: float = 1.0
-    body_friction: float = 0.5
-    wheel_shape: WheelShape = "cylinder"
-    wheel_facets: int = 10
-    tow_point_front_m: tuple[float, float, float] = (0.42, 0.0, 0.05)
-    tow_point_rear_m: tuple[float, float, float] = (-0.42, 0.0, 0.05)
-    color_rgba: tuple[float, float, float, float] = field(default=(0.85, 0.55, 0.15, 1.0))
+    wheel_radius_m: float = checked(0.13, positive_float)
+    wheel_width_m: float = checked(0.08, positive_float)
+    wheelbase_m: float = checked(0.54, positive_float)
+    track_m: float = checked(0.42, positive_float)
+    ground_clearance_m: float = checked(0.05, positive_float)
+    belly_length_m: float = checked(0.60, positive_float)
+    belly_width_m: float = checked(0.30, positive_float)
+    belly_height_m: float = checked(0.08, positive_float)
+    body_length_m: float = checked(0.80, positive_float)
+    body_width_m: float = checked(0.30, positive_float)
+    body_height_m: float = checked(0.30, positive_float)
+    chassis_mass_kg: float = checked(4.0, positive_float)
+    wheel_mass_kg: float = checked(0.25, positive_float)
+    max_speed_mps: float = checked(0.30, positive_float)
+    nominal_speed_mps: float = checked(0.25, positive_float)
+    min_turn_radius_m: float = checked(1.0, positive_float)
+    wheel_torque_limit_nm: float = checked(2.0, positive_float)
+    steer_torque_limit_nm: float = checked(5.0, positive_float)
+    steer_rate_limit_radps: float = checked(2.0, positive_float)
+    wheel_friction: float = checked(1.0, non_negative_float)
+    body_friction: float = checked(0.5, non_negative_float)
+    wheel_shape: WheelShape = checked("cylinder", one_of("cylinder", "sphere"))
+    wheel_facets: int = checked(10, at_least(8))
+    tow_point_front_m: tuple[float, float, float] = checked((0.42, 0.0, 0.05), _point)
+    tow_point_rear_m: tuple[float, float, float] = checked((-0.42, 0.0, 0.05), _point)
+    color_rgba: tuple[float, float, float, float] = checked(
+        (0.85, 0.55, 0.15, 1.0), tuple_of(unit_float, length=4)
+    )
 
     def __post_init__(self) -> None:
-        positive = (
-            "wheel_radius_m",
-            "wheel_width_m",
-            "wheelbase_m",
-            "track_m",
-            "ground_clearance_m",
-            "belly_length_m",
-            "belly_width_m",
-            "belly_height_m",
-            "body_length_m",
-            "body_width_m",
-            "body_height_m",
-            "chassis_mass_kg",
-            "wheel_mass_kg",
-            "max_speed_mps",
-            "nominal_speed_mps",
-            "min_turn_radius_m",
-            "wheel_torque_limit_nm",
-            "steer_torque_limit_nm",
-            "steer_rate_limit_radps",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"RoverConfig.{name} must be a number, got {value!r}")
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"RoverConfig.{name} must be positive and finite, got {value!r}")
-        for name in ("wheel_friction", "body_friction"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"RoverConfig.{name} must be finite and >= 0, got {value!r}")
-        if (
-            isinstance(self.wheel_facets, bool)
-            or not isinstance(self.wheel_facets, int)
-            or self.wheel_facets < 8
-        ):
-            raise ValueError(f"RoverConfig.wheel_facets must be an integer >= 8, got {self.wheel_facets!r}")
-        if self.wheel_shape not in ("cylinder", "sphere"):
-            raise ValueError(
-                f"RoverConfig.wheel_shape must be 'cylinder' or 'sphere', got {self.wheel_shape!r}"
-            )
+        validate_fields(self)
         if self.nominal_speed_mps > self.max_speed_mps:
             raise ValueError(
                 f"RoverConfig.nominal_speed_mps={self.nominal_speed_mps!r} exceeds "
@@ -172,21 +144,27 @@ class RoverConfig:
                 f"RoverConfig.min_turn_radius_m={self.min_turn_radius_m!r} must exceed half the "
                 f"track ({self.track_m / 2!r} m)"
             )
+        self._check_chassis_fits()
+        if self.tow_point_front_m[0] <= 0 or self.tow_point_rear_m[0] >= 0:
+            raise ValueError(
+                "RoverConfig: tow_point_front_m must lie ahead of the centre (x > 0) and tow_point_rear_m "
+                f"behind it (x < 0), got {self.tow_point_front_m!r} and {self.tow_point_rear_m!r}"
+            )
+
+    def _check_chassis_fits(self) -> None:
+        """The belly hangs between the axles and the chassis between the wheels, the deck on the belly."""
         if self.ground_clearance_m >= self.wheel_radius_m:
             raise ValueError(
                 f"RoverConfig.ground_clearance_m={self.ground_clearance_m!r} must be below the wheel "
                 f"radius {self.wheel_radius_m!r} (the belly hangs between the axles)"
             )
-        if self.belly_width_m >= self.track_m - self.wheel_width_m:
-            raise ValueError(
-                f"RoverConfig.belly_width_m={self.belly_width_m!r} must fit between the wheels "
-                f"(track - wheel width = {self.track_m - self.wheel_width_m!r} m)"
-            )
-        if self.body_width_m >= self.track_m - self.wheel_width_m:
-            raise ValueError(
-                f"RoverConfig.body_width_m={self.body_width_m!r} must fit between the wheels "
-                f"(track - wheel width = {self.track_m - self.wheel_width_m!r} m)"
-            )
+        between_wheels = self.track_m - self.wheel_width_m
+        for name in ("belly_width_m", "body_width_m"):
+            if getattr(self, name) >= between_wheels:
+                raise ValueError(
+                    f"RoverConfig.{name}={getattr(self, name)!r} must fit between the wheels "
+                    f"(track - wheel width = {between_wheels!r} m)"
+                )
         if self.body_height_m <= self.ground_clearance_m + self.belly_height_m:
             raise ValueError(
                 f"RoverConfig.body_height_m={self.body_height_m!r} must exceed the belly top "
@@ -198,15 +176,6 @@ class RoverConfig:
                 f"RoverConfig.belly_length_m={self.belly_length_m!r} exceeds "
                 f"body_length_m={self.body_length_m!r}"
             )
-        _vec3(self.tow_point_front_m, "tow_point_front_m")
-        _vec3(self.tow_point_rear_m, "tow_point_rear_m")
-        if self.tow_point_front_m[0] <= 0 or self.tow_point_rear_m[0] >= 0:
-            raise ValueError(
-                "RoverConfig: tow_point_front_m must lie ahead of the centre (x > 0) and tow_point_rear_m "
-                f"behind it (x < 0), got {self.tow_point_front_m!r} and {self.tow_point_rear_m!r}"
-            )
-        if len(self.color_rgba) != 4 or not all(0.0 <= c <= 1.0 for c in self.color_rgba):
-            raise ValueError(f"RoverConfig.color_rgba must be 4 values in [0, 1], got {self.color_rgba!r}")
 
     @property
     def geometry(self) -> AckermannGeometry:

@@ -9,14 +9,29 @@ hazards) with their footprints.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
 from typing import Literal
 
 import numpy as np
 
+from detector.validation import (
+    boolean,
+    checked,
+    finite_float,
+    non_negative_float,
+    non_negative_int,
+    one_of,
+    positive_float,
+    tuple_of,
+    validate_fields,
+)
 from rescue_env.sim.bullet import Sim
+from rescue_env.sim.relief import level_zones, rock_obj, smooth_noise
 
 TerrainKind = Literal["flat", "rocky"]
+
+#: (x, y) in metres.
+_xy = tuple_of(finite_float, length=2)
 
 
 @dataclass(frozen=True)
@@ -36,18 +51,15 @@ class Obstacle:
     """
 
     kind: str
-    center_m: tuple[float, float]
-    radius_m: float
-    height_m: float
+    center_m: tuple[float, float] = checked(MISSING, _xy)
+    radius_m: float = checked(MISSING, positive_float)
+    height_m: float = checked(MISSING, finite_float)
     footprint_m: tuple[tuple[float, float], ...]
     body_id: int = -1
     blocking: bool = True
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.radius_m) and self.radius_m > 0):
-            raise ValueError(f"Obstacle.radius_m must be positive and finite, got {self.radius_m!r}")
-        if len(self.center_m) != 2 or not all(math.isfinite(v) for v in self.center_m):
-            raise ValueError(f"Obstacle.center_m must be 2 finite numbers, got {self.center_m!r}")
+        validate_fields(self)
 
 
 def circle_footprint(
@@ -72,11 +84,26 @@ def rectangle_footprint(
     return tuple(out)
 
 
-def _check_range(name: str, value: tuple[float, float], allow_zero: bool = False) -> None:
-    ok = len(value) == 2 and all(math.isfinite(v) for v in value) and value[0] <= value[1]
-    ok = ok and (value[0] >= 0 if allow_zero else value[0] > 0)
-    if not ok:
-        raise ValueError(f"TerrainConfig.{name} must be (low, high) with 0 < low <= high, got {value!r}")
+def _size_range(name: str, value: object) -> tuple[float, float]:
+    """A (low, high) range of sizes with 0 < low <= high."""
+    low, high = tuple_of(positive_float, length=2)(name, value)
+    if low > high:
+        raise ValueError(f"{name} must be (low, high) with 0 < low <= high, got {value!r}")
+    return low, high
+
+
+def _keep_clear_zone(name: str, value: object) -> tuple[float, float, float]:
+    x, y, radius = tuple_of(finite_float, length=3)(name, value)
+    if radius <= 0:
+        raise ValueError(f"{name} must be (x, y, radius_m > 0), got {value!r}")
+    return x, y, radius
+
+
+def _clear_segment(name: str, value: object) -> tuple[float, float, float, float, float]:
+    x0, y0, x1, y1, half_width = tuple_of(finite_float, length=5)(name, value)
+    if half_width <= 0:
+        raise ValueError(f"{name} must be (x0, y0, x1, y1, half_width_m > 0), got {value!r}")
+    return x0, y0, x1, y1, half_width
 
 
 @dataclass(frozen=True)
@@ -127,65 +154,33 @@ class TerrainConfig:
         clear_segments: (x0, y0, x1, y1, half_width_m) corridors with no boulders.
     """
 
-    kind: TerrainKind = "flat"
-    friction: float = 0.9
-    rock_friction: float = 0.8
-    size_m: tuple[float, float] = (12.8, 12.8)
-    center_m: tuple[float, float] = (0.0, 0.0)
-    cell_m: float = 0.2
-    undulation_std_m: float = 0.025
-    undulation_length_m: float = 1.2
-    roughness_std_m: float = 0.006
-    roughness_length_m: float = 0.15
-    rock_density_per_m2: float = 0.5
-    rock_radius_m: tuple[float, float] = (0.04, 0.10)
-    rock_protrusion_m: tuple[float, float] = (0.012, 0.03)
-    boulder_count: int = 0
-    boulder_radius_m: tuple[float, float] = (0.15, 0.30)
-    boulder_protrusion_m: tuple[float, float] = (0.15, 0.30)
-    keep_clear: tuple[tuple[float, float, float], ...] = ()
-    level_keep_clear: bool = True
-    level_blend_m: float = 0.5
-    clear_segments: tuple[tuple[float, float, float, float, float], ...] = ()
+    kind: TerrainKind = checked("flat", one_of("flat", "rocky"))
+    friction: float = checked(0.9, non_negative_float)
+    rock_friction: float = checked(0.8, non_negative_float)
+    size_m: tuple[float, float] = checked((12.8, 12.8), _xy)
+    center_m: tuple[float, float] = checked((0.0, 0.0), _xy)
+    cell_m: float = checked(0.2, positive_float)
+    undulation_std_m: float = checked(0.025, non_negative_float)
+    undulation_length_m: float = checked(1.2, positive_float)
+    roughness_std_m: float = checked(0.006, non_negative_float)
+    roughness_length_m: float = checked(0.15, positive_float)
+    rock_density_per_m2: float = checked(0.5, non_negative_float)
+    rock_radius_m: tuple[float, float] = checked((0.04, 0.10), _size_range)
+    rock_protrusion_m: tuple[float, float] = checked((0.012, 0.03), _size_range)
+    boulder_count: int = checked(0, non_negative_int)
+    boulder_radius_m: tuple[float, float] = checked((0.15, 0.30), _size_range)
+    boulder_protrusion_m: tuple[float, float] = checked((0.15, 0.30), _size_range)
+    keep_clear: tuple[tuple[float, float, float], ...] = checked((), tuple_of(_keep_clear_zone))
+    level_keep_clear: bool = checked(True, boolean)
+    level_blend_m: float = checked(0.5, positive_float)
+    clear_segments: tuple[tuple[float, float, float, float, float], ...] = checked(
+        (), tuple_of(_clear_segment)
+    )
 
     def __post_init__(self) -> None:
-        if self.kind not in ("flat", "rocky"):
-            raise ValueError(f"TerrainConfig.kind must be 'flat' or 'rocky', got {self.kind!r}")
-        for name in (
-            "friction",
-            "rock_friction",
-            "undulation_std_m",
-            "roughness_std_m",
-            "rock_density_per_m2",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"TerrainConfig.{name} must be finite and >= 0, got {value!r}")
-        for name in ("cell_m", "undulation_length_m", "roughness_length_m", "level_blend_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"TerrainConfig.{name} must be positive and finite, got {value!r}")
-        if len(self.size_m) != 2 or not all(math.isfinite(v) and v >= 2 * self.cell_m for v in self.size_m):
+        validate_fields(self)
+        if not all(v >= 2 * self.cell_m for v in self.size_m):
             raise ValueError(f"TerrainConfig.size_m must be two finite sizes >= 2 cells, got {self.size_m!r}")
-        if len(self.center_m) != 2 or not all(math.isfinite(v) for v in self.center_m):
-            raise ValueError(f"TerrainConfig.center_m must be 2 finite numbers, got {self.center_m!r}")
-        for name in ("rock_radius_m", "rock_protrusion_m", "boulder_radius_m", "boulder_protrusion_m"):
-            _check_range(name, getattr(self, name))
-        if not isinstance(self.boulder_count, int) or self.boulder_count < 0:
-            raise ValueError(
-                f"TerrainConfig.boulder_count must be an integer >= 0, got {self.boulder_count!r}"
-            )
-        for zone in self.keep_clear:
-            if len(zone) != 3 or not all(math.isfinite(v) for v in zone) or zone[2] <= 0:
-                raise ValueError(
-                    f"TerrainConfig.keep_clear entries must be (x, y, radius_m > 0), got {zone!r}"
-                )
-        for seg in self.clear_segments:
-            if len(seg) != 5 or not all(math.isfinite(v) for v in seg) or seg[4] <= 0:
-                raise ValueError(
-                    "TerrainConfig.clear_segments entries must be (x0, y0, x1, y1, half_width_m > 0), "
-                    f"got {seg!r}"
-                )
 
     @property
     def grid_shape(self) -> tuple[int, int]:
@@ -308,123 +303,6 @@ def _build_flat(sim: Sim, config: TerrainConfig) -> Terrain:
     return Terrain(config, body, np.zeros((1, 1)), (0.0, 0.0), 1.0)
 
 
-def smooth_noise(
-    rng: np.random.Generator, shape: tuple[int, int], cell_m: float, length_m: float, std_m: float
-) -> np.ndarray:
-    """Gaussian-correlated noise on a grid: white noise low-passed in Fourier space.
-
-    ``length_m`` is the standard deviation of the Gaussian smoothing kernel; the
-    result is rescaled to exactly ``std_m``. Periodic at the edges, which a
-    terrain does not mind.
-    """
-    white = rng.standard_normal(shape)
-    if std_m == 0:
-        return np.zeros(shape)
-    kx = np.fft.fftfreq(shape[0], d=cell_m)[:, None]
-    ky = np.fft.rfftfreq(shape[1], d=cell_m)[None, :]
-    response = np.exp(-2.0 * (math.pi * length_m) ** 2 * (kx**2 + ky**2))
-    field = np.fft.irfft2(np.fft.rfft2(white) * response, s=shape)
-    field -= field.mean()
-    sd = field.std()
-    return field * (std_m / sd) if sd > 0 else field
-
-
-def smooth_field(field: np.ndarray, cell_m: float, length_m: float) -> np.ndarray:
-    """Gaussian blur (standard deviation ``length_m``) of a grid, with edge values held beyond the edges."""
-    pad = int(math.ceil(4 * length_m / cell_m))
-    padded = np.pad(np.asarray(field, dtype=float), pad, mode="edge")
-    kx = np.fft.fftfreq(padded.shape[0], d=cell_m)[:, None]
-    ky = np.fft.rfftfreq(padded.shape[1], d=cell_m)[None, :]
-    response = np.exp(-2.0 * (math.pi * length_m) ** 2 * (kx**2 + ky**2))
-    out = np.fft.irfft2(np.fft.rfft2(padded) * response, s=padded.shape)
-    return out[pad:-pad, pad:-pad] if pad else out
-
-
-def level_zones(
-    heights_m: np.ndarray,
-    origin_m: tuple[float, float],
-    cell_m: float,
-    zones: tuple[tuple[float, float, float], ...],
-    blend_m: float,
-) -> np.ndarray:
-    """The grid with each (x, y, radius) circle set to a level, blended smoothly outside it.
-
-    The weight is 1 inside a circle and falls to 0 along a smoothstep over
-    ``blend_m`` beyond it. Zones whose blends overlap share one level (the mean
-    height inside all of them), so that a start and a hazard near it sit on
-    one plane rather than on two levels with a step between.
-    """
-    out = np.array(heights_m, dtype=float)
-    if not zones:
-        return out
-    nx, ny = out.shape
-    gx = origin_m[0] + cell_m * np.arange(nx)[:, None]
-    gy = origin_m[1] + cell_m * np.arange(ny)[None, :]
-    # Group zones whose blended discs overlap (union-find over the few zones).
-    group = list(range(len(zones)))
-
-    def root(k: int) -> int:
-        while group[k] != k:
-            k = group[k]
-        return k
-
-    for i, (xi, yi, ri) in enumerate(zones):
-        for j in range(i):
-            xj, yj, rj = zones[j]
-            if math.hypot(xi - xj, yi - yj) < ri + rj + 2 * blend_m:
-                group[root(i)] = root(j)
-    levelled = out.copy()
-    for g in {root(k) for k in range(len(zones))}:
-        members = [zones[k] for k in range(len(zones)) if root(k) == g]
-        inside = np.zeros(out.shape, dtype=bool)
-        weight = np.zeros(out.shape)
-        for x, y, r in members:
-            d = np.hypot(gx - x, gy - y)
-            inside |= d <= r
-            t = np.clip((r + blend_m - d) / blend_m, 0.0, 1.0)
-            weight = np.maximum(weight, t * t * (3 - 2 * t))
-        if np.any(inside):
-            levelled = levelled * (1 - weight) + float(out[inside].mean()) * weight
-    return levelled
-
-
-def rock_obj(rng: np.random.Generator, n_lat: int = 6, n_lon: int = 10, jitter: float = 0.25) -> str:
-    """Wavefront .obj text of a lumpy unit rock (a perturbed UV sphere).
-
-    PyBullet turns a mesh file into its convex hull for collisions, so the
-    lumps only shape the hull; creating the shape from a file (and never from
-    ``vertices=``) avoids the 146 KB-per-shape leak of REFERENCE.md §4.
-    """
-    verts = [(0.0, 0.0, 1.0)]
-    for i in range(1, n_lat):
-        theta = math.pi * i / n_lat
-        for j in range(n_lon):
-            phi = 2 * math.pi * j / n_lon
-            verts.append((math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta)))
-    verts.append((0.0, 0.0, -1.0))
-    v = np.array(verts) * (1.0 + jitter * rng.uniform(-1.0, 1.0, size=(len(verts), 1)))
-    # Unit half-extents (x, y within [-1, 1], z exactly from -1 to 1), so that
-    # meshScale gives the ground radius and the top height directly.
-    v[:, :2] /= np.abs(v[:, :2]).max(axis=0)
-    v[:, 2] = 2 * (v[:, 2] - v[:, 2].min()) / (v[:, 2].max() - v[:, 2].min()) - 1
-    faces = []
-    for j in range(n_lon):
-        faces.append((1, 2 + j, 2 + (j + 1) % n_lon))
-    for i in range(n_lat - 2):
-        a, b = 2 + i * n_lon, 2 + (i + 1) * n_lon
-        for j in range(n_lon):
-            j1 = (j + 1) % n_lon
-            faces.append((a + j, b + j, b + j1))
-            faces.append((a + j, b + j1, a + j1))
-    last = len(verts)
-    base = 2 + (n_lat - 2) * n_lon
-    for j in range(n_lon):
-        faces.append((base + j, last, base + (j + 1) % n_lon))
-    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v]
-    lines += [f"f {a} {b} {c}" for a, b, c in faces]
-    return "\n".join(lines) + "\n"
-
-
 ROCK_TEMPLATES = 6  # distinct rock meshes per terrain; scaling and yaw vary each rock further
 
 
@@ -439,6 +317,18 @@ def _segment_distance(
 
 
 def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> Terrain:
+    # The draws from ``rng`` come in a fixed order (relief, rock meshes, sites, each rock's
+    # size and pose): the same seed must keep giving the same ground.
+    heights, origin = _relief(config, rng)
+    terrain = _build_ground(sim, config, heights, origin)
+    templates = [sim.file_path(f"rock{k}.obj", rock_obj(rng)) for k in range(ROCK_TEMPLATES)]
+    for idx, site in enumerate(_rock_sites(config, terrain.extent_m, rng)):
+        _build_rock(sim, terrain, idx, site, templates, rng)
+    return terrain
+
+
+def _relief(config: TerrainConfig, rng: np.random.Generator) -> tuple[np.ndarray, tuple[float, float]]:
+    """The height grid (undulation plus roughness, keep-clear circles levelled) and its origin."""
     nx, ny = config.grid_shape
     cell = config.cell_m
     heights = smooth_noise(rng, (nx, ny), cell, config.undulation_length_m, config.undulation_std_m)
@@ -446,7 +336,14 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
     origin = (config.center_m[0] - (nx - 1) * cell / 2, config.center_m[1] - (ny - 1) * cell / 2)
     if config.level_keep_clear:
         heights = level_zones(heights, origin, cell, config.keep_clear, config.level_blend_m)
-    body = sim.create_heightfield(heights, cell, config.center_m)
+    return heights, origin
+
+
+def _build_ground(
+    sim: Sim, config: TerrainConfig, heights: np.ndarray, origin: tuple[float, float]
+) -> Terrain:
+    """The heightfield body ("terrain") and a catch floor under it ("terrain_floor")."""
+    body = sim.create_heightfield(heights, config.cell_m, config.center_m)
     sim.change_dynamics(body, -1, lateralFriction=config.friction)
     sim.set_colour(body, -1, (0.72, 0.45, 0.3, 1.0))
     sim.register("terrain", body)
@@ -455,14 +352,23 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
     floor = sim.create_plane((0, 0, float(heights.min()) - 0.01))
     sim.change_dynamics(floor, -1, lateralFriction=config.friction)
     sim.register("terrain_floor", floor)
-    terrain = Terrain(config, body, heights, origin, cell)
+    return Terrain(config, body, heights, origin, config.cell_m)
 
-    templates = [sim.file_path(f"rock{k}.obj", rock_obj(rng)) for k in range(ROCK_TEMPLATES)]
+
+#: Where a rock goes: (x m, y m, ground radius m, blocking).
+RockSite = tuple[float, float, float, bool]
+
+
+def _rock_sites(
+    config: TerrainConfig, extent_m: tuple[float, float, float, float], rng: np.random.Generator
+) -> list[RockSite]:
+    """Small rocks (a Poisson number of them) then boulders, at uniform sites off the keep-clear
+    circles (and, for boulders, the clear segments), 0.5 m inside the grid's edge."""
+    x_min, x_max, y_min, y_max = extent_m
     area = config.size_m[0] * config.size_m[1]
     n_rocks = int(rng.poisson(config.rock_density_per_m2 * area))
-    x_min, x_max, y_min, y_max = terrain.extent_m
 
-    def placements(n: int, radius_range: tuple[float, float], blocking: bool) -> list[tuple[float, ...]]:
+    def placements(n: int, radius_range: tuple[float, float], blocking: bool) -> list[RockSite]:
         out = []
         xs = rng.uniform(x_min + 0.5, x_max - 0.5, size=n)
         ys = rng.uniform(y_min + 0.5, y_max - 0.5, size=n)
@@ -474,42 +380,48 @@ def _build_rocky(sim: Sim, config: TerrainConfig, rng: np.random.Generator) -> T
                 _segment_distance(np.array(x), np.array(y), seg) < seg[4] + r for seg in config.clear_segments
             ):
                 continue
-            out.append((float(x), float(y), float(r)))
+            out.append((float(x), float(y), float(r), blocking))
         return out
 
-    rocks = [(*p, False) for p in placements(n_rocks, config.rock_radius_m, blocking=False)]
-    rocks += [(*p, True) for p in placements(config.boulder_count, config.boulder_radius_m, blocking=True)]
-    for idx, (x, y, r, blocking) in enumerate(rocks):
-        protrusion_range = config.boulder_protrusion_m if blocking else config.rock_protrusion_m
-        protrusion = float(rng.uniform(*protrusion_range))
-        aspect = float(rng.uniform(0.7, 1.0))
-        yaw = float(rng.uniform(-math.pi, math.pi))
-        template = templates[int(rng.integers(ROCK_TEMPLATES))]
-        # More than half of each rock is buried (its half-height is at least
-        # the protrusion), so it reaches into the ground even on a slope.
-        half_h = max(protrusion, 0.6 * r) if blocking else max(protrusion * 1.5, 0.5 * r)
-        scale = [r, r * aspect, half_h]
-        ground = float(terrain.height_at(x, y))
-        center_z = ground + protrusion - half_h
-        rock_body = sim.create_mesh_body(
-            template,
-            (x, y, center_z),
-            (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
-            (0.45, 0.4, 0.37, 1.0),
-            mesh_scale=scale,
+    rocks = placements(n_rocks, config.rock_radius_m, blocking=False)
+    return rocks + placements(config.boulder_count, config.boulder_radius_m, blocking=True)
+
+
+def _build_rock(
+    sim: Sim, terrain: Terrain, idx: int, site: RockSite, templates: list[str], rng: np.random.Generator
+) -> None:
+    """One static rock or boulder ("rock_<idx>", "boulder_<idx>"), recorded as an obstacle."""
+    config = terrain.config
+    x, y, r, blocking = site
+    protrusion_range = config.boulder_protrusion_m if blocking else config.rock_protrusion_m
+    protrusion = float(rng.uniform(*protrusion_range))
+    aspect = float(rng.uniform(0.7, 1.0))
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    template = templates[int(rng.integers(ROCK_TEMPLATES))]
+    # More than half of each rock is buried (its half-height is at least
+    # the protrusion), so it reaches into the ground even on a slope.
+    half_h = max(protrusion, 0.6 * r) if blocking else max(protrusion * 1.5, 0.5 * r)
+    scale = [r, r * aspect, half_h]
+    ground = float(terrain.height_at(x, y))
+    center_z = ground + protrusion - half_h
+    rock_body = sim.create_mesh_body(
+        template,
+        (x, y, center_z),
+        (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
+        (0.45, 0.4, 0.37, 1.0),
+        mesh_scale=scale,
+    )
+    sim.change_dynamics(rock_body, -1, lateralFriction=config.rock_friction)
+    kind = "boulder" if blocking else "rock"
+    sim.register(f"{kind}_{idx}", rock_body)
+    terrain.add_obstacle(
+        Obstacle(
+            kind=kind,
+            center_m=(x, y),
+            radius_m=r,
+            height_m=protrusion,
+            footprint_m=circle_footprint((x, y), r, 8),
+            body_id=rock_body,
+            blocking=blocking,
         )
-        sim.change_dynamics(rock_body, -1, lateralFriction=config.rock_friction)
-        kind = "boulder" if blocking else "rock"
-        sim.register(f"{kind}_{idx}", rock_body)
-        terrain.add_obstacle(
-            Obstacle(
-                kind=kind,
-                center_m=(x, y),
-                radius_m=r,
-                height_m=protrusion,
-                footprint_m=circle_footprint((x, y), r, 8),
-                body_id=rock_body,
-                blocking=blocking,
-            )
-        )
-    return terrain
+    )

@@ -43,6 +43,15 @@ from enum import Enum
 
 import numpy as np
 
+from detector.validation import (
+    checked,
+    non_negative_float,
+    non_negative_int,
+    one_of,
+    positive_float,
+    validate_fields,
+)
+
 #: Command bands of the tow action component; values exactly on a boundary hold.
 RELEASE_BELOW = -1.0 / 3.0
 LATCH_ABOVE = 1.0 / 3.0
@@ -79,6 +88,14 @@ def tow_band(value: float) -> TowCommand:
     return TowCommand.HOLD
 
 
+def _capture_angle(name: str, value: object) -> float:
+    """An angle in (0, pi] rad."""
+    angle = positive_float(name, value)
+    if angle > math.pi:
+        raise ValueError(f"{name} must be in (0, pi], got {value!r}")
+    return angle
+
+
 @dataclass(frozen=True)
 class TowConfig:
     """Claw, winch and line parameters (SI units in the names).
@@ -90,56 +107,27 @@ class TowConfig:
     the 200 Hz physics rate (``sqrt(k / m_eff) * dt`` is about 0.1, far below 2).
     """
 
-    capture_distance_m: float = 0.3
-    capture_angle_rad: float = math.radians(45.0)
-    claw_close_time_s: float = 0.5
-    stiffness_n_per_m: float = 800.0
-    damping_n_s_per_m: float = 40.0
-    winch_force_limit_n: float = 60.0
-    breaking_force_n: float = 150.0
-    max_length_m: float = 3.0
-    min_length_m: float = 0.05
-    retract_rate_mps: float = 0.1
-    spare_lines: int = 1
-    rescuer_side: str = "rear"
+    capture_distance_m: float = checked(0.3, positive_float)
+    capture_angle_rad: float = checked(math.radians(45.0), _capture_angle)
+    claw_close_time_s: float = checked(0.5, positive_float)
+    stiffness_n_per_m: float = checked(800.0, positive_float)
+    damping_n_s_per_m: float = checked(40.0, non_negative_float)
+    winch_force_limit_n: float = checked(60.0, positive_float)
+    breaking_force_n: float = checked(150.0, positive_float)
+    max_length_m: float = checked(3.0, positive_float)
+    min_length_m: float = checked(0.05, positive_float)
+    retract_rate_mps: float = checked(0.1, positive_float)
+    spare_lines: int = checked(1, non_negative_int)
+    rescuer_side: str = checked("rear", one_of("front", "rear"))
     #: Victim tow point: "front", "rear", or "auto" (see ``rescue_env.mission.mission.Mission``).
-    victim_side: str = "auto"
+    victim_side: str = checked("auto", one_of("front", "rear", "auto"))
 
     def __post_init__(self) -> None:
-        positive = (
-            "capture_distance_m",
-            "claw_close_time_s",
-            "stiffness_n_per_m",
-            "winch_force_limit_n",
-            "breaking_force_n",
-            "max_length_m",
-            "min_length_m",
-            "retract_rate_mps",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0:
-                raise ValueError(f"TowConfig.{name} must be positive and finite, got {value!r}")
-        if not math.isfinite(self.damping_n_s_per_m) or self.damping_n_s_per_m < 0:
-            raise ValueError(
-                f"TowConfig.damping_n_s_per_m must be >= 0 and finite, got {self.damping_n_s_per_m!r}"
-            )
-        if not (math.isfinite(self.capture_angle_rad) and 0 < self.capture_angle_rad <= math.pi):
-            raise ValueError(
-                f"TowConfig.capture_angle_rad must be in (0, pi], got {self.capture_angle_rad!r}"
-            )
+        validate_fields(self)
         if self.min_length_m >= self.max_length_m:
             raise ValueError(
                 f"TowConfig.min_length_m ({self.min_length_m!r}) must be below "
                 f"max_length_m ({self.max_length_m!r})"
-            )
-        if not isinstance(self.spare_lines, int) or self.spare_lines < 0:
-            raise ValueError(f"TowConfig.spare_lines must be a non-negative int, got {self.spare_lines!r}")
-        if self.rescuer_side not in ("front", "rear"):
-            raise ValueError(f"TowConfig.rescuer_side must be 'front' or 'rear', got {self.rescuer_side!r}")
-        if self.victim_side not in ("front", "rear", "auto"):
-            raise ValueError(
-                f"TowConfig.victim_side must be 'front', 'rear' or 'auto', got {self.victim_side!r}"
             )
 
 

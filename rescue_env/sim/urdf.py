@@ -100,9 +100,29 @@ def rover_urdf(config: RoverConfig) -> str:
     the mesh :func:`wheel_mesh_name` in the URDF's folder, which ``Rover``
     writes there.
     """
-    c = config
+    half_l, half_t = config.wheelbase_m / 2, config.track_m / 2
+    parts = [
+        '<?xml version="1.0"?>',
+        '<robot name="rover">',
+        _base_link(config),
+        _knuckle_link("knuckle_fl"),
+        _knuckle_link("knuckle_fr"),
+        *(_wheel_link(config, f"wheel_{side}") for side in ("fl", "fr", "rl", "rr")),
+        _steer_joint(config, "fl", half_t),
+        _steer_joint(config, "fr", -half_t),
+        _wheel_joint("fl", "knuckle_fl", 0.0, 0.0),
+        _wheel_joint("fr", "knuckle_fr", 0.0, 0.0),
+        _wheel_joint("rl", "base", -half_l, half_t),
+        _wheel_joint("rr", "base", -half_l, -half_t),
+        "</robot>",
+        "",
+    ]
+    return "\n".join(parts)
+
+
+def _base_link(c: RoverConfig) -> str:
+    """The chassis: belly and deck boxes, the chassis mass with the inertia of their envelope."""
     r = c.wheel_radius_m
-    half_l, half_t = c.wheelbase_m / 2, c.track_m / 2
     # The base origin sits at axle height, so the ground is at z = -r.
     belly_z = -r + c.ground_clearance_m + c.belly_height_m / 2
     deck_bottom = -r + c.ground_clearance_m + c.belly_height_m
@@ -110,61 +130,9 @@ def rover_urdf(config: RoverConfig) -> str:
     deck_z = deck_bottom + deck_h / 2
     envelope_h = c.body_height_m - c.ground_clearance_m
     ixx, iyy, izz = _inertia_box(c.chassis_mass_kg, c.body_length_m, c.body_width_m, envelope_h)
-    if c.wheel_shape == "cylinder":
-        w = c.wheel_width_m
-        wi_axle = c.wheel_mass_kg * r * r / 2
-        wi_side = c.wheel_mass_kg * (3 * r * r + w * w) / 12
-        rv = wheel_vertex_radius_m(c)
-        wheel_geom = f'<mesh filename="{wheel_mesh_name(c)}" scale="{_fmt(rv, w, rv)}"/>'
-        wheel_rpy = _fmt(0, 0, 0)
-    else:
-        wi_axle = wi_side = 0.4 * c.wheel_mass_kg * r * r
-        wheel_geom = f'<sphere radius="{r!r}"/>'
-        wheel_rpy = _fmt(0, 0, 0)
-    steer_limit = min(math.pi / 2 - 0.05, c.max_steer_angle_rad + 0.1)
     rgba = _fmt(*c.color_rgba)
     belly_size = _fmt(c.belly_length_m, c.belly_width_m, c.belly_height_m)
-
-    def wheel_link(name: str) -> str:
-        return f"""
-  <link name="{name}">
-    <inertial><origin xyz="0 0 0"/><mass value="{c.wheel_mass_kg!r}"/>
-      <inertia ixx="{wi_side!r}" ixy="0" ixz="0" iyy="{wi_axle!r}" iyz="0" izz="{wi_side!r}"/></inertial>
-    <visual><origin rpy="{wheel_rpy}"/><geometry>{wheel_geom}</geometry>
-      <material name="tyre"><color rgba="0.12 0.12 0.12 1"/></material></visual>
-    <collision><origin rpy="{wheel_rpy}"/><geometry>{wheel_geom}</geometry></collision>
-  </link>"""
-
-    def knuckle_link(name: str) -> str:
-        ki = KNUCKLE_MASS_KG * 0.02**2
-        return f"""
-  <link name="{name}">
-    <inertial><origin xyz="0 0 0"/><mass value="{KNUCKLE_MASS_KG!r}"/>
-      <inertia ixx="{ki!r}" ixy="0" ixz="0" iyy="{ki!r}" iyz="0" izz="{ki!r}"/></inertial>
-  </link>"""
-
-    def steer_joint(side: str, y: float) -> str:
-        return f"""
-  <joint name="steer_{side}" type="revolute">
-    <parent link="base"/><child link="knuckle_{side}"/>
-    <origin xyz="{_fmt(half_l, y, 0)}"/><axis xyz="0 0 1"/>
-    <limit lower="{-steer_limit!r}" upper="{steer_limit!r}" effort="{c.steer_torque_limit_nm!r}"
-      velocity="{c.steer_rate_limit_radps!r}"/>
-    <dynamics damping="0" friction="0"/>
-  </joint>"""
-
-    def wheel_joint(side: str, parent: str, x: float, y: float) -> str:
-        return f"""
-  <joint name="wheel_{side}" type="continuous">
-    <parent link="{parent}"/><child link="wheel_{side}"/>
-    <origin xyz="{_fmt(x, y, 0)}"/><axis xyz="0 1 0"/>
-    <dynamics damping="0" friction="0"/>
-  </joint>"""
-
-    parts = [
-        '<?xml version="1.0"?>',
-        '<robot name="rover">',
-        f"""  <link name="base">
+    return f"""  <link name="base">
     <inertial><origin xyz="0 0 0"/><mass value="{c.chassis_mass_kg!r}"/>
       <inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>
     <visual><origin xyz="{_fmt(0, 0, belly_z)}"/>
@@ -177,20 +145,58 @@ def rover_urdf(config: RoverConfig) -> str:
       <geometry><box size="{belly_size}"/></geometry></collision>
     <collision><origin xyz="{_fmt(0, 0, deck_z)}"/>
       <geometry><box size="{_fmt(c.body_length_m, c.body_width_m, deck_h)}"/></geometry></collision>
-  </link>""",
-        knuckle_link("knuckle_fl"),
-        knuckle_link("knuckle_fr"),
-        wheel_link("wheel_fl"),
-        wheel_link("wheel_fr"),
-        wheel_link("wheel_rl"),
-        wheel_link("wheel_rr"),
-        steer_joint("fl", half_t),
-        steer_joint("fr", -half_t),
-        wheel_joint("fl", "knuckle_fl", 0.0, 0.0),
-        wheel_joint("fr", "knuckle_fr", 0.0, 0.0),
-        wheel_joint("rl", "base", -half_l, half_t),
-        wheel_joint("rr", "base", -half_l, -half_t),
-        "</robot>",
-        "",
-    ]
-    return "\n".join(parts)
+  </link>"""
+
+
+def _wheel_link(c: RoverConfig, name: str) -> str:
+    """A wheel link: the lugged mesh (axle along y) or a sphere, with its inertia."""
+    r = c.wheel_radius_m
+    if c.wheel_shape == "cylinder":
+        w = c.wheel_width_m
+        wi_axle = c.wheel_mass_kg * r * r / 2
+        wi_side = c.wheel_mass_kg * (3 * r * r + w * w) / 12
+        rv = wheel_vertex_radius_m(c)
+        wheel_geom = f'<mesh filename="{wheel_mesh_name(c)}" scale="{_fmt(rv, w, rv)}"/>'
+    else:
+        wi_axle = wi_side = 0.4 * c.wheel_mass_kg * r * r
+        wheel_geom = f'<sphere radius="{r!r}"/>'
+    wheel_rpy = _fmt(0, 0, 0)
+    return f"""
+  <link name="{name}">
+    <inertial><origin xyz="0 0 0"/><mass value="{c.wheel_mass_kg!r}"/>
+      <inertia ixx="{wi_side!r}" ixy="0" ixz="0" iyy="{wi_axle!r}" iyz="0" izz="{wi_side!r}"/></inertial>
+    <visual><origin rpy="{wheel_rpy}"/><geometry>{wheel_geom}</geometry>
+      <material name="tyre"><color rgba="0.12 0.12 0.12 1"/></material></visual>
+    <collision><origin rpy="{wheel_rpy}"/><geometry>{wheel_geom}</geometry></collision>
+  </link>"""
+
+
+def _knuckle_link(name: str) -> str:
+    ki = KNUCKLE_MASS_KG * 0.02**2
+    return f"""
+  <link name="{name}">
+    <inertial><origin xyz="0 0 0"/><mass value="{KNUCKLE_MASS_KG!r}"/>
+      <inertia ixx="{ki!r}" ixy="0" ixz="0" iyy="{ki!r}" iyz="0" izz="{ki!r}"/></inertial>
+  </link>"""
+
+
+def _steer_joint(c: RoverConfig, side: str, y: float) -> str:
+    """A front knuckle's steering joint about z, limited a little beyond the largest Ackermann angle."""
+    steer_limit = min(math.pi / 2 - 0.05, c.max_steer_angle_rad + 0.1)
+    return f"""
+  <joint name="steer_{side}" type="revolute">
+    <parent link="base"/><child link="knuckle_{side}"/>
+    <origin xyz="{_fmt(c.wheelbase_m / 2, y, 0)}"/><axis xyz="0 0 1"/>
+    <limit lower="{-steer_limit!r}" upper="{steer_limit!r}" effort="{c.steer_torque_limit_nm!r}"
+      velocity="{c.steer_rate_limit_radps!r}"/>
+    <dynamics damping="0" friction="0"/>
+  </joint>"""
+
+
+def _wheel_joint(side: str, parent: str, x: float, y: float) -> str:
+    return f"""
+  <joint name="wheel_{side}" type="continuous">
+    <parent link="{parent}"/><child link="wheel_{side}"/>
+    <origin xyz="{_fmt(x, y, 0)}"/><axis xyz="0 1 0"/>
+    <dynamics damping="0" friction="0"/>
+  </joint>"""

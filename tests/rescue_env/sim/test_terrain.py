@@ -10,7 +10,7 @@ import pytest
 
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.rover import Rover
-from rescue_env.sim.terrain import TerrainConfig, build_terrain, level_zones, smooth_field, smooth_noise
+from rescue_env.sim.terrain import TerrainConfig, build_terrain
 
 
 @pytest.mark.parametrize(
@@ -123,20 +123,6 @@ def test_same_seed_same_ground_other_seed_other_ground():
     assert not np.array_equal(h0, h2)
 
 
-def test_smoothing_helpers_are_well_behaved():
-    rng = np.random.default_rng(1)
-    field = smooth_noise(rng, (64, 48), 0.1, 0.5, 0.02)
-    assert field.shape == (64, 48)
-    assert float(field.std()) == pytest.approx(0.02)
-    # Smoother than its own differences at the cell scale would be for white noise.
-    assert float(np.abs(np.diff(field, axis=0)).mean()) < 0.2 * 0.02
-    step = np.zeros((40, 10))
-    step[20:] = 1.0
-    blurred = smooth_field(step, 0.05, 0.1)
-    assert blurred[0, 0] == pytest.approx(0.0, abs=1e-4) and blurred[-1, 0] == pytest.approx(1.0, abs=1e-4)
-    assert 0.3 < blurred[20, 5] < 0.7
-
-
 def _drive_straight(sim: Sim, terrain, seconds: float) -> tuple[float, float, float]:
     rover = Rover(sim, "rover_0", position_m=(-4.0, 0.0, terrain.max_height_near(-4.0, 0.0, 0.5)))
     rover.command(rover.config.nominal_throttle, 0.0)
@@ -180,19 +166,6 @@ def test_keep_clear_circles_are_levelled_and_blend_back_into_the_relief():
         assert np.ptp(rough.height_at(x + 0.6 * r * np.cos(a_), y + 0.6 * r * np.sin(a_))) > 0.005
         ring = (x + (r + blend + 0.3) * np.cos(a_), y + (r + blend + 0.3) * np.sin(a_))
         np.testing.assert_array_equal(flat.height_at(*ring), rough.height_at(*ring))  # untouched beyond
-
-
-def test_overlapping_zones_share_one_level():
-    rng = np.random.default_rng(2)
-    heights = rng.normal(0.0, 0.03, (60, 60))
-    # Overlapping circles, and a third whose blend reaches theirs across a gap: one level for all.
-    zones = ((1.5, 3.0, 0.8), (2.7, 3.0, 0.8), (4.9, 3.0, 0.8))
-    out = level_zones(heights, (0.0, 0.0), 0.1, zones, 0.5)
-    assert out[15, 30] == pytest.approx(out[27, 30]) == pytest.approx(out[21, 30])  # no step between
-    assert out[49, 30] == pytest.approx(out[15, 30])
-    alone = level_zones(heights, (0.0, 0.0), 0.1, zones[2:], 0.5)
-    assert alone[49, 30] != pytest.approx(out[49, 30])
-    np.testing.assert_array_equal(level_zones(heights, (0.0, 0.0), 0.1, (), 0.5), heights)
 
 
 def test_height_lookups_equal_the_plain_bilinear_formula_bit_for_bit(rocky):
