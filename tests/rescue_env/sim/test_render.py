@@ -100,3 +100,21 @@ def test_chase_camera_follows_a_rover():
     env.close()
     with pytest.raises(ValueError, match="camera"):
         RenderConfig(camera="drone")
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"width_px": 8}, "width_px"),
+        ({"height_px": 5000}, "height_px"),
+        ({"width_px": 320.0}, "width_px"),
+        ({"fov_deg": 170.0}, "fov_deg"),
+        ({"min_distance_m": 0.0}, "min_distance_m"),
+        ({"pitch_deg": 0.0}, "pitch_deg"),
+        ({"chase_agent": 1}, "chase_agent"),
+        ({"overlay": "yes"}, "overlay"),
+    ],
+)
+def test_bad_render_config_is_rejected_naming_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=f"RenderConfig.{field}"):
+        RenderConfig(**kwargs)

@@ -1,85 +1,19 @@
-"""The rover: configuration checks, URDF, drive and steering on flat ground, reads and contacts."""
+"""The rover in a running world: drive and steering on flat ground, reads, resets and contacts."""
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
 
 from rescue_env.mission.config import fidelity_preset
 from rescue_env.sim.bullet import LINK_FRAME, Sim
-from rescue_env.sim.kinematics import AckermannGeometry, ackermann_steer_angles
+from rescue_env.sim.kinematics import ackermann_steer_angles
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
-from rescue_env.sim.urdf import rest_height_m, rover_urdf, wheel_mesh_name, wheel_obj
-
-
-@pytest.mark.parametrize(
-    "kwargs, field",
-    [
-        ({"wheel_radius_m": 0.0}, "wheel_radius_m"),
-        ({"wheel_radius_m": -0.13}, "wheel_radius_m"),
-        ({"wheel_radius_m": math.nan}, "wheel_radius_m"),
-        ({"wheelbase_m": math.inf}, "wheelbase_m"),
-        ({"chassis_mass_kg": 0.0}, "chassis_mass_kg"),
-        ({"wheel_torque_limit_nm": -1.0}, "wheel_torque_limit_nm"),
-        ({"min_turn_radius_m": 0.2}, "min_turn_radius_m"),
-        ({"nominal_speed_mps": 0.5}, "nominal_speed_mps"),
-        ({"ground_clearance_m": 0.2}, "ground_clearance_m"),
-        ({"belly_width_m": 0.4}, "belly_width_m"),
-        ({"body_height_m": 0.1}, "body_height_m"),
-        ({"wheel_friction": -0.1}, "wheel_friction"),
-        ({"wheel_shape": "square"}, "wheel_shape"),
-        ({"wheel_facets": 4}, "wheel_facets"),
-        ({"wheel_facets": 24.0}, "wheel_facets"),
-        ({"tow_point_front_m": (-0.4, 0.0, 0.0)}, "tow_point_front_m"),
-        ({"tow_point_rear_m": (math.nan, 0.0, 0.0)}, "tow_point_rear_m"),
-        ({"color_rgba": (1.0, 0.0, 0.0)}, "color_rgba"),
-    ],
-)
-def test_bad_config_is_rejected_naming_the_field(kwargs, field):
-    with pytest.raises(ValueError, match=field):
-        RoverConfig(**kwargs)
-
-
-def test_default_config_is_autokrawler_like():
-    cfg = RoverConfig()
-    overall_length = max(cfg.body_length_m, cfg.wheelbase_m + 2 * cfg.wheel_radius_m)
-    overall_width = cfg.track_m + cfg.wheel_width_m
-    assert overall_length == pytest.approx(0.80, abs=0.05)
-    assert overall_width == pytest.approx(0.50, abs=0.05)
-    assert cfg.body_height_m == pytest.approx(0.30, abs=0.05)
-    assert cfg.geometry == AckermannGeometry(cfg.wheelbase_m, cfg.track_m, cfg.wheel_radius_m)
-    assert cfg.nominal_throttle * cfg.max_speed_mps == pytest.approx(0.25)
-
-
-def test_urdf_is_deterministic_and_follows_the_config():
-    assert rover_urdf(RoverConfig()) == rover_urdf(RoverConfig())
-    assert rover_urdf(RoverConfig()) != rover_urdf(RoverConfig(wheel_radius_m=0.12))
-    assert "<sphere" in rover_urdf(RoverConfig(wheel_shape="sphere"))
-    assert wheel_mesh_name(RoverConfig()) in rover_urdf(RoverConfig())
-    assert wheel_mesh_name(RoverConfig(wheel_facets=24)) != wheel_mesh_name(RoverConfig())
-
-
-def test_cylinder_wheels_are_staggered_lugged_hulls_next_to_the_urdf(flat_rover):
-    cfg = flat_rover.config
-    verts = np.array(
-        [[float(v) for v in line.split()[1:]] for line in wheel_obj(cfg).splitlines() if line[0] == "v"]
-    )
-    assert len(verts) == 2 * cfg.wheel_facets
-    left, right = verts[verts[:, 1] < 0], verts[verts[:, 1] > 0]
-    angles = [np.sort(np.arctan2(side[:, 2], side[:, 0])) for side in (left, right)]
-    pitch = 2 * math.pi / cfg.wheel_facets
-    # Each shoulder evenly lugged, the right one half a pitch behind the left.
-    np.testing.assert_allclose(np.diff(angles[0]), pitch)
-    assert (angles[1][0] - angles[0][0]) % pitch == pytest.approx(pitch / 2)
-    shape = flat_rover.sim.client.getCollisionShapeData(flat_rover.body_id, flat_rover.wheel_links[0])[0]
-    assert shape[2] == flat_rover.sim.client.GEOM_MESH
-    assert os.path.basename(shape[4].decode()) == wheel_mesh_name(cfg)
 
 
 def test_rests_on_its_wheels_at_the_configured_clearance(flat_rover):
@@ -271,18 +205,6 @@ def _idle_motion(sim: Sim, rover: Rover, seconds: float) -> tuple[float, float]:
         moved = max(moved, float(np.linalg.norm(pos - start)))
         speed = max(speed, float(np.linalg.norm(lin)))
     return moved, speed
-
-
-@pytest.mark.parametrize("shape", ["cylinder", "sphere"])
-@pytest.mark.parametrize("physics", [PhysicsConfig(), fidelity_preset("fast")[0]], ids=["default", "fast"])
-def test_rest_height_is_where_the_rover_settles(sim, shape, physics):
-    with Sim(physics) as world:
-        build_terrain(world, TerrainConfig(kind="flat"))
-        rover = Rover(world, "rover_0", RoverConfig(wheel_shape=shape))  # dropped in from 5 mm
-        world.step(round(physics.rate_hz))
-        z = rover.read_base()[0][2]
-        assert z == pytest.approx(rest_height_m(rover.config), abs=1e-6)
-        assert rover.tilt_rad() < 1e-5
 
 
 @pytest.mark.parametrize("shape", ["cylinder", "sphere"])

@@ -10,7 +10,7 @@ import pytest
 
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.rover import Rover
-from rescue_env.sim.terrain import TerrainConfig, build_terrain
+from rescue_env.sim.terrain import Obstacle, TerrainConfig, build_terrain, rectangle_footprint
 
 
 @pytest.mark.parametrize(
@@ -191,3 +191,28 @@ def test_height_lookups_equal_the_plain_bilinear_formula_bit_for_bit(rocky):
         rocky.heights_at_points(np.array([[np.nan], [0.0]]))
     with pytest.raises(ValueError, match="shape"):
         rocky.heights_at_points(np.zeros((3, 4)))
+
+
+def test_terrain_config_normalises_its_fields_and_obstacles_check_theirs():
+    cfg = TerrainConfig(
+        kind="rocky", size_m=[4, 6], keep_clear=[[1, 2, 0.5]], clear_segments=[(0, 0, 1, 1, 0.3)]
+    )
+    assert cfg.size_m == (4.0, 6.0) and cfg.keep_clear == ((1.0, 2.0, 0.5),)
+    assert cfg.clear_segments == ((0.0, 0.0, 1.0, 1.0, 0.3),)
+    assert cfg.grid_shape == (21, 31)
+    with pytest.raises(ValueError, match=r"TerrainConfig\.level_keep_clear"):
+        TerrainConfig(level_keep_clear=1)
+    with pytest.raises(ValueError, match=r"TerrainConfig\.boulder_count"):
+        TerrainConfig(boulder_count=2.0)
+    square = rectangle_footprint((0.0, 0.0), 1.0, 1.0, 0.0)
+    assert Obstacle("rock", [1, 2], 0.5, 0.1, square).center_m == (1.0, 2.0)
+    for kwargs, field in (({"radius_m": 0.0}, "radius_m"), ({"center_m": (0.0,)}, "center_m")):
+        args = {
+            "kind": "rock",
+            "center_m": (0.0, 0.0),
+            "radius_m": 0.5,
+            "height_m": 0.1,
+            "footprint_m": square,
+        }
+        with pytest.raises(ValueError, match=f"Obstacle.{field}"):
+            Obstacle(**{**args, **kwargs})

@@ -145,8 +145,11 @@ def test_retract_rate_is_limited_and_release_drops_line():
         ("min_length_m", 5.0),
         ("spare_lines", -1),
         ("victim_side", "left"),
+        ("rescuer_side", "auto"),
+        ("capture_angle_rad", 0.0),
+        ("spare_lines", True),
     ],
 )
 def test_bad_config_rejected(field, value):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=f"TowConfig.{field}"):
         replace(TowConfig(), **{field: value})
