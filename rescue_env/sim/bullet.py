@@ -78,7 +78,8 @@ class Sim:
 
     The per-step calls are attributes bound once to the client (a
     ``BulletClient`` builds a new ``functools.partial`` on every attribute
-    access, about 1 us a call); they take PyBullet's own arguments:
+    access, which would cost as much as many of the calls themselves); they
+    take PyBullet's own arguments:
 
     * ``get_base_pose(body) -> (position, quaternion)`` of the base's centre of mass;
     * ``get_base_velocity(body) -> (linear, angular)``, world frame;

@@ -21,17 +21,14 @@ EARTH_GRAVITY_MPS2 = 9.81
 class PhysicsConfig:
     """How the physics engine integrates.
 
-    The defaults are the cheapest settings measured to keep the behaviour the
-    tests demand (commanded speed and turning radius within 10%, both hazards
-    entrapping and holding, rocky ground drivable, the tow freeing the victim):
-    ``benchmarks/bench_physics.py`` measures them beside the settings they
-    replaced. On rocky ground a step is mostly wheel-versus-triangle contact
-    queries and then the constraint solver. Together with 0.2 m heightfield
-    cells (``TerrainConfig.cell_m``) and 16-lug staggered wheels
-    (``RoverConfig.wheel_facets``) these settings cut the raw step of two
-    rovers on the mission's rocky ground from 592 to 221 us (2.7x, minimum
-    over 15 interleaved rounds on the loaded 2-core machine: 8x to 23x real
-    time for physics alone; ``--all`` shows each change on its own).
+    The defaults are the cheapest settings that keep the behaviour the tests
+    demand (commanded speed and turning radius within 10%, both hazards
+    entrapping and holding, rocky ground drivable, the tow freeing the
+    victim); ``benchmarks/bench_physics.py`` times them beside costlier ones.
+    On rocky ground a step is mostly wheel-versus-triangle contact queries and
+    then the constraint solver, which these settings, coarse heightfield cells
+    (``TerrainConfig.cell_m``) and lugged staggered wheels
+    (``RoverConfig.wheel_facets``) keep small.
 
     Attributes:
         rate_hz: physics steps per simulated second. The sensor (100 Hz, the
@@ -39,19 +36,19 @@ class PhysicsConfig:
             200 Hz: 100 Hz halves the steps but its 100 Hz sensors would get
             one physics step each, and contacts at 10 ms are visibly softer.
         solver_iterations: constraint-solver iterations per step; contacts and
-            motors get stiffer and costlier with more. 20 instead of 50: the
-            speed, turning and hazard tests pass alike, and 50 would cost about
-            1.2x per rocky step.
+            motors get stiffer and costlier with more. 20: the speed, turning
+            and hazard tests pass as they do with more.
         cone_friction: Bullet's implicit friction cone (True) or its friction
             pyramid (False, the default): two friction directions each limited
             to ``mu * N``, so that along a diagonal of the pair up to
             ``sqrt(2) mu N`` holds. Wheel slip is mostly along one of them
-            (the rolling direction), where the two agree; the cone costs about
-            5-10% more per rocky step.
+            (the rolling direction), where the two agree; the cone costs more
+            per rocky step.
         gravity_mps2: magnitude of gravity along -z. Earth by default, since the
             AutoKrawler data were taken on Earth.
         deterministic_overlapping_pairs: sort broadphase pairs so that the same
-            inputs give bit-identical trajectories (REFERENCE.md §4).
+            inputs give bit-identical trajectories, whatever order the pairs
+            were found in.
         max_snapshots: how many saved states ``Sim`` keeps before it removes the
             oldest, so that repeated snapshots do not grow memory.
     """
@@ -72,10 +69,9 @@ class PhysicsConfig:
 
         With sphere wheels (``RoverConfig(wheel_shape="sphere")``), whose
         contacts with the ground's triangles are the cheapest kind, a rocky step
-        of two rovers costs about 0.6x a default step (156 us at 100 Hz against 262 us
-        at 200 Hz, quiet machine, benchmarks/bench_physics.py), at the price of
-        softer contacts and motors and of wheels that spin without kicking (a
-        rover stuck in sand barely jiggles). The ``fast`` fidelity runs it at
+        costs clearly less than a default one (benchmarks/bench_physics.py), at
+        the price of softer contacts and motors and of wheels that spin without
+        kicking (a rover stuck in sand barely jiggles). The ``fast`` fidelity runs it at
         50 Hz (``mission_config.FAST_PHYSICS_RATE_HZ``).
         """
         return replace(cls(solver_iterations=10), **overrides)

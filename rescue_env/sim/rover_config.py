@@ -52,8 +52,8 @@ class RoverConfig:
     """Everything that defines one rover's body, drive and steering.
 
     Lengths are in metres, masses in kilograms. Defaults give an AutoKrawler-
-    like 5 kg rover with 0.05 m ground clearance, the clearance at which
-    REFERENCE.md §4 measured reliable high-centering.
+    like 5 kg rover with 0.05 m ground clearance: low enough that a ledge a
+    few centimetres taller strands it on its belly with every wheel in the air.
 
     Attributes:
         wheel_radius_m, wheel_width_m: wheel size.
@@ -65,7 +65,7 @@ class RoverConfig:
             width of the deck between the wheels, and top height above ground.
         chassis_mass_kg, wheel_mass_kg: masses (the knuckles add 0.1 kg).
         max_speed_mps: rear-axle speed at throttle 1.
-        nominal_speed_mps: the speed the paper's rovers drove (REFERENCE.md §2).
+        nominal_speed_mps: the speed the paper's rovers drove (about 0.25 m/s).
         min_turn_radius_m: rear-axle turning radius at steer +-1.
         wheel_torque_limit_nm: per-wheel motor torque limit.
         steer_torque_limit_nm, steer_rate_limit_radps: steering servo limits.
@@ -73,27 +73,26 @@ class RoverConfig:
             chassis; PyBullet multiplies them with the other surface's.
         wheel_shape: "cylinder" (default) or "sphere". A cylinder is a
             convex hull with ``wheel_facets`` lugs on each shoulder, loaded
-            from a generated ``.obj`` (never from ``vertices=``, which leaks:
-            REFERENCE.md §4). The lugs kick the body when a wheel spins under
+            from a generated ``.obj`` (never from ``vertices=``, which leaks
+            memory on every reset). The lugs kick the body when a wheel spins under
             load: the jiggle of a rover stuck on its wheels. Spheres are
             smooth and cheapest per contact (the fast preset), but spin
             without kicking.
         wheel_facets: lugs per shoulder of a cylinder wheel. The right
             shoulder's lugs sit half a pitch behind the left's, as staggered
             tyre treads do, so the wheel rolls like a ``2 * wheel_facets``-gon
-            (lugs 1.6 mm deep at 10) while its hull has only ``2 *
+            (lugs a millimetre or two deep) while its hull has only ``2 *
             wheel_facets`` vertices. The lug count sets the jiggle of a rover
-            stuck on its wheels: at nominal speed 10 lugs kick at 6 Hz, slow
-            enough for the shuffle to show through the tracker's filter (on
-            sand about 0.015 m/s and 0.025 rad/s rms, true) and small enough
-            for the formal criterion (``criterion_for``) to hold on 90-98% of
-            the samples; 12 or more lugs shook it at or under the tracker's
-            noise, 8 too hard for the criterion, and unstaggered prisms shook
-            it at 0.07 rad/s in pitch. It also sets the cost: each
-            wheel-triangle contact on rocky ground is a GJK query whose cost
-            grows with the hull's vertices, and those queries are most of a
-            physics step (benchmarks/bench_physics.py ``--all`` prints the step
-            with 16, 24 and 32 lugs beside). The vertices sit slightly outside
+            stuck on its wheels: at nominal speed 10 lugs kick slowly enough
+            for the shuffle to show through the tracker's filter and gently
+            enough for the formal criterion (``criterion_for``) to hold on most
+            samples; more lugs shake it no more than the tracker's noise, fewer
+            too hard for the criterion, and unstaggered prisms shake it in
+            pitch. It also sets the cost: each wheel-triangle contact on rocky
+            ground is a GJK query whose cost grows with the hull's vertices, and
+            those queries are most of a physics step
+            (benchmarks/bench_physics.py ``--all`` times other lug counts). The
+            vertices sit slightly outside
             ``wheel_radius_m`` so that one turn still rolls ``2 pi
             wheel_radius_m``.
         tow_point_front_m, tow_point_rear_m: claw/winch attachment points in the
@@ -222,8 +221,8 @@ def criterion_for(rover: RoverConfig) -> CriterionThresholds:
     The criterion's twist norm ``|[v; L w]|`` needs a length ``L`` to weigh
     rotation against translation. Half the body length makes ``L |w|`` the
     fastest any point of the chassis moves because of the rotation. With the
-    default 1 m, a high-centered rover whose body pitches back and forth at
-    0.04 rad/s (its spinning wheels shake it; the belly stays put) would read as
-    moving about half of the time; with 0.4 m it reads as still 99% of it.
+    default 1 m, a high-centred rover whose body pitches back and forth (its
+    spinning wheels shake it while the belly stays put) would often read as
+    moving; weighed by its half-length it reads as still.
     """
     return dataclasses.replace(DEFAULT_THRESHOLDS, angular_scale_m=rover.body_length_m / 2)

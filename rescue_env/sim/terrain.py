@@ -130,14 +130,13 @@ class TerrainConfig:
         center_m: centre of the heightfield.
         cell_m: heightfield cell size. 0.2 m: a wheel's contact with the
             heightfield is one convex query per triangle under the wheel's
-            bounding box, about 30 triangles at 0.1 m cells and 8 at 0.2 m, and
-            those queries are most of a rocky physics step (0.1 m cells cost
-            about 1.4x per step with the default wheels: benchmarks/
-            bench_physics.py ``--all``; 0.05 m cost 40% more again, REFERENCE.md
-            §4). The relief keeps its scale (the bilinear ``height_at`` still
-            matches the triangles within 2.5 mm), small bumps come from the
-            rocks, which are separate bodies, and the rocky driving test still
-            finds the ground drivable but shaking.
+            bounding box (a handful at 0.2 m cells, four times as many at
+            0.1 m), and those queries are most of a rocky physics step
+            (benchmarks/bench_physics.py ``--all`` times finer cells). The
+            relief keeps its scale (the bilinear ``height_at`` still matches
+            the triangles within a few millimetres), small bumps come from the
+            rocks, which are separate bodies, and the ground stays drivable
+            but shaking.
         undulation_std_m, undulation_length_m: large-scale relief (std of
             height, correlation length).
         roughness_std_m, roughness_length_m: small-scale relief.

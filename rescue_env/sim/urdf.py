@@ -76,8 +76,8 @@ def rest_height_m(config: RoverConfig) -> float:
     collision margin (``URDF_COLLISION_MARGIN_M``); a sphere touches at its
     radius. At rest the contacts sink ``CONTACT_SLOP_M`` into the ground,
     the depth below which Bullet leaves a penetration uncorrected: the
-    rover settles there on the plane and on the heightfield alike (within
-    0.1 um; a sphere on the heightfield's triangles sinks 4 um more).
+    rover settles there on the plane and on the heightfield alike (a sphere
+    on the heightfield's triangles sinks a few micrometres more).
     """
     if config.wheel_shape == "cylinder":
         contact = wheel_vertex_radius_m(config) + URDF_COLLISION_MARGIN_M
