@@ -12,11 +12,11 @@ positive to the left.
 
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from detector.validation import checked, positive_float, validate_fields
+from detector.validation import positive_float, required, validate_fields
 
 WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 STEER_NAMES = ("front_left", "front_right")
@@ -32,9 +32,9 @@ class AckermannGeometry:
         wheel_radius_m: rolling radius of every wheel.
     """
 
-    wheelbase_m: float = checked(MISSING, positive_float)
-    track_m: float = checked(MISSING, positive_float)
-    wheel_radius_m: float = checked(MISSING, positive_float)
+    wheelbase_m: float = required(positive_float)
+    track_m: float = required(positive_float)
+    wheel_radius_m: float = required(positive_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -9,7 +9,7 @@ hazards) with their footprints.
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, dataclass
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -22,6 +22,7 @@ from detector.validation import (
     non_negative_int,
     one_of,
     positive_float,
+    required,
     tuple_of,
     validate_fields,
 )
@@ -51,9 +52,9 @@ class Obstacle:
     """
 
     kind: str
-    center_m: tuple[float, float] = checked(MISSING, _xy)
-    radius_m: float = checked(MISSING, positive_float)
-    height_m: float = checked(MISSING, finite_float)
+    center_m: tuple[float, float] = required(_xy)
+    radius_m: float = required(positive_float)
+    height_m: float = required(finite_float)
     footprint_m: tuple[tuple[float, float], ...]
     body_id: int = -1
     blocking: bool = True

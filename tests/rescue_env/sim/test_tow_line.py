@@ -148,6 +148,7 @@ def test_retract_rate_is_limited_and_release_drops_line():
         ("rescuer_side", "auto"),
         ("capture_angle_rad", 0.0),
         ("spare_lines", True),
+        ("claw_close_time_s", "0.5"),
     ],
 )
 def test_bad_config_rejected(field, value):

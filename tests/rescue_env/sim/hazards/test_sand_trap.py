@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from rescue_env.envs import mission_env
+from rescue_env.envs import scene
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.hazards import MAX_SAND_SLOPE_DEG, SandTrap
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
@@ -146,7 +146,7 @@ def test_height_above_ground_matches_the_built_surface():
 
 def closure_profile(hazard: SandTrap):
     """The height profile the env built for the height patch before ``profile_at`` (the closure of
-    ``rescue_env.envs.mission_env.hazard_profile``), operation for operation."""
+    ``rescue_env.envs.scene.hazard_profile``), operation for operation."""
     c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
     x0, y0 = hazard.position_m
     u0, u1, vh = hazard._extent_local
@@ -174,8 +174,8 @@ def closure_profile(hazard: SandTrap):
 )
 def test_profile_at_is_the_envs_closure_bit_for_bit(trap):
     references = [closure_profile(trap)]
-    if hasattr(mission_env, "hazard_profile"):  # while the env keeps its own closure
-        references.append(mission_env.hazard_profile(trap))
+    if hasattr(scene, "hazard_profile"):  # while the env keeps its own closure
+        references.append(scene.hazard_profile(trap))
     rng = np.random.default_rng(11)
     x0, y0 = trap.position_m
     touched = 0
