@@ -100,7 +100,7 @@ def measure(
 ) -> dict[str, object]:
     env, actions = _make_env(fidelity, seed)
     sim = env.sim
-    step_simulation = sim.client.stepSimulation
+    step_simulation = sim.step_simulation
     substeps = env.substeps_per_control
     clock = _Clock(now)
     clock.wrap(sim, "step", "physics")  # the env's own substeps (one call per sensor tick)
@@ -245,7 +245,7 @@ def trajectories(path: str, seed: int) -> None:
             env = rescue_env.parallel_env(scenario=scenario, fidelity=fidelity)
             obs, infos = env.reset(seed=seed)
             act = _trajectory_policy(env, policy, seed)
-            client = env.sim.client
+            sim = env.sim
             record = [b"".join(obs[a].tobytes() for a in sorted(obs)), repr(infos).encode()]
             for step in range(steps + 1):
                 if step:
@@ -254,8 +254,7 @@ def trajectories(path: str, seed: int) -> None:
                     actions = act(obs)
                     obs, rewards, terms, truncs, infos = env.step(actions)
                     state = [
-                        (client.getBasePositionAndOrientation(r.body_id), client.getBaseVelocity(r.body_id))
-                        for r in env.rovers
+                        (sim.get_base_pose(r.body_id), sim.get_base_velocity(r.body_id)) for r in env.rovers
                     ]
                     record = [b"".join(np.asarray(actions[a]).tobytes() for a in sorted(actions))]
                     record += [b"".join(obs[a].tobytes() for a in sorted(obs))]

@@ -74,7 +74,7 @@ START_CLEAR_RADIUS_M = 0.8
 ROCKY_SIZE_M = (16.0, 16.0)
 ROCKY_BEHIND_START_M = 2.0
 
-# Placement jitter, the ranges of the hazard tests (tests/rescue_env/sim/test_hazards.py).
+# Placement jitter, the ranges of the hazard tests (tests/rescue_env/sim/hazards/).
 START_LATERAL_JITTER_M = 0.08
 START_HEADING_JITTER_RAD = 0.04
 HAZARD_YAW_JITTER_RAD = 0.05

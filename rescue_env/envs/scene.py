@@ -59,27 +59,6 @@ def mission_terrain_config(
     )
 
 
-def hazard_profile(hazard):
-    """Height above the ground (m) of a hazard whose footprint is not flat-topped, for the height patch."""
-    if not hasattr(hazard, "local_profile_m"):
-        return None
-    c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
-    x0, y0 = hazard.position_m
-    u0, u1, vh = hazard._extent_local
-
-    def profile(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        u = c * (x - x0) + s * (y - y0)
-        v = -s * (x - x0) + c * (y - y0)
-        inside = (u >= u0) & (u <= u1) & (np.abs(v) <= vh)
-        out = np.zeros(inside.shape)
-        # The profile is pointwise: evaluated only where it is not 0 (most steps, nowhere).
-        if inside.any():
-            out[inside] = hazard.local_profile_m(u[inside], v[inside])
-        return out
-
-    return profile
-
-
 def mission_scene(cfg: MissionConfig, layout: MissionLayout, terrain_kind: str, terrain_seed: int) -> Scene:
     """The world a mission episode runs in."""
     hazard = make_hazard(layout.hazard) if layout.hazard is not None else None
@@ -111,9 +90,8 @@ def behind_victim(layout: MissionLayout) -> MissionLayout:
 def height_patch(world: World, size: int, spacing_m: float) -> HeightPatch:
     """The height-patch sampler of a built world; a hazard with a shaped top counts by its profile."""
     profiles, skip = [], set()
-    profile = hazard_profile(world.hazard) if world.hazard is not None else None
-    if profile is not None:
-        profiles.append(profile)
+    if world.hazard is not None and world.hazard.has_profile:
+        profiles.append(world.hazard.profile_at)
         skip.add(world.hazard_body_id)
     assert world.terrain is not None
     return HeightPatch(world.terrain, size, spacing_m, profiles, skip)

@@ -14,7 +14,6 @@ import pytest
 
 import rescue_env
 from detector.criteria import ENTRAPPED, TruthCriterion, entrapment_truth
-from rescue_env.envs.scene import hazard_profile
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.kinematics import ackermann_steer_angles, ackermann_wheel_speeds
@@ -97,26 +96,6 @@ def test_height_patch_equals_the_per_obstacle_reference(scenario):
     assert touched > 0 or scenario == "flat"  # rocks and hazards show in the patch
     with pytest.raises(ValueError, match="finite"):
         patch.sample_many(np.array([[0.0, math.nan, 0.0]]))
-    env.close()
-
-
-def test_hazard_profile_is_evaluated_only_inside_but_equals_the_full_evaluation():
-    env = rescue_env.parallel_env(scenario="jiggling", fidelity="fast", settle_s=0.0)
-    env.reset(seed=0)
-    hazard = env.hazard
-    profile = hazard_profile(hazard)
-    c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
-    x0, y0 = hazard.position_m
-    u0, u1, vh = hazard._extent_local
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        x = x0 + rng.normal(0, 1.5, (2, 50))
-        y = y0 + rng.normal(0, 1.0, (2, 50))
-        u = c * (x - x0) + s * (y - y0)
-        v = -s * (x - x0) + c * (y - y0)
-        inside = (u >= u0) & (u <= u1) & (np.abs(v) <= vh)
-        full = np.where(inside, hazard.local_profile_m(u, v), 0.0)
-        assert profile(x, y).tobytes() == full.tobytes()
     env.close()
 
 

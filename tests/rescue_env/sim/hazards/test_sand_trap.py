@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from rescue_env.envs import scene
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.hazards import MAX_SAND_SLOPE_DEG, SandTrap
 from rescue_env.sim.terrain import TerrainConfig, build_terrain
@@ -174,8 +173,6 @@ def closure_profile(hazard: SandTrap):
 )
 def test_profile_at_is_the_envs_closure_bit_for_bit(trap):
     references = [closure_profile(trap)]
-    if hasattr(scene, "hazard_profile"):  # while the env keeps its own closure
-        references.append(scene.hazard_profile(trap))
     rng = np.random.default_rng(11)
     x0, y0 = trap.position_m
     touched = 0
@@ -202,3 +199,20 @@ def test_profile_at_is_the_surface_height_and_zero_off_the_footprint():
     assert trap.profile_at(1e3, -1e3) == 0.0 and trap.profile_at(1e3, -1e3).shape == ()
     floor = trap.profile_at(-2.0 - 0.3 * math.cos(-0.3), 1.0 - 0.3 * math.sin(-0.3))
     assert floor == pytest.approx(trap.floor_height_m)
+
+
+def test_profile_at_is_evaluated_only_inside_but_equals_the_full_evaluation():
+    hazard = SandTrap(position_m=(3.4, 0.1), yaw_rad=0.04)
+    profile = hazard.profile_at
+    c, s = math.cos(hazard.yaw_rad), math.sin(hazard.yaw_rad)
+    x0, y0 = hazard.position_m
+    u0, u1, vh = hazard._extent_local
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        x = x0 + rng.normal(0, 1.5, (2, 50))
+        y = y0 + rng.normal(0, 1.0, (2, 50))
+        u = c * (x - x0) + s * (y - y0)
+        v = -s * (x - x0) + c * (y - y0)
+        inside = (u >= u0) & (u <= u1) & (np.abs(v) <= vh)
+        full = np.where(inside, hazard.local_profile_m(u, v), 0.0)
+        assert profile(x, y).tobytes() == full.tobytes()
