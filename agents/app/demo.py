@@ -153,7 +153,7 @@ def run_demo(
     """
     import rescue_env
     from agents.scripted.behaviours.team import ScriptedTeam
-    from agents.scripted.episode import run_episode, summarize
+    from agents.scripted.episode import summarize
     from rescue_env.sim.render import RenderConfig
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -171,6 +171,33 @@ def run_demo(
     )
     team = ScriptedTeam.for_env(env, rescuer_factory=factory)
     writer = _VideoWriter(out_dir) if video else None
+    start = time.perf_counter()
+    try:
+        record = _run_mission(env, team, seed, writer, progress)
+        known_map, layout, cfg = env.known_map(), env.layout, env.config
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+    wall_s = time.perf_counter() - start
+    summary = summarize(record)
+    summary["scenario"] = _scenario_description(layout, cfg, seed)
+    summary["detector"] = detector_description(cfg)
+    summary["rescuer_policy"] = rescuer
+    summary["outputs"] = {
+        "video": writer.path.name if writer is not None else None,
+        "video_frames": writer.frames if writer is not None else 0,
+        **_write_figures(record, out_dir, cfg, summary, known_map, layout),
+    }
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary["_wall_s"] = wall_s  # for the printed summary only, never in the file
+    return summary
+
+
+def _run_mission(env, team, seed: int, writer: _VideoWriter | None, progress: bool):
+    """The episode, with a video frame every ``FRAME_EVERY`` steps and a progress bar of the phases."""
+    from agents.scripted.episode import run_episode
+
     bar = _progress_bar(env.config.max_cycles, progress)
 
     def on_step(env_, step: int) -> None:
@@ -178,35 +205,20 @@ def run_demo(
             writer.add(env_.render())
         if step:
             bar.update(1)
-            infos_phase = env_.mission.phase
+            phases = env_.mission.phase
             bar.set_postfix_str(
-                " ".join(f"{a}:{p}" for a, p in zip(env_.possible_agents, infos_phase, strict=True))
+                " ".join(f"{a}:{p}" for a, p in zip(env_.possible_agents, phases, strict=True))
             )
 
-    start = time.perf_counter()
     try:
-        record = run_episode(env, team, seed, on_step=on_step)
-        known_map = env.known_map()
-        layout = env.layout
-        cfg = env.config
+        return run_episode(env, team, seed, on_step=on_step)
     finally:
         bar.close()
-        if writer is not None:
-            writer.close()
-        env.close()
-    wall_s = time.perf_counter() - start
 
-    summary = summarize(record)
-    detector_png = write_detector_figure(record, out_dir / "detector.png", cfg, summary)
-    zoom_png = None
-    if summary["alarm_t_s"] is not None:
-        # The whole mission squeezes the detection into a sliver: the same trace around the alarm.
-        start = (summary["entrapped_t_s"] or summary["alarm_t_s"]) - ZOOM_BEFORE_S
-        window = (max(start, 0.0), summary["alarm_t_s"] + ZOOM_AFTER_S)
-        zoom_png = write_detector_figure(record, out_dir / "detector_alarm.png", cfg, summary, window)
-    trajectory_png = write_trajectory_figure(record, out_dir / "trajectories.png", known_map, layout, summary)
+
+def _scenario_description(layout, cfg, seed: int) -> dict:
     hazard = layout.hazard
-    summary["scenario"] = {
+    return {
         "kind": layout.scenario,
         "seed": seed,
         "victim": layout.victim,
@@ -217,18 +229,23 @@ def run_demo(
         if hazard is None
         else {"kind": hazard.kind, "position_m": list(hazard.position_m), "yaw_rad": hazard.yaw_rad},
     }
-    summary["detector"] = detector_description(cfg)
-    summary["rescuer_policy"] = rescuer
-    summary["outputs"] = {
-        "video": writer.path.name if writer is not None else None,
-        "video_frames": writer.frames if writer is not None else 0,
+
+
+def _write_figures(record, out_dir: Path, cfg, summary: dict, known_map: dict, layout) -> dict:
+    """The detector figure (and its zoom around the alarm) and the trajectories; returns their names."""
+    detector_png = write_detector_figure(record, out_dir / "detector.png", cfg, summary)
+    zoom_png = None
+    if summary["alarm_t_s"] is not None:
+        # The whole mission squeezes the detection into a sliver: the same trace around the alarm.
+        start = (summary["entrapped_t_s"] or summary["alarm_t_s"]) - ZOOM_BEFORE_S
+        window = (max(start, 0.0), summary["alarm_t_s"] + ZOOM_AFTER_S)
+        zoom_png = write_detector_figure(record, out_dir / "detector_alarm.png", cfg, summary, window)
+    trajectory_png = write_trajectory_figure(record, out_dir / "trajectories.png", known_map, layout, summary)
+    return {
         "detector_figure": detector_png.name,
         "detector_alarm_figure": zoom_png.name if zoom_png is not None else None,
         "trajectory_figure": trajectory_png.name,
     }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    summary["_wall_s"] = wall_s  # for the printed summary only, never in the file
-    return summary
 
 
 def _progress_bar(total: int, enabled: bool):

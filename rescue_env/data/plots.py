@@ -56,46 +56,17 @@ def plot_detector_trace(
     from matplotlib.figure import Figure
 
     t_s = np.asarray(t_s, dtype=float)
-    n = t_s.size
-    for name, values in (("q", q), ("speed_mps", speed_mps), ("entrapped_truth", entrapped_truth)):
-        if np.shape(values) != (n,):
-            raise ValueError(f"{name} must have shape ({n},) like t_s, got {np.shape(values)}")
-    for label, rows in series.items():
-        for key in SERIES_KEYS:
-            if key not in rows or np.shape(rows[key]) != (n,):
-                raise ValueError(f"series[{label!r}][{key!r}] must be an array of shape ({n},)")
-
+    _check_trace(t_s, q, speed_mps, series, entrapped_truth)
     fig = Figure(figsize=(10, 10), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
-    spans = _truth_spans(t_s, entrapped_truth)
     axes[0].plot(t_s, q, color="tab:blue", lw=0.8)
     axes[0].set_ylabel("Q")
     axes[1].plot(t_s, speed_mps, color="tab:blue", lw=0.8)
     axes[1].set_ylabel("|v_m| (m/s)")
-    panels = zip(axes[2:], SERIES_KEYS, ("P(diverged)", "P(stopped)", "P(entrapped)"), strict=True)
-    styles = ("-", "--", "-.", ":")
-    for ax, key, ylabel in panels:
-        for i, (label, rows) in enumerate(series.items()):
-            # Thinner, differently dashed lines on top so that coinciding curves stay visible.
-            width = max(2.6 - 0.5 * i, 0.8)
-            ax.plot(t_s, rows[key], lw=width, ls=styles[i % len(styles)], label=label, drawstyle="steps-post")
-        ax.set_ylabel(ylabel)
-        ax.set_ylim(-0.05, 1.05)
+    _plot_series(axes[2:], t_s, series)
     if threshold is not None:
         axes[4].axhline(threshold, color="grey", ls="--", lw=0.8, label=f"threshold {threshold:g}")
-    for ax in axes:
-        for start, end in spans:
-            ax.axvspan(start, end, color="tab:red", alpha=0.12, lw=0)
-        ax.grid(alpha=0.3)
-    for name, time in (markers or {}).items():
-        for ax in axes:
-            ax.axvline(time, color="black", lw=0.8, ls=":")
-        axes[0].annotate(
-            name, (time, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", fontsize=8
-        )
-    if spans:
-        axes[0].plot([], [], color="tab:red", alpha=0.3, lw=6, label="entrapped (ground truth)")
-        axes[0].legend(loc="upper left", fontsize=8)
+    _mark_truth_and_events(axes, _truth_spans(t_s, entrapped_truth), markers or {})
     axes[4].legend(loc="upper left", fontsize=8, ncol=2)
     if notes:
         axes[4].text(
@@ -108,16 +79,62 @@ def plot_detector_trace(
             fontsize=8,
             bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
         )
-    axes[4].set_xlabel("time (s)")
-    if n > 1:
-        dt = float(np.median(np.diff(t_s)))
-        top = axes[0].secondary_xaxis(
-            "top", functions=(lambda t: (t - t_s[0]) / dt, lambda k: t_s[0] + k * dt)
-        )
-        top.set_xlabel(f"step ({dt * 1e3:g} ms)")
+    _time_axes(axes, t_s)
     if title:
         fig.suptitle(title)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
+
+
+def _check_trace(t_s, q, speed_mps, series, entrapped_truth) -> None:
+    n = t_s.size
+    for name, values in (("q", q), ("speed_mps", speed_mps), ("entrapped_truth", entrapped_truth)):
+        if np.shape(values) != (n,):
+            raise ValueError(f"{name} must have shape ({n},) like t_s, got {np.shape(values)}")
+    for label, rows in series.items():
+        for key in SERIES_KEYS:
+            if key not in rows or np.shape(rows[key]) != (n,):
+                raise ValueError(f"series[{label!r}][{key!r}] must be an array of shape ({n},)")
+
+
+def _plot_series(axes, t_s: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]]) -> None:
+    """One probability panel per key of :data:`SERIES_KEYS`, one line per detector."""
+    panels = zip(axes, SERIES_KEYS, ("P(diverged)", "P(stopped)", "P(entrapped)"), strict=True)
+    styles = ("-", "--", "-.", ":")
+    for ax, key, ylabel in panels:
+        for i, (label, rows) in enumerate(series.items()):
+            # Thinner, differently dashed lines on top so that coinciding curves stay visible.
+            width = max(2.6 - 0.5 * i, 0.8)
+            ax.plot(t_s, rows[key], lw=width, ls=styles[i % len(styles)], label=label, drawstyle="steps-post")
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(-0.05, 1.05)
+
+
+def _mark_truth_and_events(axes, spans: list[tuple[float, float]], markers: Mapping[str, float]) -> None:
+    """Entrapped spans shaded on every panel, events as labelled vertical lines."""
+    for ax in axes:
+        for start, end in spans:
+            ax.axvspan(start, end, color="tab:red", alpha=0.12, lw=0)
+        ax.grid(alpha=0.3)
+    for name, time in markers.items():
+        for ax in axes:
+            ax.axvline(time, color="black", lw=0.8, ls=":")
+        axes[0].annotate(
+            name, (time, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", fontsize=8
+        )
+    if spans:
+        axes[0].plot([], [], color="tab:red", alpha=0.3, lw=6, label="entrapped (ground truth)")
+        axes[0].legend(loc="upper left", fontsize=8)
+
+
+def _time_axes(axes, t_s: np.ndarray) -> None:
+    """Seconds below, sample steps on top."""
+    axes[-1].set_xlabel("time (s)")
+    if t_s.size > 1:
+        dt = float(np.median(np.diff(t_s)))
+        top = axes[0].secondary_xaxis(
+            "top", functions=(lambda t: (t - t_s[0]) / dt, lambda k: t_s[0] + k * dt)
+        )
+        top.set_xlabel(f"step ({dt * 1e3:g} ms)")
