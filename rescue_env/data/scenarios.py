@@ -305,36 +305,33 @@ def _straight(rover: RoverConfig, duration_s: float) -> CommandProfile:
     return CommandProfile((CommandSegment(duration_s, rover.nominal_throttle, 0.0),))
 
 
-def _draw_high_centered(
-    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float
+def _draw_on_hazard(
+    rng: np.random.Generator, rover: RoverConfig, duration_s: float, hazard: type, x_m: float, jitter_m: float
 ) -> dict:
-    x = RIDGE_CREST_X_M + float(rng.uniform(-RIDGE_JITTER_M, RIDGE_JITTER_M))
-    ridge_yaw = float(rng.uniform(-HAZARD_YAW_JITTER_RAD, HAZARD_YAW_JITTER_RAD))
+    """Flat ground, ``hazard`` across the route near ``x_m`` (jittered), a straight drive onto it."""
+    x = x_m + float(rng.uniform(-jitter_m, jitter_m))
+    hazard_yaw = float(rng.uniform(-HAZARD_YAW_JITTER_RAD, HAZARD_YAW_JITTER_RAD))
     start, yaw = _start_jitter(rng)
     return dict(
         terrain=TerrainConfig(kind="flat"),
         terrain_seed=0,
-        hazard=HighCenteringRidge(position_m=(x, 0.0), yaw_rad=ridge_yaw),
+        hazard=hazard(position_m=(x, 0.0), yaw_rad=hazard_yaw),
         start_xy_m=start,
         start_yaw_rad=yaw,
         profile=_straight(rover, duration_s),
     )
+
+
+def _draw_high_centered(
+    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float
+) -> dict:
+    return _draw_on_hazard(rng, rover, duration_s, HighCenteringRidge, RIDGE_CREST_X_M, RIDGE_JITTER_M)
 
 
 def _draw_jiggling(
     rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float
 ) -> dict:
-    x = TRAP_WALL_X_M + float(rng.uniform(-TRAP_JITTER_M, TRAP_JITTER_M))
-    trap_yaw = float(rng.uniform(-HAZARD_YAW_JITTER_RAD, HAZARD_YAW_JITTER_RAD))
-    start, yaw = _start_jitter(rng)
-    return dict(
-        terrain=TerrainConfig(kind="flat"),
-        terrain_seed=0,
-        hazard=SandTrap(position_m=(x, 0.0), yaw_rad=trap_yaw),
-        start_xy_m=start,
-        start_yaw_rad=yaw,
-        profile=_straight(rover, duration_s),
-    )
+    return _draw_on_hazard(rng, rover, duration_s, SandTrap, TRAP_WALL_X_M, TRAP_JITTER_M)
 
 
 #: The named scenarios (read-only).
