@@ -8,10 +8,9 @@ the Ackermann angles of the commanded curvature.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from detector.validation import finite_float
 from rescue_env.sim.bullet import POSITION_CONTROL, VELOCITY_CONTROL, Sim
 from rescue_env.sim.kinematics import AckermannGeometry
 from rescue_env.sim.rotations import quat_to_matrix, yaw_quaternion
@@ -24,16 +23,6 @@ SPAWN_DROP_M = 0.005
 # How far ``reset_pose`` lifts a rover clear of everything for the collision pass that
 # drops its cached contact points: far beyond Bullet's 0.02 m contact breaking threshold.
 CONTACT_FLUSH_LIFT_M = 1.0
-
-
-def _finite(value: object, name: str) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
 
 
 def _position(position_m: object) -> tuple[float, float, float]:
@@ -91,7 +80,7 @@ class Rover:
             sim.file_path("wheel.obj", wheel_obj(self.config))  # the URDF refers to it by name
         path = sim.file_path("rover.urdf", rover_urdf(self.config))
         x, y, z = _position(position_m)
-        yaw = _finite(yaw_rad, "yaw_rad")
+        yaw = finite_float("yaw_rad", yaw_rad)
         self.body_id = sim.load_urdf(path, self._spawn_xyz(x, y, z), yaw_quaternion(yaw))
         sim.register(name, self.body_id)
         joints = sim.joint_indices(self.body_id)
@@ -131,8 +120,8 @@ class Rover:
         speeds of the commanded path, and the front knuckles turn to the true
         Ackermann angles at most ``steer_rate_limit_radps`` fast.
         """
-        t = min(1.0, max(-1.0, _finite(throttle, "throttle")))
-        s = min(1.0, max(-1.0, _finite(steer, "steer")))
+        t = min(1.0, max(-1.0, finite_float("throttle", throttle)))
+        s = min(1.0, max(-1.0, finite_float("steer", steer)))
         drive = self._drive
         k = s * drive.max_curvature
         v = t * drive.max_speed
@@ -313,7 +302,7 @@ class Rover:
         the contacts at the start depend on the start pose alone.
         """
         x, y, z = _position(position_m)
-        yaw = _finite(yaw_rad, "yaw_rad")
+        yaw = finite_float("yaw_rad", yaw_rad)
         sim = self.sim
         base_z = z + rest_height_m(self.config)
         quat = yaw_quaternion(yaw)
