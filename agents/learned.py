@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from rescue_env.mission.observation import OBS_SIZE
+from rescue_env.mission.observation import LEGACY_OBS_SIZE, OBS_SIZE, without_dock
 
 #: Folder of the shipped policies (package data).
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
@@ -112,7 +112,9 @@ class LearnedRescuer:
 
     Args:
         model: a loaded SB3 model (``PPO`` or ``SAC``) whose observation space is the
-            mission's (``OBS_SIZE`` float32 components).
+            mission's (``OBS_SIZE`` float32 components), or the layout before the ``dock``
+            block (``LEGACY_OBS_SIZE``: the mission observation is then passed through
+            :func:`rescue_env.mission.observation.without_dock`).
         normalizer: the ``VecNormalize`` it was trained with (only its observation
             statistics are used), or ``None`` for a model trained on raw observations.
         deterministic: use the policy's mean action (True) or sample from it.
@@ -120,8 +122,12 @@ class LearnedRescuer:
 
     def __init__(self, model: Any, normalizer: Any | None = None, deterministic: bool = True) -> None:
         shape = getattr(getattr(model, "observation_space", None), "shape", None)
-        if shape != (OBS_SIZE,):
-            raise ValueError(f"model observation shape must be ({OBS_SIZE},), got {shape}")
+        if shape not in ((OBS_SIZE,), (LEGACY_OBS_SIZE,)):
+            raise ValueError(
+                f"model observation shape must be ({OBS_SIZE},) or the older "
+                f"({LEGACY_OBS_SIZE},), got {shape}"
+            )
+        self.legacy = shape == (LEGACY_OBS_SIZE,)
         self.model = model
         self.normalizer = normalizer
         self.deterministic = bool(deterministic)
@@ -146,6 +152,8 @@ class LearnedRescuer:
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the network sees it (VecNormalize's transform, or unchanged)."""
         obs = _check_observations(observation)
+        if self.legacy:
+            obs = without_dock(obs)
         if self.normalizer is None:
             return obs
         return self.normalizer.normalize_obs(obs).astype(np.float32)

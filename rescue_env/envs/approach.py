@@ -21,7 +21,7 @@ Exactly the multi-agent env's (same ``Box`` bounds, same
 :data:`rescue_env.mission.observation.OBS_LAYOUT`), so a policy trained here drives a
 rescuer in ``RoverRescue/Mission-v0`` unchanged: action ``Box(-1, 1, (3,),
 float32)`` = throttle, steer, tow command (release below -1/3, hold, latch
-above +1/3); observation ``Box(float32)`` of ``OBS_SIZE`` (92) components, see
+above +1/3); observation ``Box(float32)`` of ``OBS_SIZE`` (97) components, see
 :mod:`rescue_env.mission.observation` for every component with its units. A NaN,
 infinite or wrongly shaped action raises ``ValueError``.
 
@@ -117,7 +117,7 @@ one episode's hazard kind, terrain or start.
 
 ## Version History
 
-* v0: initial release.
+* v0: initial release. The observation gained the mission's ``dock`` block.
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ wrong shape, a missing live agent or an unknown agent name raises
 
 ## Observation Space
 
-``Box(float32)`` of :data:`rescue_env.mission.observation.OBS_SIZE` (92 with the
+``Box(float32)`` of :data:`rescue_env.mission.observation.OBS_SIZE` (97 with the
 default 7 x 7 height patch); the layout, units and bounds are documented in
 :mod:`rescue_env.mission.observation` and exported as ``OBS_LAYOUT`` (block name ->
 slice) and ``OBS_INDEX`` (component name -> index): own odometry twist and
@@ -59,8 +59,8 @@ measured twist (body frame), estimated pose, detector posteriors
 P(diverged), P(stationary), P(entrapped) and the alarm flag, role and phase
 one-hots, the peer's relative pose from its last comms report with the
 message age, tow state (latched, in capture, line length, tension), the
-docking sensor's target tow point, the current waypoint and a local height
-patch.
+docking sensor's target tow point, the rescuer's target hook from the victim's
+report (the ``dock`` block), the current waypoint and a local height patch.
 
 ## Rewards
 
@@ -108,6 +108,9 @@ on its lane, facing away from it, ready to back in and dock).
 
 * v0: initial release. The ``fast`` preset's physics went from 100 Hz to 50 Hz
   (the default fidelity is unchanged; ``RoverRescue/Approach-v0`` keeps 100 Hz).
+  The observation gained the ``dock`` block (5 components, after ``target``):
+  policies trained on the older layout read it through
+  :func:`rescue_env.mission.observation.without_dock`.
 """
 
 from __future__ import annotations
@@ -185,16 +188,16 @@ class RoverRescueEnv(ParallelEnv):
         self.possible_agents = list(cfg.agents)
         self.agents: list[str] = []
         self._n = cfg.num_rovers
-        self._builder = ObservationBuilder(self._n, cfg.height_patch_size, cfg.tow.rescuer_side)
+        rover = cfg.rover_config
+        self._tow_x = {"front": rover.tow_point_front_m[0], "rear": rover.tow_point_rear_m[0]}
+        self._builder = ObservationBuilder(self._n, cfg.height_patch_size, cfg.tow.rescuer_side, self._tow_x)
         obs_space = gymnasium.spaces.Box(self._builder.low, self._builder.high, dtype=np.float32)
         act_space = gymnasium.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         # One object per agent, returned every call (PettingZoo's API test checks identity).
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
         self.action_spaces = {a: act_space for a in self.possible_agents}
-        rover = cfg.rover_config
         # The same tolerances the recordings are labelled with, so infos and logs agree.
         self.truth_criterion = TruthCriterion(criterion_for(rover))
-        self._tow_x = {"front": rover.tow_point_front_m[0], "rear": rover.tow_point_rear_m[0]}
         physics = cfg.physics_config
         self.substeps_per_control = physics.substeps_per(cfg.control_rate_hz, "control_rate_hz")
         self._tick_substeps = physics.substeps_per(cfg.sensor_rate, "sensor_rate_hz")

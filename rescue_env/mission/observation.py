@@ -30,6 +30,12 @@ rover's own reference sensor, tracker or visual odometry):
                     short-range relative measurement (range ``docking_sensor_range_m``)
                     from the own tow point in use to the peer's tow point in use
                     (rescuer: claw -> victim's hook; victim: hook -> claw)
+``dock``            ``dock_dx_m, dock_dy_m, dock_cos_dyaw, dock_sin_dyaw, dock_valid``: for a
+                    rescuer, the victim's tow point it must latch (the hook) and the
+                    hook's outward direction, in the own frame, from the victim's last
+                    comms report and the hook side the mission chose; zeros and valid
+                    0 otherwise. With ``target`` (the docking sensor, once in range) it
+                    is what a docking controller or a goal-conditioned policy needs
 ``waypoint``        ``waypoint_dx_m, waypoint_dy_m, waypoint_distance_m``: the current
                     goal relative to the own estimated pose; for a rescuer the
                     docking pose derived from the victim's last report, otherwise
@@ -81,6 +87,7 @@ def obs_component_names(patch_size: int = 7) -> tuple[str, ...]:
     names += ["peer_dx_m", "peer_dy_m", "peer_cos_dyaw", "peer_sin_dyaw", "peer_age_s", "peer_valid"]
     names += ["tow_latched", "tow_in_capture", "tow_line_length_m", "tow_tension"]
     names += ["target_dx_m", "target_dy_m", "target_valid"]
+    names += ["dock_dx_m", "dock_dy_m", "dock_cos_dyaw", "dock_sin_dyaw", "dock_valid"]
     names += ["waypoint_dx_m", "waypoint_dy_m", "waypoint_distance_m"]
     names += [f"height_{i}_{j}" for i in range(patch_size) for j in range(patch_size)]
     return tuple(names)
@@ -98,6 +105,7 @@ def obs_layout(patch_size: int = 7) -> dict[str, slice]:
         ("peer", 6),
         ("tow", 4),
         ("target", 3),
+        ("dock", 5),
         ("waypoint", 3),
         ("height_patch", patch_size * patch_size),
     ]
@@ -130,6 +138,10 @@ def obs_bounds(patch_size: int = 7) -> tuple[np.ndarray, np.ndarray]:
         "peer_sin_dyaw": 1.0,
         "target_dx_m": RELATIVE_LIMIT_M,
         "target_dy_m": RELATIVE_LIMIT_M,
+        "dock_dx_m": RELATIVE_LIMIT_M,
+        "dock_dy_m": RELATIVE_LIMIT_M,
+        "dock_cos_dyaw": 1.0,
+        "dock_sin_dyaw": 1.0,
         "waypoint_dx_m": RELATIVE_LIMIT_M,
         "waypoint_dy_m": RELATIVE_LIMIT_M,
     }
@@ -152,6 +164,16 @@ OBS_NAMES = obs_component_names()
 OBS_LAYOUT = obs_layout()
 OBS_INDEX = {name: i for i, name in enumerate(OBS_NAMES)}
 OBS_SIZE = len(OBS_NAMES)
+#: Components of the layout before the ``dock`` block was added (policies trained on it read
+#: :func:`without_dock`).
+LEGACY_OBS_SIZE = OBS_SIZE - (OBS_LAYOUT["dock"].stop - OBS_LAYOUT["dock"].start)
+
+
+def without_dock(observation: np.ndarray, patch_size: int = 7) -> np.ndarray:
+    """An observation (..., size) in the layout without the ``dock`` block (for older policies)."""
+    dock = obs_layout(patch_size)["dock"]
+    obs = np.asarray(observation)
+    return np.concatenate([obs[..., : dock.start], obs[..., dock.stop :]], axis=-1)
 
 
 def rotate_into(yaw: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

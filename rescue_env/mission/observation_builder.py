@@ -137,11 +137,13 @@ class ObservationBuilder:
         n: number of rovers.
         height_patch_size: cells per side of the height patch.
         rescuer_side: the tow point that carries a rescuer's claw.
+        tow_x_m: body-frame x (m) of the ``front`` and ``rear`` tow points.
     """
 
-    def __init__(self, n: int, height_patch_size: int, rescuer_side: str) -> None:
+    def __init__(self, n: int, height_patch_size: int, rescuer_side: str, tow_x_m: dict[str, float]) -> None:
         self.n = n
         self.rescuer_side = rescuer_side
+        self.tow_x_m = dict(tow_x_m)
         self.low, self.high = obs_bounds(height_patch_size)
         self._patch = obs_layout(height_patch_size)["height_patch"]
 
@@ -179,6 +181,7 @@ class ObservationBuilder:
         row[idx["phase_explore"] + PHASE_INDEX[mission.phase[i]]] = 1.0
         self._fill_peer(row, mission, inp.t_s, i, x, y, yaw)
         self._fill_tow(row, mission, inp, i)
+        self._fill_dock(row, mission, i, x, y, yaw)
         goal = mission.waypoint(i).tolist()
         dx, dy = rotate_into(yaw, goal[0] - x, goal[1] - y)
         row[idx["waypoint_dx_m"]], row[idx["waypoint_dy_m"]] = dx, dy
@@ -200,6 +203,24 @@ class ObservationBuilder:
         row[idx["peer_sin_dyaw"]] = math.sin(pose[2] - yaw)
         row[idx["peer_age_s"]] = t_s - sent_t
         row[idx["peer_valid"]] = 1.0
+
+    def _fill_dock(self, row: list[float], mission: Mission, i: int, x: float, y: float, yaw: float) -> None:
+        """A rescuer's target hook and its outward heading, from the victim's last radio report."""
+        rescue = mission.rescue_for_rescuer(i)
+        if rescue is None:
+            return
+        heard = mission.heard[i].get(rescue.victim)
+        if heard is None:
+            return
+        idx = OBS_INDEX
+        pose = heard[1]
+        hook = tow_point_xy(pose, self.tow_x_m[rescue.side]).tolist()
+        outward = float(pose[2]) + (0.0 if rescue.side == "front" else math.pi)
+        dx, dy = rotate_into(yaw, hook[0] - x, hook[1] - y)
+        row[idx["dock_dx_m"]], row[idx["dock_dy_m"]] = dx, dy
+        row[idx["dock_cos_dyaw"]] = math.cos(outward - yaw)
+        row[idx["dock_sin_dyaw"]] = math.sin(outward - yaw)
+        row[idx["dock_valid"]] = 1.0
 
     def _fill_tow(self, row: list[float], mission: Mission, inp: ObservationInputs, i: int) -> None:
         """Tow state and the docking sensor: for a rescuer its own rig, for a victim its rescuer's."""

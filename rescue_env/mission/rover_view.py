@@ -46,6 +46,8 @@ class RoverView:
         tow_line_length_m, tow_tension: line paid out and tension over the winch limit.
         target: the docking sensor's offset from the own tow point to the peer's
             (own body frame), or None out of its range.
+        dock: for a rescuer, the hook it must latch as ``(x, y, outward yaw)`` in the world
+            frame, from the victim's last report; None otherwise.
         waypoint: the current goal (world x, y): the route waypoint, or for a
             rescuer the docking goal the mission derives from the victim's report.
     """
@@ -65,6 +67,7 @@ class RoverView:
     tow_tension: float
     target: np.ndarray | None
     waypoint: np.ndarray
+    dock: np.ndarray | None = None
 
     @classmethod
     def from_observation(cls, obs: object, size: int, agent: str = "agent") -> RoverView:
@@ -92,6 +95,11 @@ class RoverView:
         if o[_I["target_valid"]] > 0.5:
             target = np.array([o[_I["target_dx_m"]], o[_I["target_dy_m"]]])
         waypoint = body_point_world(pose, o[_I["waypoint_dx_m"]], o[_I["waypoint_dy_m"]])
+        dock = None
+        if o[_I["dock_valid"]] > 0.5:
+            hook = body_point_world(pose, o[_I["dock_dx_m"]], o[_I["dock_dy_m"]])
+            outward = wrap_angle(yaw + math.atan2(o[_I["dock_sin_dyaw"]], o[_I["dock_cos_dyaw"]]))
+            dock = np.array([hook[0], hook[1], outward])
         return cls(
             pose=pose,
             odom_speed_mps=float(o[_I["odom_vx_mps"]]),
@@ -108,6 +116,7 @@ class RoverView:
             tow_tension=float(o[_I["tow_tension"]]),
             target=target,
             waypoint=waypoint,
+            dock=dock,
         )
 
     def reference_pose(self, spec: RoverSpec) -> np.ndarray:

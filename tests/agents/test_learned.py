@@ -15,7 +15,7 @@ from agents.learned import (
     shipped_metadata,
 )
 from rescue_env.envs.approach import ApproachConfig, ApproachEnv
-from rescue_env.mission.observation import OBS_INDEX, OBS_SIZE, obs_bounds
+from rescue_env.mission.observation import LEGACY_OBS_SIZE, OBS_INDEX, OBS_SIZE, obs_bounds, without_dock
 
 
 @pytest.fixture(scope="module")
@@ -35,11 +35,13 @@ def test_shipped_files_are_small_and_describe_their_training():
 
 def test_shipped_policy_loads_with_its_statistics(shipped):
     assert type(shipped.model).__name__ == "PPO"
-    assert shipped.model.observation_space.shape == (OBS_SIZE,)
+    # Trained before the observation gained its dock block: it reads the older layout.
+    assert shipped.model.observation_space.shape == (LEGACY_OBS_SIZE,) and shipped.legacy
     rms = shipped.normalizer.obs_rms
-    assert rms.mean.shape == (OBS_SIZE,) and rms.count > 1000 and not shipped.normalizer.training
+    assert rms.mean.shape == (LEGACY_OBS_SIZE,) and rms.count > 1000 and not shipped.normalizer.training
     obs = np.random.default_rng(1).uniform(-1, 1, OBS_SIZE).astype(np.float32)
-    expected = np.clip((obs - rms.mean) / np.sqrt(rms.var + shipped.normalizer.epsilon), -10, 10)
+    old = without_dock(obs)
+    expected = np.clip((old - rms.mean) / np.sqrt(rms.var + shipped.normalizer.epsilon), -10, 10)
     np.testing.assert_allclose(shipped.normalize(obs), expected, rtol=1e-5, atol=1e-5)
 
 
