@@ -26,6 +26,8 @@ __version__ = "0.1.0"
 MISSION_ENV_ID = "RoverRescue/Mission-v0"
 #: The rescuer's single-agent view, see :mod:`rescue_env.envs.approach`.
 APPROACH_ENV_ID = "RoverRescue/Approach-v0"
+#: The rescuer's docking as a goal-conditioned task, see :mod:`rescue_env.envs.approach_goal`.
+APPROACH_GOAL_ENV_ID = "RoverRescue/ApproachGoal-v0"
 
 
 def parallel_env(render_mode: str | None = None, **config: Any):
@@ -50,6 +52,10 @@ def _register() -> None:
         )
     if MISSION_ENV_ID not in pettingzoo.aec_registry:
         pettingzoo.register("aec", MISSION_ENV_ID, entry_point="rescue_env.envs.mission_env:env")
+    if APPROACH_GOAL_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=APPROACH_GOAL_ENV_ID, entry_point="rescue_env.envs.approach_goal:ApproachGoalEnv"
+        )
     if APPROACH_ENV_ID not in gymnasium.registry:
         gymnasium.register(id=APPROACH_ENV_ID, entry_point="rescue_env.envs.approach:ApproachEnv")
 

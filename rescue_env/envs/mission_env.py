@@ -115,8 +115,6 @@ on its lane, facing away from it, ready to back in and dock).
 
 from __future__ import annotations
 
-import os
-import sys
 from typing import Any
 
 import gymnasium
@@ -129,6 +127,7 @@ from rescue_env.envs.actions import validate_actions
 from rescue_env.envs.onboard import Onboard
 from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
 from rescue_env.envs.seeding import EpisodeSeeds
+from rescue_env.envs.snapshots import EpisodeSnapshots
 from rescue_env.envs.tick_by_tick import tick_by_tick
 from rescue_env.envs.towing import TowRigs
 from rescue_env.mission.comms import Channel
@@ -149,21 +148,14 @@ from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import criterion_for
 from rescue_env.sim.scenario_kinds import mission_terrain_kind
 from rescue_env.sim.sensors import Encoders, make_velocity_reference
-from rescue_env.sim.world import RoverStates, World, flipped
+from rescue_env.sim.world import RoverStates, World, display_available, flipped
 
 ENV_ID = "RoverRescue/Mission-v0"
 RESET_OPTIONS = ("scenario", "victim", "start")
 STARTS = ("lanes", "behind_victim")
 
 
-def display_available() -> bool:
-    """Whether a PyBullet GUI can open (it kills the process when no display is reachable)."""
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
-
-
-class RoverRescueEnv(ParallelEnv):
+class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
     __doc__ = __doc__
 
     metadata = {
@@ -261,6 +253,7 @@ class RoverRescueEnv(ParallelEnv):
         self._episode_ready = True
         observations = self._observations()
         infos = self._infos({a: [] for a in self.agents}, None)
+        self._last_outputs = (observations, infos)
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -359,6 +352,7 @@ class RoverRescueEnv(ParallelEnv):
         terminations = {a: bool(terminated) for a in self.agents}
         truncations = {a: bool(truncated) for a in self.agents}
         infos = self._infos(result.events, failure)
+        self._last_outputs = (observations, infos)
         if terminated or truncated:
             self.agents = []
         if self.render_mode == "human":
@@ -551,6 +545,10 @@ class RoverRescueEnv(ParallelEnv):
     def known_map(self) -> dict:
         """The map a mission planner would have from orbit (see :meth:`World.known_map`)."""
         return self._world.known_map()
+
+    def claw_geometry(self, agent: str) -> tuple[float, float]:
+        """(distance m, misalignment rad) of a rescuer's claw to its hook, ground truth (NaN off a rescue)."""
+        return self._tow.claw_geometry(self.possible_agents.index(self._check_agent(agent)))
 
     def tow_segments(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """World endpoints and tension of every latched line (for rendering)."""

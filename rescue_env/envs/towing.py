@@ -9,6 +9,7 @@ tow point. The mission decides assignments and automatic releases;
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -102,6 +103,14 @@ class TowRigs:
         for r in list(self.rigs):
             if not in_rescue[r] and not self.rigs[r].line.latched:
                 del self.rigs[r]
+
+    def claw_geometry(self, rescuer: int) -> tuple[float, float]:
+        """(distance m, misalignment rad) of ``rescuer``'s claw to its hook now; NaN without a rig."""
+        rig = self.rigs.get(rescuer)
+        if rig is None:
+            return math.nan, math.nan
+        distance, misalignment = rig.geometry()
+        return float(distance), float(misalignment)
 
     def force_on(self, i: int, owner: int | None) -> float:
         """The peak tension (N) of the line rover ``i`` is part of (its own or its rescuer's)."""

@@ -104,6 +104,11 @@ class Message:
     def sender_position_estimate_m(self) -> np.ndarray:
         return self.payload[ESTIMATE_KEY]
 
+    def __deepcopy__(self, memo: dict) -> Message:
+        # Immutable all the way down (frozen fields, read-only payload and arrays): a saved
+        # episode can share it.
+        return self
+
 
 @dataclass(frozen=True)
 class ChannelStats:
@@ -125,6 +130,9 @@ class _Transmission:
     arrival_t_s: float
     payload: Mapping[str, Any]
     sender_position_m: np.ndarray
+
+    def __deepcopy__(self, memo: dict) -> _Transmission:
+        return self  # immutable, like Message
 
 
 def _position(owner: str, name: str, value: Any) -> np.ndarray:

@@ -30,6 +30,8 @@ z, w), linear (3, m/s) and angular (3, rad/s) velocity, all world frame.
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -57,6 +59,13 @@ STATE_WIDTH = 19
 
 #: A start: the ground point ``(x, y)`` (m) under the chassis centre and the heading (rad).
 Start = tuple[tuple[float, float], float]
+
+
+def display_available() -> bool:
+    """Whether a PyBullet GUI can open (it kills the process when no display is reachable)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
 
 
 class RoverStates(NamedTuple):
@@ -356,9 +365,14 @@ class World:
             raise RuntimeError("no sensors yet: call start_sensors() first")
         return self._sensors
 
-    def use_sensors(self, encoders: Any, reference: Any) -> None:
-        """Swap in other objects for the running encoders and reference (e.g. their per-tick forms)."""
-        self._sensors = (encoders, reference, self.sensors[2])
+    def use_sensors(self, encoders: Any, reference: Any, truth: GroundTruth | None = None) -> None:
+        """Swap in other objects for the running sensors (their per-tick forms, or restored copies)."""
+        self._sensors = (encoders, reference, truth if truth is not None else self.sensors[2])
+
+    @property
+    def scene(self) -> Scene | None:
+        """The scene built last (``None`` before the first reset)."""
+        return self._scene
 
     def truth_now(self, state: RoverStates) -> TruthReading:
         """Ground truth of one state (N rovers)."""

@@ -8,9 +8,10 @@ from pettingzoo.test import render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import rescue_env
-from rescue_env.envs.mission_env import RoverRescueEnv, display_available
+from rescue_env.envs.mission_env import RoverRescueEnv
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.render import MissionRenderer, RenderConfig, project
+from rescue_env.sim.world import display_available
 
 FAST = dict(scenario="flat", fidelity="fast", settle_s=0.1, max_cycles=20)
 

@@ -1,0 +1,563 @@
+"""Docking as a goal-conditioned task: ``RoverRescue/ApproachGoal-v0``.
+
+## Description
+
+The rescuer's part of a rescue mission (:mod:`rescue_env.envs.mission_env`),
+from the moment the SOS reaches it to the moment its claw latches on the
+victim's hook, as a goal-conditioned Gymnasium task that standard RL with
+hindsight relabelling (SB3's ``HerReplayBuffer``) can learn from reward alone.
+Everything before the start is simulated with real physics and the real
+detector: the victim, driven by the environment's own traffic drivers
+(:class:`rescue_env.mission.drivers.TrafficDrivers`), drives onto the hazard
+and gets stuck through contacts and friction, its detector raises the alarm,
+the SOS crosses the lossy radio, and the rover that receives it becomes the
+rescuer: the agent. The victim and any other rover stay driven by the
+environment for the whole episode.
+
+## Sites and pooled starts
+
+A *site* is one built world: a hazard kind (ridge or sand trap) at a fixed
+place on flat or on one rocky ground, with a fixed victim
+(:attr:`ApproachGoalConfig.hazard_kinds` x ``terrains`` x ``victims``; each
+site keeps its own physics world). A start is simulated once (the run-up to
+the SOS: the victim's lane start jitter, the other rovers' seeded random drive,
+sensor and radio noise all come from the start's seed), saved as a snapshot and
+kept in a pool of ``pool_size`` starts per site; later resets restore a pooled
+start in about a millisecond instead of re-simulating 10-15 s of run-up. An
+unseeded reset draws a site, then with probability ``refresh_probability`` (or
+while the site's pool is not full) simulates a new start, which replaces the
+site's oldest, and otherwise restores a pooled one. ``reset(seed=s)`` fixes the
+episode: the site and the start seed come from ``s``, and the start is
+restored if pooled, simulated otherwise (``options={"fresh": True}``
+always simulates it). A restored start gives exactly the observation of the
+simulated one it was saved from.
+
+## Action Space
+
+``Box(-1, 1, (2,), float32)``: throttle (fraction of 0.30 m/s, negative
+reverses) and steer (fraction of the maximum curvature, 1 / 1.0 m). The claw is
+armed for the whole approach (tow command +1, in the latch band): it closes
+only on a hook inside the capture region (0.3 m, 45 deg) after its 0.5 s
+closing time, so the latch rule is the mission's. One action holds for
+``action_repeat`` control steps of the mission (0.1 s each). A NaN, infinite or
+wrongly shaped action raises ``ValueError``.
+
+## Observation Space
+
+``Dict``:
+
+* ``observation``: the components of the rescuer's own mission observation
+  listed in :data:`rescue_env.mission.docking_goal.POLICY_COMPONENTS` (odometry
+  and measured twist, detector posterior and alarm, the victim's reported pose
+  and the message age, tow state, the docking sensor, the hook from the victim's
+  report, the docking waypoint) and the local height patch; no absolute pose,
+  nothing from ground truth;
+* ``achieved_goal``: the claw in the hook frame, ``(x, y, cos a, sin a)``
+  (:func:`rescue_env.mission.docking_goal.achieved_goal`);
+* ``desired_goal``: the docked claw, ``(dock_gap_m, 0, -1, 0)``.
+
+A policy trained here drives a rescuer in ``RoverRescue/Mission-v0`` from the
+mission observation alone (:func:`goal_observation`).
+
+## Rewards
+
+``compute_reward(achieved_goal, desired_goal, info)`` (vectorised, for
+hindsight relabelling): ``-(sum_i w_i |achieved_i - desired_i|) ** p`` with
+``reward_weights`` and ``reward_power`` (0.5, the parking task's), minus
+``collision_penalty`` when the step ended in a collision or a flip
+(``info["collision"]``, ``info["flipped"]``). The step's reward is exactly that
+function of the next observation's achieved goal.
+
+## Starting State
+
+See *Sites and pooled starts*. The rescuer receives the SOS 4-7 m from the
+victim, facing any way and possibly moving (its random run-up drive); with
+probability ``near_start_probability`` it starts instead behind the victim on
+its lane.
+
+## Episode End
+
+Terminated: the claw latched (``info["is_success"]``), or the rescuer collided
+(chassis or wheel contact with another rover, chassis hitting an obstacle) or
+flipped, or the mission failed. Truncated: after ``max_steps`` actions, at the
+mission's ``max_cycles``, or when the victim freed itself.
+
+## Info
+
+Every step and reset: ``is_success``, ``collision``, ``flipped``,
+``time_since_sos_s``, ``claw_distance_m`` and ``misalignment_rad`` (ground
+truth, for evaluation only), ``start_distance_m``, ``pooled`` (the start was
+restored), ``site``, ``rescuer``.
+
+## Arguments
+
+``gymnasium.make("RoverRescue/ApproachGoal-v0", render_mode=None, config=None,
+**overrides)`` with any :class:`ApproachGoalConfig` field.
+
+## Version History
+
+* v0: initial release.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from detector.validation import (
+    at_least,
+    checked,
+    instance_of,
+    non_negative_float,
+    one_of,
+    optional,
+    positive_float,
+    positive_int,
+    tuple_of,
+    unit_float,
+    validate_fields,
+)
+from rescue_env.envs.actions import check_action
+from rescue_env.envs.start_pool import PooledStart, StartPool
+from rescue_env.mission.config import MissionConfig
+from rescue_env.mission.docking_goal import (
+    GOAL_SIZE,
+    achieved_goal,
+    desired_goal,
+    goal_bounds,
+    goal_reward,
+    policy_bounds,
+    policy_indices,
+)
+from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
+from rescue_env.mission.layout import LayoutConfig
+from rescue_env.sim.scenario_kinds import HAZARD_KINDS, TERRAIN_KINDS
+
+VICTIMS = ("rover_0", "rover_1")
+RESET_OPTIONS = ("fresh",)
+#: The latch command the armed claw holds (the tow band above +1/3).
+ARMED_TOW = 1.0
+#: The site's hazard lies this far ahead of the victim's start: a short run-up.
+SITE_HAZARD_DISTANCE_M = 2.5
+
+
+def goal_mission_config(**overrides: Any) -> MissionConfig:
+    """The mission under ApproachGoal-v0: the ``fast`` preset, the sim-fitted detector, fixed hazards.
+
+    Hazards sit ``SITE_HAZARD_DISTANCE_M`` ahead of the victim without jitter, so a site's world
+    is the same for every start.
+    """
+    base = MissionConfig(
+        fidelity="fast",
+        detector_model="sim",
+        layout=LayoutConfig(
+            hazard_distance_m=SITE_HAZARD_DISTANCE_M, hazard_distance_jitter_m=0.0, hazard_yaw_jitter_rad=0.0
+        ),
+    )
+    return base.with_overrides(**overrides) if overrides else base
+
+
+@dataclass(frozen=True)
+class ApproachGoalConfig:
+    """Configuration of ``RoverRescue/ApproachGoal-v0`` (see the module docstring).
+
+    Attributes:
+        mission: the mission underneath; ``None`` = :func:`goal_mission_config`. Its scenario,
+            terrain, victim and ``max_cycles`` are set per site.
+        hazard_kinds, terrains, victims: the sites are every combination of these.
+        terrain_seed: the shape of the rocky ground of the rocky sites.
+        max_steps: actions after the SOS before truncation.
+        action_repeat: mission control steps (0.1 s) each action holds for.
+        pool_size: pooled starts kept per site.
+        refresh_probability: chance that an unseeded reset simulates a new start although the
+            site's pool is full.
+        sos_timeout_s: simulated run-up time before a start is redrawn.
+        max_redraws: failed run-ups in a row before reset raises.
+        near_start_probability: chance that the rescuer starts behind the victim on its lane.
+        near_start_throttle_scale: throttle scale of the run-up's random drive after a near start.
+        start_drive_segment_s: (min, max) duration of one random-drive segment of the run-up.
+        reward_weights: weights of ``|x|, |y|, |cos a|, |sin a|`` differences in the reward.
+        reward_power: exponent of the weighted distance (0.5: sharper near the goal).
+        collision_penalty: subtracted for a step that ended in a collision or a flip.
+    """
+
+    mission: MissionConfig | None = checked(None, optional(instance_of(MissionConfig)))
+    hazard_kinds: tuple[str, ...] = checked(HAZARD_KINDS, tuple_of(one_of(*HAZARD_KINDS), min_length=1))
+    terrains: tuple[str, ...] = checked(TERRAIN_KINDS, tuple_of(one_of(*TERRAIN_KINDS), min_length=1))
+    victims: tuple[str, ...] = checked(VICTIMS, tuple_of(one_of(*VICTIMS), min_length=1))
+    terrain_seed: int = checked(7, at_least(0))
+    max_steps: int = checked(300, positive_int)
+    action_repeat: int = checked(2, positive_int)
+    pool_size: int = checked(16, positive_int)
+    refresh_probability: float = checked(0.05, unit_float)
+    sos_timeout_s: float = checked(40.0, positive_float)
+    max_redraws: int = checked(8, positive_int)
+    near_start_probability: float = checked(0.0, unit_float)
+    near_start_throttle_scale: float = checked(0.3, unit_float)
+    start_drive_segment_s: tuple[float, float] = checked((1.0, 3.0), tuple_of(positive_float, length=2))
+    reward_weights: tuple[float, ...] = checked(
+        (1.0, 1.0, 0.25, 0.25), tuple_of(non_negative_float, length=GOAL_SIZE)
+    )
+    reward_power: float = checked(0.5, positive_float)
+    collision_penalty: float = checked(5.0, non_negative_float)
+    _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        lo, hi = self.start_drive_segment_s
+        if lo > hi:
+            raise ValueError(f"ApproachGoalConfig.start_drive_segment_s must be (min, max), got {(lo, hi)!r}")
+        mission = self.mission if self.mission is not None else goal_mission_config()
+        needed = int(math.ceil(self.sos_timeout_s * mission.control_rate_hz))
+        needed += self.max_steps * self.action_repeat + 1
+        physics = mission.physics_config
+        # Every pooled start holds a PyBullet snapshot; the world keeps its own as well.
+        snapshots = max(physics.max_snapshots, self.pool_size + 4)
+        mission = replace(
+            mission,
+            max_cycles=max(mission.max_cycles, needed),
+            physics=replace(physics, max_snapshots=snapshots),
+        )
+        object.__setattr__(self, "_mission_config", mission)
+
+    @property
+    def mission_config(self) -> MissionConfig:
+        """The mission in force (``mission`` with room for the run-up, the episode and the pool)."""
+        return self._mission_config
+
+    @property
+    def sites(self) -> tuple[tuple[str, str, str], ...]:
+        """Every ``(hazard kind, terrain, victim)`` site, in a fixed order."""
+        return tuple((h, t, v) for h in self.hazard_kinds for t in self.terrains for v in self.victims)
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> ApproachGoalConfig:
+        """A cheap variant for tests and examples: one flat ridge site, the hazard 1.5 m ahead."""
+        mission = goal_mission_config(
+            layout=LayoutConfig(
+                hazard_distance_m=1.5, hazard_distance_jitter_m=0.0, hazard_yaw_jitter_rad=0.0
+            )
+        )
+        base = {
+            "mission": mission,
+            "terrains": ("flat",),
+            "hazard_kinds": ("high_centered",),
+            "victims": ("rover_1",),
+            "max_steps": 60,
+            "pool_size": 4,
+        }
+        return cls(**{**base, **overrides})
+
+    def with_overrides(self, **overrides: Any) -> ApproachGoalConfig:
+        """A copy with some fields replaced; an unknown field is a ``TypeError``, as for a keyword."""
+        known = sorted(f.name for f in fields(self) if f.init)
+        for name in overrides:
+            if name not in known:
+                raise TypeError(
+                    f"ApproachGoalConfig got an unexpected keyword argument {name!r}; known fields: {known}"
+                )
+        return replace(self, **overrides)
+
+
+def goal_observation(mission_obs: np.ndarray, config: MissionConfig, index: np.ndarray) -> dict:
+    """The task's observation dict from a rescuer's mission observation (``index``: policy_indices)."""
+    obs = np.asarray(mission_obs, dtype=np.float32)
+    claw_x = float(config.rover_config.tow_point_m(config.tow.rescuer_side)[0])
+    return {
+        "observation": obs[..., index].astype(np.float32),
+        "achieved_goal": achieved_goal(obs, claw_x),
+        "desired_goal": np.broadcast_to(desired_goal(config.rules.dock_gap_m), obs.shape[:-1] + (GOAL_SIZE,))
+        .astype(np.float32)
+        .copy(),
+    }
+
+
+class ApproachGoalEnv(gymnasium.Env):
+    __doc__ = __doc__
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(
+        self,
+        env_config: Any = None,
+        *,
+        render_mode: str | None = None,
+        config: ApproachGoalConfig | None = None,
+        **overrides: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        # RLlib passes its config mapping as the first positional argument.
+        overrides = {**dict(env_config or {}), **overrides}
+        if config is not None and not isinstance(config, ApproachGoalConfig):
+            raise ValueError(f"config must be an ApproachGoalConfig or None, got {config!r}")
+        base = config if config is not None else ApproachGoalConfig()
+        self.config = base.with_overrides(**overrides) if overrides else base
+        self.render_mode = render_mode
+        mission = self.config.mission_config
+        self._index = policy_indices(mission.height_patch_size)
+        low, high = policy_bounds(mission.height_patch_size)
+        glow, ghigh = goal_bounds()
+        self.observation_space = gymnasium.spaces.Dict(
+            {
+                "observation": gymnasium.spaces.Box(low, high, dtype=np.float32),
+                "achieved_goal": gymnasium.spaces.Box(glow, ghigh, dtype=np.float32),
+                "desired_goal": gymnasium.spaces.Box(glow, ghigh, dtype=np.float32),
+            }
+        )
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._sites: dict[tuple[str, str, str], Any] = {}  # site -> RoverRescueEnv, built lazily
+        self._drivers: dict[tuple[str, str, str], TrafficDrivers] = {}
+        self._pool = StartPool(self.config.pool_size, self._drop_start)
+        self._episode: dict[str, Any] | None = None
+        self._closed = False
+
+    # -- sites and starts -------------------------------------------------------------------------
+
+    def _site_env(self, site: tuple[str, str, str]):
+        if self._closed:
+            raise RuntimeError("the environment is closed")
+        env = self._sites.get(site)
+        if env is None:
+            from rescue_env.envs.mission_env import RoverRescueEnv
+
+            hazard, terrain, victim = site
+            cfg = self.config.mission_config.with_overrides(
+                scenario=hazard, terrain=terrain, victim=victim, terrain_seed=self.config.terrain_seed
+            )
+            env = self._sites[site] = RoverRescueEnv(render_mode=self.render_mode, config=cfg)
+            self._drivers[site] = TrafficDrivers.for_config(cfg)
+        return env
+
+    def _drop_start(self, site: tuple[str, str, str], start: PooledStart) -> None:
+        self._sites[site].drop_state(start.snapshot)
+
+    def _simulate_start(self, site: tuple[str, str, str], start_seed: int) -> PooledStart:
+        """Run the mission from its start until the SOS reaches a rover; saved for later resets."""
+        cfg = self.config
+        rng = np.random.default_rng(start_seed)
+        for _ in range(cfg.max_redraws):
+            # Every draw happens whatever the outcome, so a start seed always gives the same start.
+            near = bool(rng.random() < cfg.near_start_probability)
+            mission_seed = int(rng.integers(2**31 - 1))
+            drive_seed = int(rng.integers(2**31 - 1))
+            started = self._run_up(site, near, mission_seed, np.random.default_rng(drive_seed))
+            if started is not None:
+                return started
+        raise RuntimeError(
+            f"no usable start in {cfg.max_redraws} draws at site {site} (no SOS received within "
+            f"{cfg.sos_timeout_s} s or a rover crashed before it); raise sos_timeout_s or max_redraws"
+        )
+
+    def _run_up(self, site, near: bool, mission_seed: int, drive_rng: np.random.Generator):
+        cfg = self.config
+        env = self._site_env(site)
+        traffic = self._drivers[site]
+        obs, infos = env.reset(seed=mission_seed, options={"start": "behind_victim" if near else "lanes"})
+        traffic.reset()
+        victim = env.layout.victim
+        others = [a for a in env.possible_agents if a != victim]
+        dt = env.control_period_s
+        scale = cfg.near_start_throttle_scale if near else 1.0
+        drive = RandomDrive(others, drive_rng, cfg.start_drive_segment_s, dt, scale)
+        for _ in range(int(math.ceil(cfg.sos_timeout_s / dt))):
+            actions = traffic.act(obs)
+            actions.update(drive.act())
+            obs, _, terms, truncs, infos = env.step(actions)
+            if any(terms.values()) or any(truncs.values()):
+                return None
+            if any(("collision" in infos[a]["events"] or "flipped" in infos[a]["events"]) for a in others):
+                return None
+            received = [a for a in others if "sos_received" in infos[a]["events"]]
+            if received:
+                rescuer = received[0]
+                extra = {
+                    "rescuer": rescuer,
+                    "victim": victim,
+                    "sos_t_s": float(infos[rescuer]["t_s"]),
+                    "traffic": copy.deepcopy(traffic),
+                    "start_distance_m": self._centre_distance(env, rescuer, victim),
+                }
+                return PooledStart(env.save_state(), extra)
+        return None
+
+    @staticmethod
+    def _centre_distance(env, a: str, b: str) -> float:
+        """Distance (m) between two rovers' centres, ground truth (for infos)."""
+        index = env.possible_agents.index
+        p = env.rovers[index(a)].read_base()[0]
+        q = env.rovers[index(b)].read_base()[0]
+        return float(math.hypot(p[0] - q[0], p[1] - q[1]))
+
+    # -- reset ------------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
+        fresh = options.get("fresh", False)
+        if not isinstance(fresh, (bool, np.bool_)):
+            raise ValueError(f"reset option 'fresh' must be a bool, got {fresh!r}")
+        cfg, rng = self.config, self.np_random
+        sites = cfg.sites
+        site = sites[int(rng.integers(len(sites)))]
+        kept = self._pool.seeds(site)
+        new_seed = int(rng.integers(2**31 - 1))
+        refresh = bool(rng.random() < cfg.refresh_probability)
+        if seed is not None or fresh or len(kept) < cfg.pool_size or refresh:
+            start_seed = new_seed
+        else:
+            start_seed = kept[int(rng.integers(len(kept)))]
+        start = None if fresh else self._pool.get(site, start_seed)
+        pooled = start is not None
+        if start is None:
+            start = self._simulate_start(site, start_seed)
+            self._pool.put(site, start_seed, start)
+        env = self._site_env(site)
+        obs, infos = env.restore_state(start.snapshot)
+        extra = start.extra
+        self._episode = {
+            "site": site,
+            "env": env,
+            "traffic": copy.deepcopy(extra["traffic"]),
+            "rescuer": extra["rescuer"],
+            "victim": extra["victim"],
+            "sos_t_s": extra["sos_t_s"],
+            "start_distance_m": extra["start_distance_m"],
+            "pooled": pooled,
+            "steps": 0,
+            "obs": obs,
+            "infos": infos,
+        }
+        return self._goal_obs(obs), self._info(infos, collision=False, flipped=False, success=False)
+
+    # -- step -------------------------------------------------------------------------------------
+
+    def step(self, action):
+        episode = self._episode
+        if episode is None:
+            raise RuntimeError("step() needs a reset() first (or the episode has ended)")
+        rescuer = episode["rescuer"]
+        throttle, steer = _check_drive(rescuer, action)
+        env, traffic = episode["env"], episode["traffic"]
+        command = np.array([throttle, steer, ARMED_TOW], dtype=np.float32)
+        obs, infos = episode["obs"], episode["infos"]
+        success = collision = flipped = ended = False
+        mission_truncated = False
+        for _ in range(self.config.action_repeat):
+            actions = traffic.act(obs)
+            actions[rescuer] = command
+            obs, _, terms, truncs, infos = env.step(actions)
+            events = infos[rescuer]["events"]
+            success = success or "latched" in events
+            collision = collision or "collision" in events
+            flipped = flipped or "flipped" in events
+            mission_truncated = bool(truncs[rescuer])
+            ended = success or collision or flipped or bool(terms[rescuer]) or mission_truncated
+            if ended:
+                break
+        episode["steps"] += 1
+        episode["obs"], episode["infos"] = obs, infos
+        goal_obs = self._goal_obs(obs)
+        info = self._info(infos, collision=collision, flipped=flipped, success=success)
+        reward = float(self.compute_reward(goal_obs["achieved_goal"], goal_obs["desired_goal"], info))
+        terminated = bool(success or collision or flipped or (ended and not mission_truncated))
+        victim_phase = infos[episode["victim"]]["phase"]
+        self_freed = victim_phase in ("freed", "resumed", "done") and not success
+        truncated = bool(
+            not terminated and (episode["steps"] >= self.config.max_steps or mission_truncated or self_freed)
+        )
+        if terminated or truncated:
+            self._episode = None
+            self._last_env = env
+        return goal_obs, reward, terminated, truncated, info
+
+    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
+        """The reward of reaching ``achieved_goal`` for ``desired_goal`` (batched; see the docstring).
+
+        ``info`` is one info dict or, for a batch, a sequence of them (as SB3's HER passes it).
+        """
+        cfg = self.config
+        if isinstance(info, dict):
+            penalised: np.ndarray | bool = bool(info.get("collision") or info.get("flipped"))
+        else:
+            penalised = np.array([bool(i.get("collision") or i.get("flipped")) for i in info])
+        return goal_reward(
+            achieved_goal,
+            desired_goal,
+            penalised,
+            cfg.reward_weights,
+            cfg.reward_power,
+            cfg.collision_penalty,
+        )
+
+    # -- observations and infos -------------------------------------------------------------------
+
+    def _goal_obs(self, obs: dict) -> dict:
+        episode = self._episode
+        assert episode is not None
+        return goal_observation(obs[episode["rescuer"]], episode["env"].config, self._index)
+
+    def _info(self, infos: dict, *, collision: bool, flipped: bool, success: bool) -> dict:
+        episode = self._episode
+        assert episode is not None
+        env, rescuer = episode["env"], episode["rescuer"]
+        distance, misalignment = env.claw_geometry(rescuer)
+        return {
+            "is_success": bool(success),
+            "collision": bool(collision),
+            "flipped": bool(flipped),
+            "time_since_sos_s": round(float(infos[rescuer]["t_s"]) - episode["sos_t_s"], 9),
+            "claw_distance_m": distance,
+            "misalignment_rad": misalignment,
+            "start_distance_m": episode["start_distance_m"],
+            "pooled": bool(episode["pooled"]),
+            "site": "/".join(episode["site"]),
+            "rescuer": rescuer,
+        }
+
+    # -- rendering and closing --------------------------------------------------------------------
+
+    @property
+    def mission_env(self):
+        """The mission env (``RoverRescueEnv``) of the current or last episode."""
+        if self._episode is not None:
+            return self._episode["env"]
+        last = getattr(self, "_last_env", None)
+        if last is None:
+            raise RuntimeError("mission_env needs a reset() first")
+        return last
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        return self.mission_env.render()
+
+    def close(self) -> None:
+        if not self._closed:
+            self._pool.clear()
+            for env in self._sites.values():
+                env.close()
+            self._sites = {}
+            self._episode = None
+            self._closed = True
+
+
+def _check_drive(agent: str, action: Any) -> tuple[float, float]:
+    """A ``(throttle, steer)`` action, checked and clipped to [-1, 1]."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be 2 numbers (throttle, steer), got {action!r}") from None
+    if a.shape != (2,):
+        raise ValueError(f"action must have shape (2,) (throttle, steer), got shape {a.shape}")
+    throttle, steer, _ = check_action(agent, (a[0], a[1], 0.0))
+    return throttle, steer
