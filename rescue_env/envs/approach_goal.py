@@ -315,6 +315,7 @@ class ApproachGoalEnv(gymnasium.Env):
         self._drivers: dict[tuple[str, str, str], TrafficDrivers] = {}
         self._pool = StartPool(self.config.pool_size, self._drop_start)
         self._episode: dict[str, Any] | None = None
+        self._ended: dict[str, Any] | None = None  # the last finished episode, for its last observation
         self._closed = False
 
     # -- sites and starts -------------------------------------------------------------------------
@@ -432,7 +433,7 @@ class ApproachGoalEnv(gymnasium.Env):
             "sos_t_s": extra["sos_t_s"],
             "start_distance_m": extra["start_distance_m"],
             "pooled": pooled,
-            "steps": 0,
+            "mission_steps": 0,
             "obs": obs,
             "infos": infos,
         }
@@ -441,20 +442,48 @@ class ApproachGoalEnv(gymnasium.Env):
     # -- step -------------------------------------------------------------------------------------
 
     def step(self, action):
-        episode = self._episode
-        if episode is None:
-            raise RuntimeError("step() needs a reset() first (or the episode has ended)")
-        rescuer = episode["rescuer"]
-        throttle, steer = _check_drive(rescuer, action)
-        env, traffic = episode["env"], episode["traffic"]
+        episode = self._running()
+        throttle, steer = _check_drive(episode["rescuer"], action)
         command = np.array([throttle, steer, ARMED_TOW], dtype=np.float32)
+        info, terminated, truncated = self._advance(command, self.config.action_repeat)
+        goal_obs = self._goal_obs(episode["obs"])
+        reward = float(self.compute_reward(goal_obs["achieved_goal"], goal_obs["desired_goal"], info))
+        return goal_obs, reward, terminated, truncated, info
+
+    def step_rescuer(self, action) -> tuple[np.ndarray, bool, bool, dict]:
+        """One mission control step with a full mission action ``(throttle, steer, tow)`` for the rescuer.
+
+        For rescuer policies of the mission (the scripted rescuer, older approach policies) run on
+        this task's starts: returns the rescuer's next mission observation, ``terminated``,
+        ``truncated`` and the info, with the same ends as :meth:`step`.
+        """
+        episode = self._running()
+        throttle, steer, tow = check_action(episode["rescuer"], action)
+        info, terminated, truncated = self._advance(np.array([throttle, steer, tow], dtype=np.float32), 1)
+        return episode["obs"][episode["rescuer"]].copy(), terminated, truncated, info
+
+    def rescuer_observation(self) -> np.ndarray:
+        """The rescuer's current mission observation."""
+        episode = self._running()
+        return episode["obs"][episode["rescuer"]].copy()
+
+    def _running(self) -> dict:
+        if self._episode is None:
+            raise RuntimeError("step() needs a reset() first (or the episode has ended)")
+        return self._episode
+
+    def _advance(self, command: np.ndarray, repeat: int) -> tuple[dict, bool, bool]:
+        """Up to ``repeat`` mission control steps; returns the info and the episode's ends."""
+        episode = self._episode
+        assert episode is not None
+        rescuer, env, traffic = episode["rescuer"], episode["env"], episode["traffic"]
         obs, infos = episode["obs"], episode["infos"]
-        success = collision = flipped = ended = False
-        mission_truncated = False
-        for _ in range(self.config.action_repeat):
+        success = collision = flipped = ended = mission_truncated = False
+        for _ in range(repeat):
             actions = traffic.act(obs)
             actions[rescuer] = command
             obs, _, terms, truncs, infos = env.step(actions)
+            episode["mission_steps"] += 1
             events = infos[rescuer]["events"]
             success = success or "latched" in events
             collision = collision or "collision" in events
@@ -463,21 +492,15 @@ class ApproachGoalEnv(gymnasium.Env):
             ended = success or collision or flipped or bool(terms[rescuer]) or mission_truncated
             if ended:
                 break
-        episode["steps"] += 1
         episode["obs"], episode["infos"] = obs, infos
-        goal_obs = self._goal_obs(obs)
         info = self._info(infos, collision=collision, flipped=flipped, success=success)
-        reward = float(self.compute_reward(goal_obs["achieved_goal"], goal_obs["desired_goal"], info))
         terminated = bool(success or collision or flipped or (ended and not mission_truncated))
-        victim_phase = infos[episode["victim"]]["phase"]
-        self_freed = victim_phase in ("freed", "resumed", "done") and not success
-        truncated = bool(
-            not terminated and (episode["steps"] >= self.config.max_steps or mission_truncated or self_freed)
-        )
+        self_freed = infos[episode["victim"]]["phase"] in ("freed", "resumed", "done") and not success
+        out_of_time = episode["mission_steps"] >= self.config.max_steps * self.config.action_repeat
+        truncated = bool(not terminated and (out_of_time or mission_truncated or self_freed))
         if terminated or truncated:
-            self._episode = None
-            self._last_env = env
-        return goal_obs, reward, terminated, truncated, info
+            self._ended, self._episode = episode, None
+        return info, terminated, truncated
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
         """The reward of reaching ``achieved_goal`` for ``desired_goal`` (batched; see the docstring).
@@ -501,8 +524,7 @@ class ApproachGoalEnv(gymnasium.Env):
     # -- observations and infos -------------------------------------------------------------------
 
     def _goal_obs(self, obs: dict) -> dict:
-        episode = self._episode
-        assert episode is not None
+        episode = self._episode if self._episode is not None else self._ended
         return goal_observation(obs[episode["rescuer"]], episode["env"].config, self._index)
 
     def _info(self, infos: dict, *, collision: bool, flipped: bool, success: bool) -> dict:
@@ -528,12 +550,10 @@ class ApproachGoalEnv(gymnasium.Env):
     @property
     def mission_env(self):
         """The mission env (``RoverRescueEnv``) of the current or last episode."""
-        if self._episode is not None:
-            return self._episode["env"]
-        last = getattr(self, "_last_env", None)
-        if last is None:
+        episode = self._episode if self._episode is not None else self._ended
+        if episode is None:
             raise RuntimeError("mission_env needs a reset() first")
-        return last
+        return episode["env"]
 
     def render(self):
         if self.render_mode is None:
