@@ -62,11 +62,14 @@ mission observation alone (:func:`goal_observation`).
 ## Rewards
 
 ``compute_reward(achieved_goal, desired_goal, info)`` (vectorised, for
-hindsight relabelling): ``-(sum_i w_i |achieved_i - desired_i|) ** p`` with
-``reward_weights`` and ``reward_power`` (0.5, the parking task's), minus
-``collision_penalty`` when the step ended in a collision or a flip
-(``info["collision"]``, ``info["flipped"]``). The step's reward is exactly that
-function of the next observation's achieved goal.
+hindsight relabelling): ``-D ** p`` with ``p = reward_power`` (0.5: sharper
+near the goal), minus ``collision_penalty`` when the step ended in a collision
+or a flip (``info["collision"]``, ``info["flipped"]``). ``D`` is, by
+``reward_kind``, the drive the claw still needs to reach the goal backing in at
+the turning radius (``"path"``, the default: a car-like rover beside the hook is
+far from docked however close its claw is), or the weighted p-norm of the goal
+difference (``"distance"``, HighwayEnv's parking reward). The step's reward is
+exactly that function of the next observation's achieved goal.
 
 ## Starting State
 
@@ -129,6 +132,7 @@ from rescue_env.mission.docking_goal import (
     GOAL_SIZE,
     achieved_goal,
     desired_goal,
+    docking_path_m,
     goal_bounds,
     goal_reward,
     policy_bounds,
@@ -139,6 +143,7 @@ from rescue_env.mission.layout import LayoutConfig
 from rescue_env.sim.scenario_kinds import HAZARD_KINDS, TERRAIN_KINDS
 
 VICTIMS = ("rover_0", "rover_1")
+REWARD_KINDS = ("path", "distance")
 RESET_OPTIONS = ("fresh",)
 #: The latch command the armed claw holds (the tow band above +1/3).
 ARMED_TOW = 1.0
@@ -181,8 +186,11 @@ class ApproachGoalConfig:
         near_start_probability: chance that the rescuer starts behind the victim on its lane.
         near_start_throttle_scale: throttle scale of the run-up's random drive after a near start.
         start_drive_segment_s: (min, max) duration of one random-drive segment of the run-up.
-        reward_weights: weights of ``|x|, |y|, |cos a|, |sin a|`` differences in the reward.
-        reward_power: exponent of the weighted distance (0.5: sharper near the goal).
+        reward_kind: ``"path"``: the drive the claw still needs to the goal, backing in, at the
+            turning radius (:func:`rescue_env.mission.docking_goal.docking_path_m`);
+            ``"distance"``: the weighted p-norm of the goal difference (HighwayEnv's parking).
+        reward_weights: weights of ``|x|, |y|, |cos a|, |sin a|`` differences (``"distance"``).
+        reward_power: exponent of the distance (0.5: sharper near the goal).
         collision_penalty: subtracted for a step that ended in a collision or a flip.
     """
 
@@ -203,6 +211,7 @@ class ApproachGoalConfig:
     reward_weights: tuple[float, ...] = checked(
         (1.0, 1.0, 0.25, 0.25), tuple_of(non_negative_float, length=GOAL_SIZE)
     )
+    reward_kind: str = checked("path", one_of(*REWARD_KINDS))
     reward_power: float = checked(0.5, positive_float)
     collision_penalty: float = checked(5.0, non_negative_float)
     _mission_config: MissionConfig = field(init=False, repr=False, compare=False)
@@ -301,6 +310,7 @@ class ApproachGoalEnv(gymnasium.Env):
         self.render_mode = render_mode
         mission = self.config.mission_config
         self._index = policy_indices(mission.height_patch_size)
+        self._claw_x_m = float(mission.rover_config.tow_point_m(mission.tow.rescuer_side)[0])
         low, high = policy_bounds(mission.height_patch_size)
         glow, ghigh = goal_bounds()
         self.observation_space = gymnasium.spaces.Dict(
@@ -512,14 +522,14 @@ class ApproachGoalEnv(gymnasium.Env):
             penalised: np.ndarray | bool = bool(info.get("collision") or info.get("flipped"))
         else:
             penalised = np.array([bool(i.get("collision") or i.get("flipped")) for i in info])
-        return goal_reward(
-            achieved_goal,
-            desired_goal,
-            penalised,
-            cfg.reward_weights,
-            cfg.reward_power,
-            cfg.collision_penalty,
-        )
+        if cfg.reward_kind == "path":
+            rover = cfg.mission_config.rover_config
+            distance = docking_path_m(achieved_goal, desired_goal, self._claw_x_m, rover.min_turn_radius_m)
+            return -np.power(distance, cfg.reward_power) - cfg.collision_penalty * np.asarray(
+                penalised, float
+            )
+        weights, power, penalty = cfg.reward_weights, cfg.reward_power, cfg.collision_penalty
+        return goal_reward(achieved_goal, desired_goal, penalised, weights, power, penalty)
 
     # -- observations and infos -------------------------------------------------------------------
 

@@ -130,3 +130,52 @@ def goal_reward(
     d = np.asarray(desired, dtype=np.float64)
     distance = np.abs(a - d) @ np.asarray(weights, dtype=np.float64)
     return -np.power(distance, power) - penalty * np.asarray(penalised, dtype=np.float64)
+
+
+#: Distances (m) out along the docking axis of the pre-dock poses the one-cusp paths of
+#: :func:`docking_path_m` pass (the scripted rescuer's U-turn to its pre-dock pose is one).
+PRE_DOCK_M = np.array([1.0, 1.75, 2.5, 3.5])
+
+
+def _centre_pose(goal: np.ndarray, claw_x_m: float) -> np.ndarray:
+    """(..., 3) chassis-centre poses of claw goals (..., 4): a rear claw points out backwards."""
+    angle = np.arctan2(goal[..., 3], goal[..., 2])
+    yaw = angle + (math.pi if claw_x_m < 0 else 0.0)
+    x = goal[..., 0] - claw_x_m * np.cos(yaw)
+    y = goal[..., 1] - claw_x_m * np.sin(yaw)
+    return np.stack([x, y, yaw], -1)
+
+
+def docking_path_m(
+    achieved: np.ndarray,
+    desired: np.ndarray,
+    claw_x_m: float,
+    turn_radius_m: float,
+    heading_weight_m_per_rad: float = 2.0,
+    lateral_weight: float = 2.0,
+) -> np.ndarray:
+    """How far (m) a car-like rover must drive to bring its claw from ``achieved`` to ``desired``.
+
+    The shorter of: the shortest path at the turning radius that ends backing the claw straight in
+    (a reversed Dubins path), the one-cusp paths that first drive out in the other gear to a pose on
+    the docking axis :data:`PRE_DOCK_M` out and then back in (a stand-in for the Reeds-Shepp length),
+    and, where those jump (a few centimetres off the axis needs a full loop), the distance plus
+    weighted heading error and axis offset. Vectorised over batches of goals.
+    """
+    from rescue_env.mission.dubins import dubins_length_m
+
+    pose = _centre_pose(np.asarray(achieved, dtype=np.float64), claw_x_m)
+    goal = _centre_pose(np.asarray(desired, dtype=np.float64), claw_x_m)
+    dx, dy = pose[..., 0] - goal[..., 0], pose[..., 1] - goal[..., 1]
+    dpsi = np.arctan2(np.sin(pose[..., 2] - goal[..., 2]), np.cos(pose[..., 2] - goal[..., 2]))
+    # The claw's side goes first into the dock: a reversing car is a forward one with both headings
+    # turned round, so in the turned goal frame x points into the dock along the docking axis.
+    frame = goal[..., 2] + (math.pi if claw_x_m < 0 else 0.0)
+    c, s = np.cos(frame), np.sin(frame)
+    start = np.stack([c * dx + s * dy, -s * dx + c * dy, dpsi], -1)
+    direct = dubins_length_m(start, turn_radius_m)
+    other = np.stack([-start[..., 0], -start[..., 1], dpsi], -1)
+    outs = other[..., None, :] - np.stack([PRE_DOCK_M, 0.0 * PRE_DOCK_M, 0.0 * PRE_DOCK_M], -1)
+    via = np.min(dubins_length_m(outs, turn_radius_m) + PRE_DOCK_M, axis=-1)
+    near = np.hypot(dx, dy) + heading_weight_m_per_rad * np.abs(dpsi) + lateral_weight * np.abs(start[..., 1])
+    return np.minimum(np.minimum(direct, via), near)

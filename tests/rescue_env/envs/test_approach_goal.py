@@ -132,3 +132,21 @@ def test_a_config_mapping_as_first_argument_is_how_rllib_builds_it():
     env = ApproachGoalEnv({"max_steps": 7}, config=QUICK)
     assert env.config.max_steps == 7
     env.close()
+
+
+def test_the_path_reward_is_the_drive_left_backing_in():
+    from rescue_env.mission.docking_goal import desired_goal, docking_path_m
+
+    goal = desired_goal(0.12)
+    poses = np.array(
+        [
+            [0.12, 0.0, -1.0, 0.0],  # docked
+            [1.0, 0.0, -1.0, 0.0],  # on the axis, facing the hook: back straight in
+            [1.0, 0.0, 1.0, 0.0],  # on the axis, facing away: a turn first
+            [0.3, 1.5, -1.0, 0.0],  # beside the hook: close, but far from docked
+        ]
+    )
+    path = docking_path_m(poses, np.broadcast_to(goal, poses.shape), -0.42, 1.0)
+    assert path[0] == 0.0
+    assert path[1] == pytest.approx(0.88)
+    assert path[2] > 2 * np.pi * 0.8 and path[3] > 1.5 > np.hypot(0.18, 1.5)
