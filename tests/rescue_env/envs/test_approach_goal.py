@@ -149,4 +149,4 @@ def test_the_path_reward_is_the_drive_left_backing_in():
     path = docking_path_m(poses, np.broadcast_to(goal, poses.shape), -0.42, 1.0)
     assert path[0] == 0.0
     assert path[1] == pytest.approx(0.88)
-    assert path[2] > 2 * np.pi * 0.8 and path[3] > 1.5 > np.hypot(0.18, 1.5)
+    assert path[2] > 2 * np.pi * 0.8 and path[3] > 2 * np.hypot(0.3 - 0.12, 1.5)
