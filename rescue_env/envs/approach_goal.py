@@ -266,12 +266,25 @@ class ApproachGoalConfig:
 
 def goal_observation(mission_obs: np.ndarray, config: MissionConfig, index: np.ndarray) -> dict:
     """The task's observation dict from a rescuer's mission observation (``index``: policy_indices)."""
+    return goal_observation_at(mission_obs, rescuer_claw_x_m(config), config.rules.dock_gap_m, index)
+
+
+def rescuer_claw_x_m(config: MissionConfig) -> float:
+    """Body-frame x (m) of the rescuer's claw, its tow point on the mission's rescuer side."""
+    return float(config.rover_config.tow_point_m(config.tow.rescuer_side)[0])
+
+
+def goal_observation_at(
+    mission_obs: np.ndarray, claw_x_m: float, dock_gap_m: float, index: np.ndarray
+) -> dict:
+    """:func:`goal_observation` from the numbers it needs: the claw's body-frame x (m), the dock
+    gap (m) and the policy's indices into the mission observation; for policies run without the
+    mission's configuration at hand (a learned rescuer in Mission-v0)."""
     obs = np.asarray(mission_obs, dtype=np.float32)
-    claw_x = float(config.rover_config.tow_point_m(config.tow.rescuer_side)[0])
     return {
         "observation": obs[..., index].astype(np.float32),
-        "achieved_goal": achieved_goal(obs, claw_x),
-        "desired_goal": np.broadcast_to(desired_goal(config.rules.dock_gap_m), obs.shape[:-1] + (GOAL_SIZE,))
+        "achieved_goal": achieved_goal(obs, float(claw_x_m)),
+        "desired_goal": np.broadcast_to(desired_goal(dock_gap_m), obs.shape[:-1] + (GOAL_SIZE,))
         .astype(np.float32)
         .copy(),
     }
@@ -461,6 +474,14 @@ class ApproachGoalEnv(gymnasium.Env):
         throttle, steer, tow = check_action(episode["rescuer"], action)
         info, terminated, truncated = self._advance(np.array([throttle, steer, tow], dtype=np.float32), 1)
         return episode["obs"][episode["rescuer"]].copy(), terminated, truncated, info
+
+    @property
+    def rescuer(self) -> str:
+        """The agent name of the current (or last) episode's rescuer, the rover the policy drives."""
+        episode = self._episode if self._episode is not None else self._ended
+        if episode is None:
+            raise RuntimeError("rescuer needs a reset() first")
+        return episode["rescuer"]
 
     def rescuer_observation(self) -> np.ndarray:
         """The rescuer's current mission observation."""
