@@ -1,20 +1,30 @@
-"""The shipped PPO approach policy loads with its VecNormalize statistics and acts; loader errors."""
+"""Learned rescuers: the shipped flat PPO policy with its VecNormalize statistics, goal policies with
+their task numbers and held actions (in the goal task and in a real mission), loader errors."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
 
 from agents.learned import (
+    ARMED_TOW,
+    CLONE_POLICY,
+    GOAL_TASK_KEY,
     POLICY_DIR,
     SHIPPED_POLICY,
+    GoalTaskSpec,
     LearnedRescuer,
+    goal_task_spec_for,
     learned_rescuer_factory,
     load_normalizer,
     resolve_policy_path,
     shipped_metadata,
 )
+from rescue_env.envs import approach_goal
 from rescue_env.envs.approach import ApproachConfig, ApproachEnv
+from rescue_env.envs.approach_goal import ApproachGoalConfig, ApproachGoalEnv
 from rescue_env.mission.observation import LEGACY_OBS_SIZE, OBS_INDEX, OBS_SIZE, obs_bounds, without_dock
 
 
@@ -78,7 +88,8 @@ def test_shipped_policy_drives_an_approach_episode(shipped):
 def test_factory_shares_one_model_across_rovers():
     factory = learned_rescuer_factory("learned")
     a, b = factory("rover_0"), factory("rover_1")
-    assert a is b
+    # One loaded model and its statistics; each rover its own rescuer (a goal policy's hold is per rover).
+    assert a.model is b.model and a.normalizer is b.normalizer and a is not b
     obs = np.zeros(OBS_SIZE, np.float32)
     obs[OBS_INDEX["role_rescuer"]] = 1.0
     assert a.act(obs).shape == (3,)
@@ -116,3 +127,143 @@ def test_a_model_with_another_observation_space_is_rejected():
 
     with pytest.raises(ValueError, match="observation shape"):
         LearnedRescuer(Fake())
+
+
+# -- goal policies ---------------------------------------------------------------------------------
+
+GOAL_QUICK = ApproachGoalConfig.quick(max_steps=40)
+
+
+def _goal_model(cls_name: str = "SAC", action_dim: int = 2):
+    """An untrained goal-task model (the task's spaces; its weights do not matter here)."""
+    import gymnasium
+    from sb3_contrib import TQC
+    from stable_baselines3 import SAC
+
+    env = ApproachGoalEnv(config=GOAL_QUICK)
+    if action_dim != 2:
+        env.action_space = gymnasium.spaces.Box(-1.0, 1.0, (action_dim,), np.float32)
+    cls = {"SAC": SAC, "TQC": TQC}[cls_name]
+    model = cls(
+        "MultiInputPolicy", env, buffer_size=10, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu"
+    )
+    env.close()
+    return model
+
+
+@pytest.fixture(scope="module")
+def goal_policy(tmp_path_factory):
+    """A goal policy saved as a train folder's final model, its run's training.json beside it."""
+    folder = tmp_path_factory.mktemp("goal_run")
+    _goal_model("TQC").save(str(folder / "final_model.zip"))
+    spec = GoalTaskSpec.from_config(GOAL_QUICK)
+    (folder / "training.json").write_text(json.dumps({"algo": "tqc", GOAL_TASK_KEY: spec.to_dict()}))
+    return folder / "final_model.zip"
+
+
+def test_a_goal_policy_loads_with_its_task_numbers(goal_policy, tmp_path):
+    rescuer = LearnedRescuer.load(goal_policy.parent)
+    assert rescuer.goal and not rescuer.legacy and rescuer.normalizer is None
+    assert type(rescuer.model).__name__ == "TQC"
+    assert rescuer.task == GoalTaskSpec.from_config(GOAL_QUICK)
+    # NAME.json beside the model comes first; a checkpoint reads the run folder's training.json.
+    beside = GoalTaskSpec(claw_x_m=-0.4, dock_gap_m=0.1, height_patch_size=7, action_repeat=3)
+    (tmp_path / "policy.json").write_text(json.dumps({GOAL_TASK_KEY: beside.to_dict()}))
+    assert goal_task_spec_for(tmp_path / "policy.zip") == beside
+    (tmp_path / "checkpoints").mkdir()
+    assert goal_task_spec_for(tmp_path / "checkpoints" / "model_8_steps.zip") == GoalTaskSpec.from_config()
+    (tmp_path / "training.json").write_text(json.dumps({GOAL_TASK_KEY: beside.to_dict()}))
+    assert goal_task_spec_for(tmp_path / "checkpoints" / "model_8_steps.zip") == beside
+    # Without any JSON, and with the algorithm read from the zip: TQC (sb3-contrib), not SAC.
+    (tmp_path / "bare").mkdir()
+    _goal_model("TQC").save(str(tmp_path / "bare" / "policy.zip"))
+    bare = LearnedRescuer.load(tmp_path / "bare" / "policy.zip")
+    assert type(bare.model).__name__ == "TQC" and bare.task == GoalTaskSpec.from_config()
+
+
+def test_a_goal_policy_holds_each_armed_action_for_the_tasks_action_repeat(goal_policy):
+    rescuer = LearnedRescuer.load(goal_policy)
+    assert ARMED_TOW == approach_goal.ARMED_TOW and rescuer.task.action_repeat == 2
+    rng = np.random.default_rng(3)
+    low, high = obs_bounds()
+    observations = rng.uniform(np.maximum(low, -3), np.minimum(high, 3), (5, OBS_SIZE)).astype(np.float32)
+    observations[:, OBS_INDEX["dock_valid"]] = 1.0
+    actions = [rescuer(o) for o in observations]
+    assert all(a.shape == (3,) and a.dtype == np.float32 and np.isfinite(a).all() for a in actions)
+    assert all(a[2] == ARMED_TOW for a in actions)
+    # Decided on the 1st, 3rd and 5th observation, held on the 2nd and 4th.
+    assert np.array_equal(actions[0], actions[1]) and np.array_equal(actions[2], actions[3])
+    fresh = rescuer.act_batch(observations)
+    np.testing.assert_allclose(fresh[[0, 2, 4]], np.stack(actions)[[0, 2, 4]], atol=1e-5)
+    rescuer.reset()
+    np.testing.assert_allclose(rescuer(observations[1]), fresh[1], atol=1e-5)  # decides afresh
+
+
+def test_a_goal_policy_on_mission_steps_drives_as_the_task_steps_it(goal_policy):
+    """step_rescuer() with the rescuer's held actions replays step() with its decisions, bit for bit."""
+    rescuer = LearnedRescuer.load(goal_policy)
+    by_task, by_mission = ApproachGoalEnv(config=GOAL_QUICK), ApproachGoalEnv(config=GOAL_QUICK)
+    try:
+        goal_obs, _ = by_task.reset(seed=7)
+        by_mission.reset(seed=7)
+        assert by_task.rescuer == by_mission.rescuer
+        rescuer.reset()
+        mission_obs = by_mission.rescuer_observation()
+        again = rescuer.goal_observation(mission_obs)
+        for key in goal_obs:
+            assert again[key].tobytes() == goal_obs[key].tobytes(), key
+        for _ in range(6):
+            goal_obs, _, terminated, truncated, info = by_task.step(rescuer.drive(goal_obs))
+            for _ in range(rescuer.task.action_repeat):
+                mission_obs, *_ = by_mission.step_rescuer(rescuer(mission_obs))
+            assert mission_obs.tobytes() == by_task.rescuer_observation().tobytes()
+            if terminated or truncated:
+                break
+    finally:
+        by_task.close()
+        by_mission.close()
+
+
+def test_a_goal_policy_drives_the_rescuer_of_a_real_mission(goal_policy):
+    import rescue_env
+    from agents.scripted.behaviours.team import ScriptedTeam
+
+    mission = GOAL_QUICK.mission_config.with_overrides(
+        scenario="high_centered", terrain="flat", max_cycles=300
+    )
+    env = rescue_env.parallel_env(config=mission)
+    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory(goal_policy))
+    try:
+        observations, _ = env.reset(seed=0)
+        team.reset(env.known_map())
+        driven = []
+        while env.agents and len(driven) < 6:
+            actions = team.act(observations)
+            driven += [actions[a] for a in env.agents if team.behaviour(a) == "rescuer/learned"]
+            observations, *_ = env.step(actions)
+    finally:
+        env.close()
+    assert len(driven) == 6, "no rover answered the SOS"
+    driven = np.stack(driven)
+    assert np.isfinite(driven).all() and np.all(driven[:, 2] == ARMED_TOW)
+    assert np.array_equal(driven[0], driven[1]) and np.array_equal(driven[2], driven[3])  # held
+
+
+def test_goal_policies_and_their_task_numbers_are_checked():
+    with pytest.raises(ValueError, match=r"action must have shape \(2,\)"):
+        LearnedRescuer(_goal_model(action_dim=3))
+    model = _goal_model()
+    with pytest.raises(ValueError, match="no normalizer"):
+        LearnedRescuer(model, normalizer=object())
+    with pytest.raises(ValueError, match="does not match"):
+        LearnedRescuer(
+            model, task=GoalTaskSpec(claw_x_m=-0.4, dock_gap_m=0.1, height_patch_size=5, action_repeat=2)
+        )
+    rescuer = LearnedRescuer(model)
+    with pytest.raises(ValueError, match="goal_observation"):
+        rescuer.normalize(np.zeros(OBS_SIZE, np.float32))
+    with pytest.raises(ValueError, match="GoalTaskSpec.action_repeat"):
+        GoalTaskSpec(claw_x_m=-0.4, dock_gap_m=0.1, height_patch_size=7, action_repeat=0)
+    with pytest.raises(ValueError, match="GoalTaskSpec.claw_x_m"):
+        GoalTaskSpec(claw_x_m=float("nan"), dock_gap_m=0.1, height_patch_size=7, action_repeat=2)
+    assert resolve_policy_path("clone") == POLICY_DIR / f"{CLONE_POLICY}.zip"
