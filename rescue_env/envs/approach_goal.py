@@ -274,12 +274,9 @@ def rescuer_claw_x_m(config: MissionConfig) -> float:
     return float(config.rover_config.tow_point_m(config.tow.rescuer_side)[0])
 
 
-def goal_observation_at(
-    mission_obs: np.ndarray, claw_x_m: float, dock_gap_m: float, index: np.ndarray
-) -> dict:
-    """:func:`goal_observation` from the numbers it needs: the claw's body-frame x (m), the dock
-    gap (m) and the policy's indices into the mission observation; for policies run without the
-    mission's configuration at hand (a learned rescuer in Mission-v0)."""
+def goal_observation_at(mission_obs: np.ndarray, claw_x_m: float, dock_gap_m: float, index: Any) -> dict:
+    """:func:`goal_observation` from the claw's body-frame x (m) and the dock gap (m), for policies
+    run without the mission's configuration at hand (a learned rescuer in Mission-v0)."""
     obs = np.asarray(mission_obs, dtype=np.float32)
     return {
         "observation": obs[..., index].astype(np.float32),
@@ -478,8 +475,7 @@ class ApproachGoalEnv(gymnasium.Env):
     @property
     def rescuer(self) -> str:
         """The agent name of the current (or last) episode's rescuer, the rover the policy drives."""
-        episode = self._episode if self._episode is not None else self._ended
-        if episode is None:
+        if (episode := self._episode or self._ended) is None:
             raise RuntimeError("rescuer needs a reset() first")
         return episode["rescuer"]
 
