@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.policy is None:
         config = TrainConfig(
+            task="approach",
             timesteps=args.timesteps,
             n_envs=args.n_envs,
             seed=args.seed,

@@ -77,7 +77,8 @@ class ScriptedRescuer:
         self._agent: str | None = None
 
     def reset(self, env) -> None:
-        """``env``: the :class:`rescue_env.envs.approach.ApproachEnv` just reset."""
+        """``env``: the :class:`rescue_env.envs.approach.ApproachEnv` or
+        :class:`rescue_env.envs.approach_goal.ApproachGoalEnv` just reset."""
         from agents.scripted.behaviours.team import ScriptedTeam
 
         mission = env.mission_env
@@ -164,20 +165,24 @@ def map_seeds(chunk_fn: Callable[..., list], seeds: list[int], workers: int, *ar
     return [by_seed[s] for s in seeds]
 
 
-def summarize(results: Sequence[EpisodeResult]) -> dict:
-    """success_rate, mean_time_to_dock_s (successes; None without any), collision_rate, flip_rate."""
+def summarize(results: Sequence[Any]) -> dict:
+    """success_rate, collision_rate, flip_rate, mean / median / p95 time to dock (successes; None
+    without any) and mean_return (None when no episode has one) of episode results
+    (:class:`EpisodeResult` or :class:`agents.training.goal_evaluation.GoalEpisode`)."""
     n = len(results)
     if n == 0:
         raise ValueError("summarize needs at least one episode result")
     times = [r.time_to_dock_s for r in results if r.success]
+    returns = [r.episode_return for r in results if r.episode_return is not None]
     return {
         "episodes": n,
         "success_rate": sum(r.success for r in results) / n,
         "mean_time_to_dock_s": float(np.mean(times)) if times else None,
         "median_time_to_dock_s": float(np.median(times)) if times else None,
+        "p95_time_to_dock_s": float(np.percentile(times, 95)) if times else None,
         "collision_rate": sum(r.collision for r in results) / n,
         "flip_rate": sum(r.flipped for r in results) / n,
-        "mean_return": float(np.mean([r.episode_return for r in results])),
+        "mean_return": float(np.mean(returns)) if returns else None,
     }
 
 

@@ -1,4 +1,11 @@
-"""The learning curve of a training run, drawn from its Monitor logs and periodic evaluations."""
+"""The learning curve of a training run, drawn from its Monitor logs and periodic evaluations.
+
+Three panels against environment steps (bottom axis) and wall time (top axis,
+from the Monitor logs' episode times, else the evaluations'): episode return;
+docking success rate; collision rate and time to dock (SOS reception to
+latch, right axis). Training episodes are drawn as running means over their
+last episodes, the periodic held-out evaluations as points.
+"""
 
 from __future__ import annotations
 
@@ -6,14 +13,17 @@ from pathlib import Path
 
 import numpy as np
 
-from rescue_env import APPROACH_ENV_ID
+#: Columns of :func:`_monitor_episodes`'s rows.
+STEPS, RETURN, SUCCESS, COLLISION, TIME_TO_DOCK, WALL = range(6)
+#: Monitor columns that hold an episode's time to dock (goal task, approach task).
+TIME_KEYS = ("time_since_sos_s", "time_to_dock_s")
 
 
-def plot_learning_curve(run_dir: str | Path, png: str | Path) -> Path:
-    """Training return and success rate (Monitor logs) and evaluation success (evaluations.npz) vs steps.
+def plot_learning_curve(run_dir: str | Path, png: str | Path, title: str = "learning curve") -> Path:
+    """Draw the run's learning curve (see the module docstring) into ``png``; returns its path.
 
     ``run_dir``: a ``rover-rescue train`` output folder (``monitor/*.monitor.csv``,
-    optionally ``eval/evaluations.npz``). Writes the PNG at ``png`` and returns its path.
+    optionally ``eval/evaluations.npz``).
     """
     import matplotlib
 
@@ -22,21 +32,27 @@ def plot_learning_curve(run_dir: str | Path, png: str | Path) -> Path:
 
     run_dir, png = Path(run_dir), Path(png)
     episodes = _monitor_episodes(run_dir / "monitor")
-    fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, (ax_r, ax_s, ax_c) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    ax_t = ax_c.twinx()
     if len(episodes):
-        _plot_training_episodes(ax_r, ax_s, episodes)
+        _plot_training_episodes(ax_r, ax_s, ax_c, ax_t, episodes)
     evaluations = run_dir / "eval" / "evaluations.npz"
-    if evaluations.is_file():
-        _plot_evaluations(ax_r, ax_s, np.load(evaluations))
+    data = np.load(evaluations) if evaluations.is_file() else None
+    if data is not None:
+        _plot_evaluations(ax_r, ax_s, ax_c, ax_t, data)
     ax_r.set_ylabel("episode return")
     ax_s.set_ylabel("docking success rate")
-    ax_s.set_xlabel("environment steps")
-    ax_s.set_ylim(-0.05, 1.05)
-    for ax in (ax_r, ax_s):
+    ax_c.set_ylabel("collision rate")
+    ax_t.set_ylabel("time to dock (s)", color="tab:green")
+    ax_c.set_xlabel("environment steps")
+    for ax in (ax_s, ax_c):
+        ax.set_ylim(-0.05, 1.05)
+    for ax in (ax_r, ax_s, ax_c):
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="lower right")
-    ax_r.set_title(f"{APPROACH_ENV_ID} learning curve")
+            ax.legend(loc="upper left", fontsize="small")
+    _wall_time_axis(ax_r, episodes, data)
+    ax_r.set_title(title)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=100)
@@ -44,48 +60,74 @@ def plot_learning_curve(run_dir: str | Path, png: str | Path) -> Path:
     return png
 
 
-def _plot_training_episodes(ax_r, ax_s, episodes: np.ndarray) -> None:
-    """Every training episode's return as a dot, and running means of return and success."""
-    steps, returns, success = episodes[:, 0], episodes[:, 1], episodes[:, 2]
-    window = max(1, min(50, len(returns) // 10))
-    kernel = np.ones(window) / window
-    ax_r.plot(steps, returns, ".", alpha=0.2, color="tab:blue", markersize=3)
-    if len(returns) >= window:
-        ax_r.plot(
-            steps[window - 1 :],
-            np.convolve(returns, kernel, "valid"),
-            color="tab:blue",
-            label=f"training (mean of {window})",
-        )
-        ax_s.plot(
-            steps[window - 1 :],
-            np.convolve(success, kernel, "valid"),
-            color="tab:blue",
-            label="training episodes (curriculum)",
-        )
+def _running_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Means over ``window`` consecutive values, ignoring NaN (NaN where all of them are)."""
+    finite = np.isfinite(values)
+    kernel = np.ones(window)
+    sums = np.convolve(np.where(finite, values, 0.0), kernel, "valid")
+    counts = np.convolve(finite.astype(float), kernel, "valid")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
-def _plot_evaluations(ax_r, ax_s, data) -> None:
-    """The periodic evaluations' mean return and success rate (``evaluations.npz``)."""
-    ax_r.plot(
-        data["timesteps"],
-        data["results"].mean(axis=1),
-        "o-",
-        color="tab:orange",
-        label="held-out evaluation",
-    )
+def _plot_training_episodes(ax_r, ax_s, ax_c, ax_t, episodes: np.ndarray) -> None:
+    """Every training episode's return as a dot, and running means of every figure."""
+    steps = episodes[:, STEPS]
+    window = max(1, min(50, len(episodes) // 10))
+    ax_r.plot(steps, episodes[:, RETURN], ".", alpha=0.2, color="tab:blue", markersize=3)
+    if len(episodes) < window:
+        return
+    at = steps[window - 1 :]
+    label = f"training (mean of {window})"
+    ax_r.plot(at, _running_mean(episodes[:, RETURN], window), color="tab:blue", label=label)
+    ax_s.plot(at, _running_mean(episodes[:, SUCCESS], window), color="tab:blue", label="training episodes")
+    ax_c.plot(at, _running_mean(episodes[:, COLLISION], window), color="tab:blue", label="training episodes")
+    docked = np.where(episodes[:, SUCCESS] > 0, episodes[:, TIME_TO_DOCK], np.nan)
+    ax_t.plot(at, _running_mean(docked, window), color="tab:green", alpha=0.5)
+
+
+def _plot_evaluations(ax_r, ax_s, ax_c, ax_t, data) -> None:
+    """The periodic evaluations' mean return, success and collision rates, mean time to dock."""
+    steps = data["timesteps"]
+    style = {"color": "tab:orange", "label": "held-out evaluation"}
+    ax_r.plot(steps, data["results"].mean(axis=1), "o-", **style)
     if "successes" in data and data["successes"].size:
-        ax_s.plot(
-            data["timesteps"],
-            data["successes"].mean(axis=1),
-            "o-",
-            color="tab:orange",
-            label="held-out evaluation",
-        )
+        ax_s.plot(steps, data["successes"].mean(axis=1), "o-", **style)
+    if "collisions" in data and data["collisions"].size:
+        ax_c.plot(steps, data["collisions"].mean(axis=1), "o-", **style)
+        times = data["times_to_dock_s"]
+        with np.errstate(invalid="ignore"):
+            counts = np.isfinite(times).sum(axis=1)
+            means = np.where(counts > 0, np.nansum(times, axis=1) / np.maximum(counts, 1), np.nan)
+        ax_t.plot(steps, means, "s--", color="tab:green", label="held-out time to dock")
+
+
+def _wall_time_axis(ax, episodes: np.ndarray, data) -> None:
+    """A top axis of wall minutes, from (steps, wall time) pairs of the Monitor logs or the evaluations."""
+    if len(episodes) >= 2:
+        steps, wall_s = episodes[:, STEPS], episodes[:, WALL]
+    elif data is not None and "wall_time_s" in data and len(data["timesteps"]) >= 2:
+        steps, wall_s = np.asarray(data["timesteps"], float), np.asarray(data["wall_time_s"], float)
+    else:
+        return
+    order = np.argsort(steps)
+    steps, minutes = steps[order], np.maximum.accumulate(wall_s[order]) / 60.0
+    if minutes[-1] <= minutes[0]:
+        return
+
+    def to_minutes(x):
+        return np.interp(x, steps, minutes)
+
+    def to_steps(m):
+        return np.interp(m, minutes, steps)
+
+    top = ax.secondary_xaxis("top", functions=(to_minutes, to_steps))
+    top.set_xlabel("wall time (min)")
 
 
 def _monitor_episodes(folder: Path) -> np.ndarray:
-    """(steps at episode end, return, success) of every training episode, in wall-clock order."""
+    """Rows (steps at episode end, return, success, collision, time to dock or NaN, wall s) of every
+    training episode, in wall-clock order."""
     rows = []
     for path in sorted(folder.glob("*.monitor.csv")):
         if path.name.startswith("eval"):
@@ -96,13 +138,34 @@ def _monitor_episodes(folder: Path) -> np.ndarray:
         header = lines[0].split(",")
         for line in lines[1:]:
             values = dict(zip(header, line.split(","), strict=False))
-            success = values.get("is_success", "False") in ("True", "1", "1.0")
-            rows.append((float(values["t"]), float(values["l"]), float(values["r"]), float(success)))
+            success = _flag(values.get("is_success"))
+            time_to_dock = next((_number(values[k]) for k in TIME_KEYS if k in values), np.nan)
+            rows.append(
+                (
+                    float(values["t"]),
+                    float(values["l"]),
+                    float(values["r"]),
+                    float(success),
+                    float(_flag(values.get("collision"))),
+                    time_to_dock if success else np.nan,
+                )
+            )
     if not rows:
-        return np.zeros((0, 3))
+        return np.zeros((0, 6))
     rows.sort()
     arr = np.array(rows)
-    return np.stack([np.cumsum(arr[:, 1]), arr[:, 2], arr[:, 3]], axis=1)
+    return np.stack([np.cumsum(arr[:, 1]), arr[:, 2], arr[:, 3], arr[:, 4], arr[:, 5], arr[:, 0]], axis=1)
+
+
+def _flag(text: str | None) -> bool:
+    return text in ("True", "1", "1.0")
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:  # "None": no time to dock
+        return float("nan")
 
 
 __all__ = ["plot_learning_curve"]

@@ -1,22 +1,41 @@
-"""Train approach policies with Stable-Baselines3: one ``rover-rescue train`` run.
+"""Train rescuer policies with Stable-Baselines3: one ``rover-rescue train`` run.
 
-:func:`train` runs PPO or SAC on ``RoverRescue/Approach-v0`` in ``n_envs``
-``SubprocVecEnv`` workers with a progress bar, observation and reward
-normalisation (``VecNormalize``), a periodic evaluation on held-out seeds that
-keeps the best model (:mod:`agents.training.callbacks`), checkpoints,
-TensorBoard logs when tensorboard is importable, and a learning-curve PNG
+:func:`train` runs PPO, SAC or TQC (sb3-contrib) in ``n_envs``
+``SubprocVecEnv`` workers on the run's task (:class:`agents.training.config.Task`):
+
+* ``goal``: ``RoverRescue/ApproachGoal-v0`` with ``MultiInputPolicy``, from the
+  task's reward alone, optionally with hindsight relabelling (``her``,
+  SB3's ``HerReplayBuffer``; :mod:`agents.training.models`). No observation or
+  reward normalisation: HER recomputes the rewards of relabelled transitions
+  with the env's ``compute_reward`` from the stored goals, which must stay the
+  raw hook-frame metres, and the observation is already in bounded physical
+  units.
+* ``approach``: ``RoverRescue/Approach-v0`` with ``MlpPolicy``, observation and
+  reward normalisation (``VecNormalize``) and the optional behaviour-cloning
+  warm start (below).
+
+Around the learning loop: a progress bar, a periodic evaluation on held-out
+seeds that keeps the best model (:mod:`agents.training.callbacks`),
+checkpoints, TensorBoard logs when tensorboard is importable, a final
+evaluation of the final model on the same held-out seeds (docking success,
+collision rate, time to dock), and a learning-curve PNG
 (:mod:`agents.training.plots`). Curriculum and seeds:
 :mod:`agents.training.config`. Everything lands in ``out``:
 
 =====================================  ==============================================
 ``best_model.zip``                     the best model of the periodic evaluations
-``best_model_vecnormalize.pkl``        its VecNormalize statistics
+``best_model_vecnormalize.pkl``        its VecNormalize statistics (approach task)
 ``final_model.zip`` / ``..._vecnormalize.pkl``  the model at the end of training
-``checkpoints/``                       ``model_<steps>_steps.zip`` + statistics
+``checkpoints/``                       ``model_<steps>_steps.zip`` (+ statistics)
 ``monitor/``                           per-worker episode logs (SB3 Monitor CSV)
-``eval/evaluations.npz``               the periodic evaluations (returns, successes)
-``learning_curve.png``                 training return and success, evaluation success
-``training.json``                      settings, wall time, best evaluation, versions
+``eval/evaluations.npz``               the periodic evaluations (returns, successes,
+                                       collisions, times to dock, wall times)
+``learning_curve.png``                 return, docking success, collisions and time
+                                       to dock against env steps and wall time
+``training.json``                      settings, the command, wall time, the best and
+                                       the final evaluation, versions; for the goal
+                                       task its numbers a policy needs
+                                       (``"goal_task"``, :class:`agents.learned.GoalTaskSpec`)
 ``tb/``                                TensorBoard logs (only with tensorboard)
 =====================================  ==============================================
 
@@ -43,24 +62,22 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import multiprocessing
 import time
-from dataclasses import asdict
-from enum import Enum
 from pathlib import Path
-from typing import Any
 
-import gymnasium
-import numpy as np
-import stable_baselines3
 import torch
-from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-from agents.training.callbacks import HeldOutEvalCallback, clone_as_first_evaluation, training_callbacks
-from agents.training.config import ENV_ENTRY, TRAIN_EVAL_SEED_BASE, Algorithm, TrainConfig, format_noise
+from agents.training.callbacks import (
+    HeldOutEvalCallback,
+    clone_as_first_evaluation,
+    goal_model_episodes,
+    make_goal_eval_env,
+    training_callbacks,
+)
+from agents.training.config import Task, TrainConfig
 from agents.training.evaluation import EpisodeResult, run_episodes, summarize
 from agents.training.imitation import (
     BC_SEED_BASE,
@@ -70,8 +87,9 @@ from agents.training.imitation import (
     init_normalization,
     noise_schedule,
 )
+from agents.training.models import make_model
 from agents.training.plots import plot_learning_curve
-from rescue_env import APPROACH_ENV_ID
+from agents.training.run_record import run_summary
 
 
 def train(config: TrainConfig) -> dict:
@@ -84,7 +102,7 @@ def train(config: TrainConfig) -> dict:
     demos, demo_wall = _demonstrations(config)
     train_env = _make_train_env(config, out)
     tensorboard = str(out / "tb") if importlib.util.find_spec("tensorboard") is not None else None
-    model = _make_model(config, train_env, tensorboard)
+    model = make_model(config, train_env, tensorboard)
     bc_summary = None
     if demos is not None:
         try:
@@ -98,9 +116,16 @@ def train(config: TrainConfig) -> dict:
         for callback in callbacks:
             if isinstance(callback, HeldOutEvalCallback):
                 clone_as_first_evaluation(callback, bc_results, out)
-    wall, cpu = _learn(config, model, train_env, eval_env, callbacks, out)
-    summary = _summary(config, model, wall, cpu, bc_summary, tensorboard is not None, out, total_start)
-    plot_learning_curve(out, out / "learning_curve.png")
+    try:
+        wall, cpu = _learn(config, model, train_env, callbacks, out)
+        final = _final_evaluation(config, model, eval_env, out) if config.final_eval else None
+    finally:
+        if eval_env is not None:
+            eval_env.close()
+    summary = run_summary(config, model, wall, cpu, bc_summary, tensorboard is not None, out, total_start)
+    summary["final_evaluation"] = final
+    title = f"{config.task.env_id} {config.algo.value.upper()}{' + HER' if config.her else ''} learning curve"
+    plot_learning_curve(out, out / "learning_curve.png", title)
     summary["total_wall_time_s"] = round(time.perf_counter() - total_start, 1)
     (out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
@@ -120,91 +145,74 @@ def _demonstrations(config: TrainConfig) -> tuple[list[Demonstration] | None, fl
     return demos, time.perf_counter() - start
 
 
-def _make_train_env(config: TrainConfig, out: Path) -> VecNormalize:
-    """The training workers (seeded ``seed + rank``, logged under ``out/monitor``), normalised."""
+def _make_train_env(config: TrainConfig, out: Path) -> VecEnv:
+    """The training workers (seeded ``seed + rank``, logged under ``out/monitor``); normalised on
+    the approach task only (see the module docstring)."""
     vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
     vec_kwargs = {"start_method": "forkserver"} if config.n_envs > 1 else None
+    goal = config.task == Task.GOAL
+    time_key = "time_since_sos_s" if goal else "time_to_dock_s"
     train_env = make_vec_env(
-        ENV_ENTRY,
+        config.task.entry,
         n_envs=config.n_envs,
         seed=config.seed,
         monitor_dir=str(out / "monitor"),
-        env_kwargs={"config": config.approach_config(config.near_start_probability)},
+        env_kwargs={"config": config.task_config(config.near_start_probability)},
         vec_env_cls=vec_cls,
         vec_env_kwargs=vec_kwargs,
-        monitor_kwargs={"info_keywords": ("is_success",)},
+        monitor_kwargs={"info_keywords": ("is_success", "collision", time_key)},
     )
+    if goal:
+        return train_env
     return VecNormalize(train_env, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=config.gamma)
 
 
-def _make_model(config: TrainConfig, train_env: VecNormalize, tensorboard: str | None) -> BaseAlgorithm:
-    """The untrained PPO or SAC model; after a warm start PPO takes the fine-tuning rate and clip range."""
-    policy_kwargs: dict[str, Any] = {"net_arch": list(config.net_arch)}
-    if config.algo == Algorithm.PPO:
-        policy_kwargs["net_arch"] = {"pi": list(config.net_arch), "vf": list(config.net_arch)}
-        policy_kwargs["log_std_init"] = config.log_std_init
-        warm = config.bc_episodes > 0
-        return PPO(
-            "MlpPolicy",
-            train_env,
-            learning_rate=config.finetune_learning_rate if warm else config.learning_rate,
-            n_steps=config.n_steps,
-            batch_size=config.batch_size,
-            n_epochs=config.n_epochs,
-            gamma=config.gamma,
-            gae_lambda=config.gae_lambda,
-            ent_coef=config.ent_coef,
-            clip_range=config.finetune_clip_range if warm else config.clip_range,
-            use_sde=config.use_sde,
-            sde_sample_freq=config.sde_sample_freq,
-            policy_kwargs=policy_kwargs,
-            tensorboard_log=tensorboard,
-            seed=config.seed,
-            device="cpu",
-            verbose=0,
-        )
-    return SAC(
-        "MlpPolicy",
-        train_env,
-        learning_rate=config.learning_rate,
-        buffer_size=config.buffer_size,
-        learning_starts=config.learning_starts,
-        batch_size=config.batch_size,
-        gamma=config.gamma,
-        policy_kwargs=policy_kwargs,
-        tensorboard_log=tensorboard,
-        seed=config.seed,
-        device="cpu",
-        verbose=0,
-    )
-
-
 def _learn(
-    config: TrainConfig,
-    model: BaseAlgorithm,
-    train_env: VecNormalize,
-    eval_env: VecNormalize | None,
-    callbacks: list,
-    out: Path,
+    config: TrainConfig, model: BaseAlgorithm, train_env: VecEnv, callbacks: list, out: Path
 ) -> tuple[float, float]:
-    """SB3's learning loop, then the final model and statistics saved; closes both envs.
+    """SB3's learning loop, then the final model (and its statistics) saved; closes the workers.
 
-    Returns the loop's wall seconds and the CPU seconds of this process and its workers.
+    Returns the loop's wall seconds and the CPU seconds this process and its workers spent in it.
     """
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), _cpu_time_s()
     try:
         model.learn(total_timesteps=config.timesteps, callback=callbacks, progress_bar=config.progress_bar)
         wall = time.perf_counter() - start
         # Wall time depends on what else the machine runs; CPU time of this process and its workers
         # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.
-        cpu = _cpu_time_s()
+        cpu = _cpu_time_s() - cpu_start
         model.save(str(out / "final_model.zip"))
-        train_env.save(str(out / "final_model_vecnormalize.pkl"))
+        if isinstance(train_env, VecNormalize):
+            train_env.save(str(out / "final_model_vecnormalize.pkl"))
     finally:
         train_env.close()
-        if eval_env is not None:
-            eval_env.close()
     return wall, cpu
+
+
+def _final_evaluation(config: TrainConfig, model: BaseAlgorithm, eval_env, out: Path) -> dict:
+    """The final model on the periodic evaluation's held-out seeds and limit: success, collision
+    rate, time to dock (mean, p95), mean return, wall seconds."""
+    start = time.perf_counter()
+    seeds = config.eval_seeds()
+    if config.task == Task.GOAL:
+        env = eval_env if eval_env is not None else make_goal_eval_env(config)
+        try:
+            figures = summarize(goal_model_episodes(env, model, seeds))
+        finally:
+            if env is not eval_env:
+                env.close()
+    else:
+        figures = summarize(
+            run_episodes(str(out / "final_model.zip"), seeds, config.n_envs, config.eval_overrides())
+        )
+    figures.pop("median_time_to_dock_s")
+    return {
+        "model": "final_model.zip",
+        "seeds": [seeds[0], seeds[-1]],
+        "max_steps": config.max_steps,
+        **figures,
+        "wall_time_s": round(time.perf_counter() - start, 1),
+    }
 
 
 def _warm_start(
@@ -267,43 +275,6 @@ def _evaluate_clone(config: TrainConfig, model_path: Path) -> tuple[dict, list[E
     return held_out, results
 
 
-def _summary(
-    config: TrainConfig,
-    model: BaseAlgorithm,
-    wall: float,
-    cpu: float,
-    bc_summary: dict | None,
-    tensorboard: bool,
-    out: Path,
-    total_start: float,
-) -> dict:
-    """The run's ``training.json`` content; ``total_start``: ``time.perf_counter()`` at the run's start."""
-    return {
-        "algo": config.algo.value,
-        "env_id": APPROACH_ENV_ID,
-        "timesteps": int(model.num_timesteps),
-        "n_envs": config.n_envs,
-        "seed": config.seed,
-        "wall_time_s": round(wall, 1),
-        "total_wall_time_s": round(time.perf_counter() - total_start, 1),
-        "env_steps_per_s": round(model.num_timesteps / wall, 1),
-        "cpu_time_s": round(cpu, 1),
-        "cpu_count": multiprocessing.cpu_count(),
-        "best_evaluation": _best_evaluation(out / "eval" / "evaluations.npz"),
-        "eval_seeds": [TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE + config.eval_episodes - 1],
-        "config": _jsonable(asdict(config)),
-        "bc": bc_summary,
-        "tensorboard": tensorboard,
-        "versions": {
-            "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__,
-            "gymnasium": gymnasium.__version__,
-            "numpy": np.__version__,
-        },
-        "command": _command(config),
-    }
-
-
 def _cpu_time_s() -> float:
     """User + system CPU seconds of this process and every live descendant (the env workers)."""
     import psutil
@@ -316,43 +287,6 @@ def _cpu_time_s() -> float:
         except psutil.Error:
             pass
     return float(total)
-
-
-def _command(config: TrainConfig) -> str:
-    """The ``rover-rescue train`` command line that reproduces the run (its command-line settings)."""
-    command = (
-        f"rover-rescue train --algo {config.algo} --timesteps {config.timesteps} --n-envs {config.n_envs} "
-        f"--seed {config.seed} --out {config.out} --eval-freq {config.eval_freq} "
-        f"--eval-episodes {config.eval_episodes}"
-    )
-    if config.bc_episodes > 0:
-        command += f" --bc-episodes {config.bc_episodes} --bc-noise {format_noise(config.bc_noise)}"
-    return command
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Enum):
-        return value.value
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (str, int, float, bool)) or value is None:
-        return value
-    return repr(value)
-
-
-def _best_evaluation(path: Path) -> dict | None:
-    """The periodic evaluation with the highest mean return: its step, mean return and success rate."""
-    if not path.is_file():
-        return None
-    data = np.load(path)
-    means = data["results"].mean(axis=1)
-    k = int(np.argmax(means))
-    best = {"timesteps": int(data["timesteps"][k]), "mean_return": float(means[k])}
-    if "successes" in data and data["successes"].size:
-        best["success_rate"] = float(data["successes"][k].mean())
-    return best
 
 
 __all__ = ["train"]

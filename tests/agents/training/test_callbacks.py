@@ -1,4 +1,5 @@
-"""Callbacks: held-out seeds replay, which callbacks a config asks for, the clone as first evaluation."""
+"""Callbacks: held-out seeds replay, which callbacks a config asks for, the clone as first evaluation,
+the goal task's evaluation and its best model."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import CheckpointCallback
 
 from agents.training.callbacks import (
+    GoalEvalCallback,
     HeldOutEvalCallback,
     HeldOutSeeds,
     SaveBestStatistics,
@@ -17,6 +19,7 @@ from agents.training.callbacks import (
 )
 from agents.training.config import TRAIN_EVAL_SEED_BASE, TrainConfig
 from agents.training.evaluation import EpisodeResult
+from agents.training.goal_evaluation import GoalEpisode
 from rescue_env.envs.approach import ApproachConfig
 
 QUICK = ApproachConfig.quick()
@@ -58,7 +61,13 @@ def test_callbacks_follow_the_config(tmp_path):
     assert eval_env is None and len(only_checkpoints) == 1
     assert isinstance(only_checkpoints[0], CheckpointCallback) and only_checkpoints[0].save_freq == 500
     config = TrainConfig(
-        eval_freq=64, eval_episodes=2, checkpoint_freq=0, n_envs=2, env_overrides=QUICK_OVERRIDES, max_steps=5
+        task="approach",
+        eval_freq=64,
+        eval_episodes=2,
+        checkpoint_freq=0,
+        n_envs=2,
+        env_overrides=QUICK_OVERRIDES,
+        max_steps=5,
     )
     callbacks, eval_env = training_callbacks(config, tmp_path)
     try:
@@ -101,3 +110,55 @@ def test_the_clone_is_the_first_evaluation_and_the_first_best_model(tmp_path):
     assert data["ep_lengths"].tolist() == [[11, 12]] and data["successes"].tolist() == [[True, False]]
     assert (tmp_path / "best_model.zip").read_bytes() == b"model"
     assert (tmp_path / "best_model_vecnormalize.pkl").read_bytes() == b"statistics"
+
+
+def test_the_goal_task_evaluates_on_one_goal_env(tmp_path):
+    from rescue_env.envs.approach_goal import ApproachGoalEnv
+
+    config = TrainConfig(algo="sac", her=True, eval_freq=64, eval_episodes=3, checkpoint_freq=0, n_envs=2)
+    (evaluation,), eval_env = training_callbacks(config, tmp_path)
+    try:
+        assert isinstance(evaluation, GoalEvalCallback) and evaluation.eval_freq == 32
+        assert isinstance(eval_env, ApproachGoalEnv) and eval_env.config.near_start_probability == 0.0
+        assert evaluation.seeds == (TRAIN_EVAL_SEED_BASE, TRAIN_EVAL_SEED_BASE + 1, TRAIN_EVAL_SEED_BASE + 2)
+    finally:
+        eval_env.close()
+
+
+class _ScriptedEvaluations(GoalEvalCallback):
+    """Returns prepared (success, return) episodes instead of running any."""
+
+    def __init__(self, outcomes, out) -> None:
+        super().__init__(env=None, seeds=[1, 2], eval_freq=1, out=out)
+        self.outcomes = list(outcomes)
+
+    def evaluate(self):
+        successes, episode_return = self.outcomes.pop(0)
+        return [
+            GoalEpisode(
+                s, ok, False, False, 30.0 if ok else None, 30.0, 5, episode_return, "x", "rover_0", 5.0, 0.2
+            )
+            for s, ok in zip((1, 2), successes, strict=True)
+        ]
+
+
+def test_the_goal_evaluation_keeps_the_model_with_the_best_success_then_return(tmp_path):
+    saved = []
+    model = SimpleNamespace(
+        num_timesteps=0,
+        get_env=lambda: None,
+        logger=SimpleNamespace(record=lambda *args, **kwargs: None, dump=lambda *args: None),
+        save=saved.append,
+    )
+    outcomes = [((True, False), -10.0), ((False, True), -5.0), ((True, True), -20.0), ((True, False), -1.0)]
+    callback = _ScriptedEvaluations(outcomes, tmp_path)
+    callback.init_callback(model)
+    for step in range(1, 5):
+        model.num_timesteps = 10 * step
+        callback.on_step()
+    assert len(saved) == 3  # the last has a lower success rate than the third
+    data = np.load(tmp_path / "eval" / "evaluations.npz")
+    assert data["timesteps"].tolist() == [10, 20, 30, 40]
+    assert data["successes"].mean(axis=1).tolist() == [0.5, 0.5, 1.0, 0.5]
+    assert np.isnan(data["times_to_dock_s"][0, 1]) and data["times_to_dock_s"][0, 0] == 30.0
+    assert data["collisions"].shape == (4, 2) and data["wall_time_s"].shape == (4,)

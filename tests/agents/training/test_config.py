@@ -1,4 +1,5 @@
-"""TrainConfig: every bad field is rejected by name, values are normalised, the config is JSON-ready."""
+"""TrainConfig: every bad field is rejected by name, values are normalised, defaults follow the algorithm
+and the task, combinations that cannot train are rejected, the config is JSON-ready."""
 
 from __future__ import annotations
 
@@ -8,16 +9,22 @@ from pathlib import Path
 import pytest
 
 from agents.training.config import (
+    ALGORITHM_DEFAULTS,
     ENV_ENTRY,
     EVALUATE_SEED,
+    GOAL_ENV_ENTRY,
     TRAIN_EVAL_SEED_BASE,
+    TRAIN_MAX_STEPS,
+    TRAIN_NEAR_START_PROBABILITY,
     Algorithm,
+    Task,
     TrainConfig,
     discount,
     format_noise,
     noise_levels,
 )
-from rescue_env import APPROACH_ENV_ID
+from rescue_env import APPROACH_ENV_ID, APPROACH_GOAL_ENV_ID
+from rescue_env.envs.approach_goal import ApproachGoalConfig
 
 
 def test_train_config_rejects_bad_values():
@@ -34,7 +41,9 @@ def test_train_config_rejects_bad_values():
         with pytest.raises(ValueError, match=field if field != "batch_size" else "batch_size"):
             TrainConfig(**{field: value})
     with pytest.raises(ValueError, match="unknown ApproachConfig"):
-        TrainConfig(env_overrides={"colour": "red"})
+        TrainConfig(task="approach", env_overrides={"colour": "red"})
+    with pytest.raises(ValueError, match=r"TrainConfig.env_overrides: unknown ApproachGoalConfig.*'colour'"):
+        TrainConfig(task="goal", env_overrides={"colour": "red"})
 
 
 def test_train_config_rejects_bad_bc_values():
@@ -116,3 +125,56 @@ def test_discount_is_in_the_half_open_unit_interval():
     for bad in (0.0, 1.01, float("nan")):
         with pytest.raises(ValueError, match="gamma"):
             discount("gamma", bad)
+
+
+def test_fields_left_none_take_the_algorithms_and_the_tasks_defaults():
+    default = TrainConfig()
+    assert default.task is Task.GOAL and default.algo is Algorithm.PPO and not default.her
+    assert default.max_steps == ApproachGoalConfig().max_steps and default.near_start_probability == 0.0
+    for algo in Algorithm:
+        config = TrainConfig(algo=algo)
+        for name, value in ALGORITHM_DEFAULTS[algo].items():
+            assert getattr(config, name) == value, (algo, name)
+    approach = TrainConfig(task="approach")
+    assert (
+        approach.max_steps == TRAIN_MAX_STEPS
+        and approach.near_start_probability == TRAIN_NEAR_START_PROBABILITY
+    )
+    assert TrainConfig(bc_episodes=2).task is Task.APPROACH  # only the approach task has demonstrations
+    given = TrainConfig(
+        algo="tqc", her=True, batch_size=64, ent_coef=0.01, max_steps=50, near_start_probability=0.2
+    )
+    assert (given.batch_size, given.ent_coef, given.max_steps, given.near_start_probability) == (
+        64,
+        0.01,
+        50,
+        0.2,
+    )
+    assert given.goal_config(0.0).max_steps == 50 and given.goal_config(0.3).near_start_probability == 0.3
+    assert TrainConfig(algo="sac", ent_coef="auto_0.1").ent_coef == "auto_0.1"
+    assert Task.GOAL.entry == GOAL_ENV_ENTRY and Task.APPROACH.entry == ENV_ENTRY
+    assert (
+        Task.GOAL.env_id == APPROACH_GOAL_ENV_ID and Algorithm.TQC.off_policy and not Algorithm.PPO.off_policy
+    )
+
+
+def test_combinations_that_cannot_train_are_rejected():
+    for fields, match in (
+        ({"her": True}, "her needs task 'goal' and algo 'sac' or 'tqc'"),
+        ({"her": True, "algo": "sac", "task": "approach"}, "her needs task 'goal'"),
+        ({"task": "goal", "bc_episodes": 2}, "bc_episodes needs task 'approach'"),
+        ({"ent_coef": "auto"}, "ent_coef must be a number for algo 'ppo'"),
+        ({"algo": "sac", "ent_coef": "automatic"}, "ent_coef must be 'auto'"),
+        ({"algo": "sac", "ent_coef": "auto_-1"}, "ent_coef must be 'auto'"),
+        ({"gradient_steps": 0}, "gradient_steps must be a positive integer or -1"),
+        ({"goal_selection_strategy": "random"}, "goal_selection_strategy"),
+        ({"n_sampled_goal": 0}, "n_sampled_goal"),
+        ({"tau": 0.0}, "tau"),
+        ({"train_freq": 0}, "train_freq"),
+        ({"task": "maze"}, "TrainConfig.task"),
+        ({"algo": "td3"}, "TrainConfig.algo"),
+        ({"her_copy_info": 1}, "her_copy_info"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(**fields)
+    assert TrainConfig(algo="sac", gradient_steps=-1).gradient_steps == -1

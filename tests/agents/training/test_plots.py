@@ -1,4 +1,5 @@
-"""The learning curve draws from Monitor logs and evaluations.npz, and from either alone."""
+"""The learning curve draws from Monitor logs and evaluations.npz (with docking figures or without),
+and from either alone."""
 
 from __future__ import annotations
 
@@ -35,3 +36,26 @@ def test_learning_curve_with_evaluations_and_without_training_episodes(tmp_path)
     )
     png = plot_learning_curve(tmp_path, tmp_path / "plots" / "curve.png")
     assert png == tmp_path / "plots" / "curve.png" and png.stat().st_size > 10_000
+
+
+def test_learning_curve_with_docking_figures_and_wall_time(tmp_path):
+    monitor = tmp_path / "monitor"
+    monitor.mkdir()
+    lines = ['#{"t_start": 0, "env_id": "x"}', "r,l,t,is_success,collision,time_since_sos_s"]
+    lines += [f"{-k:.1f},{20 + k},{k + 1.0},{k % 3 == 0},{k % 5 == 0},{30.0 + k}" for k in range(40)]
+    (monitor / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "eval").mkdir()
+    np.savez(
+        tmp_path / "eval" / "evaluations.npz",
+        timesteps=[100, 200],
+        results=[[1.0, 2.0], [3.0, 4.0]],
+        ep_lengths=[[5, 5], [5, 5]],
+        successes=[[False, True], [True, True]],
+        collisions=[[True, False], [False, False]],
+        times_to_dock_s=[[np.nan, 31.0], [29.0, 33.0]],
+        wall_time_s=[10.0, 20.0],
+    )
+    png = plot_learning_curve(tmp_path, tmp_path / "curve.png", title="goal task")
+    assert png.stat().st_size > 10_000
+    (monitor / "0.monitor.csv").unlink()  # the wall-time axis then comes from the evaluations
+    assert plot_learning_curve(tmp_path, tmp_path / "curve2.png").stat().st_size > 10_000

@@ -22,6 +22,7 @@ QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard
 def _tiny_ppo(out, **overrides) -> TrainConfig:
     """64 PPO steps in two SubprocVecEnv workers on quick 12-step episodes, evaluated every 32 steps."""
     settings = {
+        "task": "approach",
         "timesteps": 64,
         "n_envs": 2,
         "n_steps": 16,
@@ -72,6 +73,19 @@ def test_tiny_ppo_run_writes_every_output(tiny_run):
     assert (out / "learning_curve.png").stat().st_size > 10_000
 
 
+def test_tiny_ppo_run_logs_docking_figures_and_a_final_evaluation(tiny_run):
+    config, summary, out = tiny_run
+    evaluations = np.load(out / "eval" / "evaluations.npz")
+    assert evaluations["collisions"].shape == evaluations["times_to_dock_s"].shape == (2, 1)
+    assert evaluations["wall_time_s"].shape == (2,)
+    meta = json.loads((out / "training.json").read_text())
+    assert meta["task"] == "approach" and meta["her"] is False and meta["demonstrations"] == 0
+    assert " --task approach " in meta["command"]
+    final = meta["final_evaluation"]
+    assert final["episodes"] == 1 and final["max_steps"] == 12 and 0.0 <= final["success_rate"] <= 1.0
+    assert "goal_task" not in meta
+
+
 def test_tiny_ppo_run_loads_with_its_statistics_and_acts(tiny_run):
     config, summary, out = tiny_run
     rescuer = LearnedRescuer.load(out)  # the folder means its best model
@@ -98,6 +112,7 @@ def test_the_run_folder_is_an_evaluable_policy(tiny_run):
 
 def test_tiny_sac_run_trains_and_loads(tmp_path):
     config = TrainConfig(
+        task="approach",
         algo="sac",
         timesteps=48,
         n_envs=1,
@@ -153,7 +168,8 @@ def test_tiny_bc_then_ppo_run_trains_saves_and_records_the_phase(bc_run):
     assert evaluations["timesteps"].tolist() == [0, 32, 64]
     assert evaluations["results"][0].mean() == pytest.approx(bc["held_out"]["mean_return"], abs=1e-3)
     assert evaluations["successes"][0].mean() == bc["held_out"]["success_rate"]
-    assert meta["command"].endswith("--bc-episodes 2 --bc-noise 0")
+    assert meta["command"].endswith("--bc-episodes 2 --bc-noise 0") and meta["demonstrations"] == 2
+    assert evaluations["wall_time_s"][0] == 0.0 and evaluations["collisions"].shape == (3, 1)
     assert BC_SEED_BASE > TRAIN_EVAL_SEED_BASE + 10_000 and BC_SEED_BASE > EVALUATE_SEED + 10_000
 
 
