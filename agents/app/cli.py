@@ -22,6 +22,26 @@ def _noise_levels(text: str) -> float | tuple[float, ...]:
     return levels[0] if len(levels) == 1 else levels
 
 
+def _net_arch(text: str) -> tuple[int, ...]:
+    """``--net-arch``: comma-separated hidden layer sizes (``256,256``)."""
+    try:
+        return tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be integers separated by commas, got {text!r}") from None
+
+
+def _entropy(text: str) -> float | str:
+    """``--ent-coef``: a number, or ``auto`` / ``auto_<initial value>`` (SAC, TQC)."""
+    if text.startswith("auto"):
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a number, 'auto' or 'auto_<number>', got {text!r}"
+        ) from None
+
+
 def _lazy(target: str) -> Callable[[argparse.Namespace], int | None]:
     module_name, func_name = target.split(":")
 
@@ -78,8 +98,23 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--max-cycles", type=int, default=None, help="cap on control steps")
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
 
-    train = sub.add_parser("train", help="train an approach policy with Stable-Baselines3")
-    train.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    _add_train_parser(sub)
+    _add_evaluate_parser(sub)
+
+    return parser
+
+
+def _add_train_parser(sub) -> None:
+    train = sub.add_parser("train", help="train a rescuer policy with Stable-Baselines3 (SAC, TQC, PPO)")
+    train.add_argument("--algo", choices=["ppo", "sac", "tqc"], default="ppo")
+    train.add_argument(
+        "--task",
+        choices=["goal", "approach"],
+        default=None,
+        help="goal: RoverRescue/ApproachGoal-v0 (the default); approach: RoverRescue/Approach-v0 "
+        "(the default with --bc-episodes, which only it has)",
+    )
+    train.add_argument("--her", action="store_true", help="hindsight relabelling (goal task, sac or tqc)")
     train.add_argument("--timesteps", type=int, default=200_000)
     train.add_argument("--n-envs", type=int, default=2)
     train.add_argument("--seed", type=int, default=0)
@@ -87,10 +122,32 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--eval-freq", type=int, default=10_000, help="timesteps between evaluations")
     train.add_argument("--eval-episodes", type=int, default=10)
     train.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        help="time limit of training episodes (goal: actions, default 300; approach: control steps, 600)",
+    )
+    hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
+    hyper.add_argument("--learning-rate", type=float, default=None)
+    hyper.add_argument("--batch-size", type=int, default=None)
+    hyper.add_argument("--gamma", type=float, default=None)
+    hyper.add_argument("--net-arch", type=_net_arch, default=None, help="hidden layer sizes, e.g. 256,256")
+    hyper.add_argument("--ent-coef", type=_entropy, default=None, help="a number, auto or auto_<initial>")
+    hyper.add_argument("--tau", type=float, default=None, help="target averaging (sac, tqc)")
+    hyper.add_argument("--buffer-size", type=int, default=None, help="replay transitions (sac, tqc)")
+    hyper.add_argument("--learning-starts", type=int, default=None, help="random steps first (sac, tqc)")
+    hyper.add_argument("--train-freq", type=int, default=None, help="env steps per training round")
+    hyper.add_argument("--gradient-steps", type=int, default=None, help="per training round, -1: as many")
+    hyper.add_argument("--n-sampled-goal", type=int, default=None, help="HER goals per transition")
+    hyper.add_argument(
+        "--goal-selection-strategy", choices=["future", "final", "episode"], default=None, help="HER goals"
+    )
+    train.add_argument(
         "--bc-episodes",
         type=int,
         default=0,
-        help="scripted demonstrations to behaviour-clone before PPO fine-tunes (default: 0, none)",
+        help="scripted demonstrations to behaviour-clone before PPO fine-tunes (approach task; "
+        "default: 0, none)",
     )
     train.add_argument(
         "--bc-noise",
@@ -101,15 +158,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.set_defaults(func=_lazy("agents.app.train_commands:cli_train"))
 
-    evaluate = sub.add_parser("evaluate", help="evaluate an approach policy against the scripted rescuer")
-    evaluate.add_argument("--policy", default="learned", help="learned, scripted, or a path")
+
+def _add_evaluate_parser(sub) -> None:
+    evaluate = sub.add_parser("evaluate", help="evaluate rescuer policies side by side on the same seeds")
+    evaluate.add_argument(
+        "--policy",
+        default="learned",
+        help="learned, clone, scripted or a path; on the goal task several, comma-separated "
+        "(the scripted rescuer is always compared)",
+    )
+    evaluate.add_argument("--task", choices=["goal", "approach"], default="goal")
     evaluate.add_argument("--episodes", type=int, default=50)
     evaluate.add_argument("--seed", type=int, default=1000)
     evaluate.add_argument("--json", action="store_true")
     evaluate.add_argument("--workers", type=int, default=1, help="processes (seeded episodes: same results)")
+    evaluate.add_argument(
+        "--fidelity",
+        choices=["default", "fast"],
+        default=None,
+        help="the goal task's mission preset (default: fast, the task's own)",
+    )
     evaluate.set_defaults(func=_lazy("agents.app.train_commands:cli_evaluate"))
-
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

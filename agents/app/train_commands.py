@@ -1,6 +1,7 @@
 """``rover-rescue train`` and ``rover-rescue evaluate``: arguments to a run, the run, what is printed.
 
 The work itself lives in :mod:`agents.training` (:func:`agents.training.train.train`,
+:func:`agents.training.goal_evaluation.evaluate_goal`,
 :func:`agents.training.evaluation.evaluate`). :mod:`agents.app.cli` imports this
 module only when one of the two commands runs.
 """
@@ -11,17 +12,35 @@ import argparse
 import json
 import sys
 
-from agents.training import evaluation
+from agents.training import evaluation, goal_evaluation
 from agents.training.config import TrainConfig
 
+#: ``rover-rescue train`` options that set the TrainConfig field of the same name when given.
+HYPERPARAMETER_OPTIONS = (
+    "max_steps",
+    "learning_rate",
+    "batch_size",
+    "gamma",
+    "net_arch",
+    "ent_coef",
+    "tau",
+    "buffer_size",
+    "learning_starts",
+    "train_freq",
+    "gradient_steps",
+    "n_sampled_goal",
+    "goal_selection_strategy",
+)
 
-def cli_train(args: argparse.Namespace) -> int:
-    """Train with the command's settings; prints one line (two after a warm start); exit code 0."""
-    # Here, not at the top: it loads Stable-Baselines3, which `evaluate --policy scripted` does without.
-    from agents.training import train as training
 
-    config = TrainConfig(
+def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The :class:`TrainConfig` of ``rover-rescue train``'s arguments (options not given keep the
+    config's defaults)."""
+    given = {name: getattr(args, name, None) for name in HYPERPARAMETER_OPTIONS}
+    return TrainConfig(
+        task=getattr(args, "task", None),
         algo=args.algo,
+        her=getattr(args, "her", False),
         timesteps=args.timesteps,
         n_envs=args.n_envs,
         seed=args.seed,
@@ -30,7 +49,17 @@ def cli_train(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         bc_episodes=getattr(args, "bc_episodes", 0),
         bc_noise=getattr(args, "bc_noise", TrainConfig.bc_noise),
+        **{name: value for name, value in given.items() if value is not None},
     )
+
+
+def cli_train(args: argparse.Namespace) -> int:
+    """Train with the command's settings; prints one line, one more after a warm start and one
+    for the final evaluation; exit code 0."""
+    # Here, not at the top: it loads Stable-Baselines3, which `evaluate --policy scripted` does without.
+    from agents.training import train as training
+
+    config = train_config_from_args(args)
     summary = training.train(config)
     best = summary["best_evaluation"] or {}
     print(
@@ -45,7 +74,18 @@ def cli_train(args: argparse.Namespace) -> int:
             f"({summary['bc']['samples']} samples): held-out success {held_out['success_rate']:.2f} "
             f"before fine-tuning; {summary['total_wall_time_s']:.0f} s in total"
         )
+    final = summary.get("final_evaluation")
+    if final is not None:
+        print(
+            f"final model on {final['episodes']} held-out seeds: success {final['success_rate']:.2f}, "
+            f"collisions {final['collision_rate']:.2f}, mean time to dock "
+            f"{_seconds(final['mean_time_to_dock_s'])}"
+        )
     return 0
+
+
+def _seconds(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f} s"
 
 
 def format_report(report: dict) -> str:
@@ -70,16 +110,61 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def format_goal_report(report: dict) -> str:
+    """An :func:`agents.training.goal_evaluation.evaluate_goal` report as a table, one row per policy."""
+    lines = [
+        f"{report['env_id']} on {report['episodes']} seeds from {report['seed']} "
+        f"(fidelity {report['fidelity']}, fresh starts):",
+        f"  {'policy':24s} {'success':>8s} {'collisions':>11s} {'mean dock':>10s} {'p95 dock':>9s}",
+    ]
+    for name, figures in report["policies"].items():
+        lines.append(
+            f"  {name[-24:]:24s} {figures['success_rate']:8.2f} {figures['collision_rate']:11.2f} "
+            f"{_short_seconds(figures['mean_time_to_dock_s']):>10s} "
+            f"{_short_seconds(figures['p95_time_to_dock_s']):>9s}"
+        )
+    return "\n".join(lines)
+
+
+def _short_seconds(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.1f} s"
+
+
 def cli_evaluate(args: argparse.Namespace) -> int:
-    """Evaluate with the command's settings; prints the report (``--json``: one JSON line); exit code 0."""
-    report = evaluation.evaluate(
-        policy=args.policy, episodes=args.episodes, seed=args.seed, workers=getattr(args, "workers", 1)
-    )
+    """Evaluate with the command's settings; prints the report (``--json``: one JSON line); exit code
+    0, or 2 for options the task does not take."""
+    task = getattr(args, "task", "goal")
+    policies = [p for p in str(args.policy).split(",") if p]
+    workers = getattr(args, "workers", 1)
+    if task == "goal":
+        report = goal_evaluation.evaluate_goal(
+            policies=policies,
+            episodes=args.episodes,
+            seed=args.seed,
+            workers=workers,
+            fidelity=getattr(args, "fidelity", None) or "fast",
+        )
+        text = format_goal_report
+    else:
+        if getattr(args, "fidelity", None) is not None or len(policies) != 1:
+            sys.stderr.write("evaluate --task approach takes one --policy and no --fidelity\n")
+            return 2
+        report = evaluation.evaluate(
+            policy=args.policy, episodes=args.episodes, seed=args.seed, workers=workers
+        )
+        text = format_report
     if args.json:
         sys.stdout.write(json.dumps({k: v for k, v in report.items() if k != "per_episode"}) + "\n")
     else:
-        print(format_report(report))
+        print(text(report))
     return 0
 
 
-__all__ = ["cli_evaluate", "cli_train", "format_report"]
+__all__ = [
+    "HYPERPARAMETER_OPTIONS",
+    "cli_evaluate",
+    "cli_train",
+    "format_goal_report",
+    "format_report",
+    "train_config_from_args",
+]

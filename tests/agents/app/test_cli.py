@@ -16,7 +16,21 @@ from agents.app.cli import build_parser
         ["record", "--scenario", "flat", "--out", "x.npz"],
         ["demo", "--no-video", "--json"],
         ["train", "--algo", "sac", "--timesteps", "10"],
+        ["train", "--algo", "tqc", "--her", "--task", "goal", "--net-arch", "64,64", "--ent-coef", "auto"],
+        ["train", "--task", "approach", "--bc-episodes", "2", "--bc-noise", "0.2,0.3"],
         ["evaluate", "--policy", "scripted", "--episodes", "1"],
+        [
+            "evaluate",
+            "--policy",
+            "learned,clone",
+            "--task",
+            "goal",
+            "--fidelity",
+            "default",
+            "--workers",
+            "2",
+        ],
+        ["evaluate", "--policy", "learned", "--task", "approach", "--json"],
     ],
 )
 def test_every_subcommand_parses(argv):
