@@ -1,28 +1,29 @@
-"""Benchmark of the learned approach: the shipped PPO policy against the scripted rescuer, and training speed.
+"""Benchmark: learned and scripted rescuers side by side on the goal task, and training speed.
 
 Prints, measured in this run (tests assert none of these):
 
-1. docking: the shipped PPO policy (``agents/policies/approach_ppo.zip``) on
-   ``--episodes`` held-out seeds of RoverRescue/Approach-v0 (default 50, seeds
-   1000..1049, used neither for training nor for its model selection), and the
-   scripted rescuer on the same seeds: success (latch) rate, time to dock
-   (SOS reception to latch), collision rate;
-2. training cost of the shipped policy, as recorded by ``rover-rescue train``
-   when it was trained (wall time, CPU time of the trainer and its workers,
-   steps), read from ``agents/policies/approach_ppo.json``;
-3. rollout throughput of Approach-v0 with random actions: ``SubprocVecEnv``
-   with 2 workers against one env in the main process (``DummyVecEnv``), in
-   alternating blocks, and the median of the paired ratios (target >= 1.6x on
-   2 free cores; other work on the machine lowers it, so the load average is
-   printed beside it), then the same over a pure-CPU stand-in env with the same
-   spaces, info and mean step time: the ceiling this machine's process hand-offs
-   leave for any env of that step time, and the bound lockstep alone sets (two
-   envs stepped in turn in one process: summed step times over summed maxima).
+1. docking on ``--episodes`` held-out seeds of RoverRescue/ApproachGoal-v0
+   (default 50, seeds 1000..1049, used neither for training nor for model
+   selection), every start simulated afresh and the same for every policy:
+   the RL policy (``--policy``, a goal policy through the task's ``step()``),
+   the shipped behaviour clone and the scripted rescuer (both mission-level,
+   through ``step_rescuer()``): success (latch) rate, collision rate, mean and
+   95th-percentile time to dock (SOS reception to latch);
+2. reset time of the goal task: a start simulated afresh (the run-up to the SOS)
+   and a pooled start restored (medians over ``--resets`` each);
+3. training throughput: ``--train-steps`` steps of ``--algo`` (with HER) on the
+   goal task in one worker and in ``--n-envs`` ``SubprocVecEnv`` workers:
+   env steps/s and gradient steps/s of the learning loop (its first 301 steps
+   per worker are random, without gradient steps: HER needs a finished episode),
+   and env steps per CPU second of the trainer and its workers together
+   (throughput per core: what a run gets from each core it is given), beside
+   the load average.
 
 Usage::
 
-    python benchmarks/bench_training.py [--episodes 50] [--seed 1000] [--workers 2]
-                                        [--throughput-steps 3000] [--blocks 6] [--skip-docking] [--json]
+    python benchmarks/bench_training.py [--policy PATH] [--episodes 50] [--seed 1000] [--workers 2]
+                                        [--fidelity fast] [--resets 8] [--train-steps 3000]
+                                        [--algo tqc] [--n-envs 2] [--skip-docking] [--json]
 """
 
 from __future__ import annotations
@@ -30,157 +31,114 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import tempfile
 import time
 
 import numpy as np
 
 
-def _make_venv(n_envs: int, seed: int, env=None):
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+def docking(policy: str, episodes: int, seed: int, workers: int, fidelity: str) -> dict:
+    """The RL policy, the behaviour clone and the scripted rescuer on the same fresh starts."""
+    from agents.learned import resolve_policy_path
+    from agents.training.goal_evaluation import evaluate_goal
 
-    from agents.training.config import ENV_ENTRY
-
-    cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
-    kwargs = {"start_method": "forkserver"} if n_envs > 1 else None
-    return make_vec_env(env or ENV_ENTRY, n_envs=n_envs, seed=seed, vec_env_cls=cls, vec_env_kwargs=kwargs)
-
-
-def stand_in_env(step_s: float):
-    """A pure-CPU stand-in for Approach-v0: its spaces and its reset info dict, and a busy loop
-    of ``step_s`` per step instead of the simulation (no memory traffic, no resets).
-
-    SubprocVecEnv over it measures what this machine's process hand-offs alone leave of 2x for
-    an env of that step time: the ceiling of the real env's ratio. The class is local so that
-    cloudpickle ships it to the forkserver workers by value.
-    """
-    import gymnasium
-
-    from agents.training.config import ENV_ENTRY
-
-    real = gymnasium.make(ENV_ENTRY)
-    _, info = real.reset(seed=0)
-    spaces = real.observation_space, real.action_space
-    real.close()
-
-    class StandIn(gymnasium.Env):
-        observation_space, action_space = spaces
-
-        def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed)
-            return np.zeros(self.observation_space.shape, np.float32), dict(info)
-
-        def step(self, action):
-            deadline = time.perf_counter() + step_s
-            while time.perf_counter() < deadline:
-                pass
-            return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, dict(info)
-
-    return StandIn
+    # Until a goal policy ships, "learned" is the clone: evaluate it once, by that name.
+    same = resolve_policy_path(policy) == resolve_policy_path("clone")
+    report = evaluate_goal(["clone"] if same else [policy, "clone"], episodes, seed, workers, fidelity)
+    report.pop("per_episode")
+    return report
 
 
-def lockstep_bound(steps: int, seed: int = 0) -> dict:
-    """What SubprocVecEnv's lockstep alone leaves of 2x: two Approach-v0 envs stepped in turn in
-    this process under random actions (resets included, timed as part of the step that triggers
-    them); a lockstep step of both lasts as long as the slower of the pair, so the bound is the
-    sum of both envs' step times over the sum of the pairwise maxima."""
-    import gymnasium
+def reset_times(resets: int, seed: int = 0) -> dict:
+    """Median wall milliseconds of a fresh start (simulated) and a pooled one (restored)."""
+    from rescue_env.envs.approach_goal import ApproachGoalEnv
 
-    from agents.training.config import ENV_ENTRY
-
-    envs = [gymnasium.make(ENV_ENTRY) for _ in range(2)]
-    rng = np.random.default_rng(seed)
-    times = np.zeros((max(1, steps // 2), 2))
+    env = ApproachGoalEnv()
+    fresh, pooled = [], []
     try:
-        for i, env in enumerate(envs):
-            env.reset(seed=seed + 200 + i)
-        for k in range(len(times)):
-            actions = rng.uniform(-1.0, 1.0, (2, 3)).astype(np.float32)
-            for i, env in enumerate(envs):
-                start = time.perf_counter()
-                _, _, terminated, truncated, _ = env.step(actions[i])
-                if terminated or truncated:
-                    env.reset()
-                times[k, i] = time.perf_counter() - start
+        for k in range(resets):
+            start = time.perf_counter()
+            env.reset(seed=seed + k, options={"fresh": True})
+            fresh.append(time.perf_counter() - start)
+        for k in range(resets):
+            start = time.perf_counter()
+            _, info = env.reset(seed=seed + k)
+            pooled.append(time.perf_counter() - start)
+            assert info["pooled"]
     finally:
-        for env in envs:
-            env.close()
-    return {"ratio": round(float(times.sum() / times.max(axis=1).sum()), 2), "pairs": len(times)}
-
-
-def throughput(steps: int, blocks: int = 6, seed: int = 0, env=None) -> dict:
-    """Env steps per second under random actions, resets included: one env (``DummyVecEnv``)
-    against ``SubprocVecEnv`` with 2 workers, in alternating blocks of ``steps / blocks`` env
-    steps each (the idle side's workers wait on their pipes), so a change of machine load hits
-    both sides alike; the ratio is the median of the paired blocks. ``env``: Approach-v0 by
-    default, or an env class (:func:`stand_in_env`)."""
-    single, double = _make_venv(1, seed, env), _make_venv(2, seed + 100, env)
-    rng = np.random.default_rng(seed)
-    per_block = max(2, steps // blocks)
-    rates: dict[int, list[float]] = {1: [], 2: []}
-    try:
-        single.reset()
-        double.reset()
-        for _ in range(blocks):
-            for n_envs, venv in ((1, single), (2, double)):
-                rounds = per_block // n_envs
-                start = time.perf_counter()
-                for _ in range(rounds):
-                    venv.step(rng.uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32))
-                rates[n_envs].append(rounds * n_envs / (time.perf_counter() - start))
-    finally:
-        single.close()
-        double.close()
-    ratios = np.array(rates[2]) / np.array(rates[1])
+        env.close()
     return {
-        "dummy_1_env_steps_per_s": round(float(np.median(rates[1])), 1),
-        "subproc_2_workers_steps_per_s": round(float(np.median(rates[2])), 1),
-        "ratio": round(float(np.median(ratios)), 2),
-        "ratio_min": round(float(ratios.min()), 2),
-        "ratio_max": round(float(ratios.max()), 2),
-        "blocks": blocks,
-        "steps_per_block": per_block,
+        "fresh_ms": round(1e3 * float(np.median(fresh)), 1),
+        "pooled_ms": round(1e3 * float(np.median(pooled)), 2),
+        "resets": resets,
+    }
+
+
+def training_throughput(steps: int, algo: str, n_envs: int) -> dict:
+    """One short HER run on the goal task: the learning loop's speed (see the module docstring)."""
+    from agents.training.config import TrainConfig
+    from agents.training.train import train
+    from rescue_env.envs.approach_goal import ApproachGoalConfig
+
+    with tempfile.TemporaryDirectory() as out:
+        config = TrainConfig(
+            algo=algo,
+            her=algo != "ppo",
+            timesteps=steps,
+            n_envs=n_envs,
+            # HER samples finished episodes only: random steps until each worker has ended one.
+            learning_starts=(ApproachGoalConfig.max_steps + 1) * n_envs,
+            eval_freq=0,
+            checkpoint_freq=0,
+            final_eval=False,
+            progress_bar=False,
+            out=out,
+        )
+        summary = train(config)
+    return {
+        k: summary[k]
+        for k in (
+            "n_envs",
+            "timesteps",
+            "wall_time_s",
+            "env_steps_per_s",
+            "gradient_steps",
+            "gradient_steps_per_s",
+            "cpu_time_s",
+            "env_steps_per_cpu_s",
+        )
     }
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default="learned", help="the RL policy: learned or a path")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--workers", type=int, default=2, help="processes for the docking episodes")
-    parser.add_argument("--throughput-steps", type=int, default=3000, help="env steps per side, all blocks")
-    parser.add_argument("--blocks", type=int, default=6, help="alternating blocks per side")
+    parser.add_argument("--fidelity", choices=["fast", "default"], default="fast")
+    parser.add_argument("--resets", type=int, default=8, help="resets of each kind")
+    parser.add_argument("--train-steps", type=int, default=3000, help="env steps of each training run")
+    parser.add_argument("--algo", choices=["sac", "tqc"], default="tqc")
+    parser.add_argument("--n-envs", type=int, default=2, help="workers of the second training run")
     parser.add_argument("--skip-docking", action="store_true")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON only")
     return parser.parse_args(argv)
 
 
 def measure(args: argparse.Namespace) -> dict:
-    """Every figure of the module docstring: ``docking`` (unless skipped), ``training``,
-    ``throughput``, ``throughput_ceiling`` and ``lockstep_bound``."""
-    from agents.learned import shipped_metadata
-    from agents.training.evaluation import evaluate
-
+    """Every figure of the module docstring: ``docking`` (unless skipped), ``resets`` and ``training``."""
     figures: dict = {}
     if not args.skip_docking:
-        report = evaluate("learned", args.episodes, args.seed, workers=args.workers)
-        report.pop("per_episode")
-        figures["docking"] = report
-    meta = shipped_metadata()
-    figures["training"] = {
-        k: meta.get(k)
-        for k in ("algo", "timesteps", "n_envs", "wall_time_s", "total_wall_time_s", "cpu_time_s", "command")
-    }
+        figures["docking"] = docking(args.policy, args.episodes, args.seed, args.workers, args.fidelity)
+    figures["resets"] = reset_times(args.resets)
     load_before = os.getloadavg()[0]
-    figures["throughput"] = {
-        **throughput(args.throughput_steps, args.blocks),
+    figures["training"] = {
+        "algo": args.algo,
+        "runs": [training_throughput(args.train_steps, args.algo, n) for n in sorted({1, args.n_envs})],
         "load_average_1min_before": round(load_before, 2),
         "cpu_count": os.cpu_count(),
     }
-    step_s = 1.0 / figures["throughput"]["dummy_1_env_steps_per_s"]
-    ceiling = throughput(args.throughput_steps, args.blocks, env=stand_in_env(step_s))
-    figures["throughput_ceiling"] = {"stand_in_step_ms": round(1e3 * step_s, 2), **ceiling}
-    figures["lockstep_bound"] = lockstep_bound(args.throughput_steps // 2)
     return figures
 
 
@@ -188,46 +146,37 @@ def _print_docking(d: dict) -> None:
     def fmt(v):
         return "n/a" if v is None else f"{v:.1f} s"
 
-    print(f"Docking on {d['episodes']} held-out seeds from {d['seed']} (Approach-v0):")
-    print(f"  {'':22s} {'success':>8s} {'time to dock':>13s} {'collisions':>11s}")
     print(
-        f"  {'shipped PPO policy':22s} {d['success_rate']:8.2f} {fmt(d['mean_time_to_dock_s']):>13s} "
-        f"{d['collision_rate']:11.2f}"
+        f"Docking on {d['episodes']} held-out seeds from {d['seed']} "
+        f"({d['env_id']}, fidelity {d['fidelity']}):"
     )
-    print(
-        f"  {'scripted rescuer':22s} {d['scripted_success_rate']:8.2f} "
-        f"{fmt(d['scripted_mean_time_to_dock_s']):>13s} {d['scripted_collision_rate']:11.2f}"
-    )
+    print(f"  {'':28s} {'success':>8s} {'collisions':>11s} {'mean dock':>10s} {'p95 dock':>9s}")
+    for name, f in d["policies"].items():
+        print(
+            f"  {name[-28:]:28s} {f['success_rate']:8.2f} {f['collision_rate']:11.2f} "
+            f"{fmt(f['mean_time_to_dock_s']):>10s} {fmt(f['p95_time_to_dock_s']):>9s}"
+        )
     print(f"  (evaluation wall time {d['wall_time_s']:.0f} s)")
 
 
-def _print_training_and_throughput(figures: dict) -> None:
+def _print_resets_and_training(figures: dict) -> None:
+    r = figures["resets"]
+    print(
+        f"Goal-task reset: fresh start {r['fresh_ms']:.0f} ms, pooled start {r['pooled_ms']:.1f} ms "
+        f"(medians of {r['resets']})"
+    )
     t = figures["training"]
     print(
-        f"Shipped policy training: {t['algo']} {t['timesteps']} steps, {t['n_envs']} workers, "
-        f"PPO wall {t['wall_time_s']} s, total wall {t['total_wall_time_s']} s "
-        f"(demonstrations and cloning included), CPU {t['cpu_time_s']} s"
+        f"Training {t['algo']} + HER on the goal task (load average before: "
+        f"{t['load_average_1min_before']}, {t['cpu_count']} CPUs):"
     )
-    print(f"  reproduce: {t['command']}")
-    th = figures["throughput"]
-    print(
-        f"Rollout throughput (random actions): 1 env {th['dummy_1_env_steps_per_s']:.0f} steps/s, "
-        f"SubprocVecEnv x2 {th['subproc_2_workers_steps_per_s']:.0f} steps/s (medians of {th['blocks']} "
-        f"alternating blocks of {th['steps_per_block']} steps), ratio {th['ratio']:.2f}x "
-        f"(blocks {th['ratio_min']:.2f}-{th['ratio_max']:.2f}x; load average before: "
-        f"{th['load_average_1min_before']}, {th['cpu_count']} CPUs)"
-    )
-    c = figures["throughput_ceiling"]
-    print(
-        f"  ceiling on this machine: a pure-CPU stand-in with Approach-v0's spaces and info and a "
-        f"{c['stand_in_step_ms']:.2f} ms busy step gives {c['ratio']:.2f}x "
-        f"(blocks {c['ratio_min']:.2f}-{c['ratio_max']:.2f}x): what SubprocVecEnv's hand-offs leave"
-    )
-    b = figures["lockstep_bound"]
-    print(
-        f"  lockstep bound: two Approach-v0 envs stepped in turn in one process, {b['pairs']} pairs: "
-        f"their summed step time is {b['ratio']:.2f}x the summed slower-of-each-pair, what lockstep leaves"
-    )
+    for run in t["runs"]:
+        print(
+            f"  {run['n_envs']} worker(s): {run['env_steps_per_s']:.0f} env steps/s, "
+            f"{run['gradient_steps_per_s']:.0f} gradient steps/s, {run['env_steps_per_cpu_s']:.0f} env steps "
+            f"per CPU second ({run['timesteps']} steps in {run['wall_time_s']:.0f} s, "
+            f"CPU {run['cpu_time_s']:.0f} s)"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -238,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if "docking" in figures:
         _print_docking(figures["docking"])
-    _print_training_and_throughput(figures)
+    _print_resets_and_training(figures)
     return 0
 
 
