@@ -150,7 +150,7 @@ def breakdown(fidelity: str, steps: int, seed: int) -> dict[str, float]:
     encoders, reference, truth = world.sensors
     parts = [
         (env.sim, "step", "physics (stepSimulation)"),
-        (world, "read_into", "state reads at each tick (PyBullet)"),
+        (world, "read_values", "state reads at each tick (PyBullet)"),
         (encoders, "measure_window", "encoders window"),
         (reference, "measure_window", "reference sensor window"),
         (env.onboard.detector, "update_window", "detector window"),

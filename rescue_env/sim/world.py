@@ -30,6 +30,7 @@ z, w), linear (3, m/s) and angular (3, rad/s) velocity, all world frame.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -54,6 +55,8 @@ PLACEMENT_RADIUS_M = 0.5
 #: Columns of one rover's raw state row, in the order of RoverStates' fields.
 STATE_PARTS = (slice(0, 4), slice(4, 6), slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 19))
 STATE_WIDTH = 19
+#: The velocity columns of a row read without velocities.
+_NO_VELOCITIES = (math.nan,) * 6
 
 #: A start: the ground point ``(x, y)`` (m) under the chassis centre and the heading (rad).
 Start = tuple[tuple[float, float], float]
@@ -96,7 +99,8 @@ class SensorWindow(NamedTuple):
 
     Attributes:
         times_s: the ticks' times since the episode start.
-        states: raw rover states at every tick (T, N, 19).
+        states: raw rover states at every tick (T, N, 19). Without truth at every tick (see below)
+            the base velocities (the last six columns) are read at the last tick only: NaN before it.
         encoders, reference: the encoders' and the velocity reference's readings (T, N, ...).
         truth: ground truth of every tick as one (T * N) batch, tick-major, or ``None`` when the
             world was started with ``truth_every_tick=False`` (then read :meth:`World.truth_now`).
@@ -285,44 +289,53 @@ class World:
         A chassis contact whose normal is steeper than ``RESTING_NORMAL_Z`` rests on the obstacle
         (a belly on a ridge) rather than hitting it.
         """
+        # Filtered queries: PyBullet then builds Python tuples only for the contacts that can count,
+        # not for every wheel on the ground. A contact of two rovers is reported for both.
         contacts = self.sim.get_contact_points
-        rover_ids, obstacle_ids = self._rover_ids, self._obstacle_ids
-        out = np.zeros(self.n, dtype=bool)
-        for i, rover in enumerate(self.rovers):
-            for cp in contacts(bodyA=rover.body_id):
-                other = cp[2]
-                if other == rover.body_id:
-                    continue
-                if other in rover_ids:
-                    out[i] = True
-                    break
-                if other in obstacle_ids and cp[3] == -1 and abs(cp[7][2]) < RESTING_NORMAL_Z:
-                    out[i] = True
-                    break
-        return out
+        obstacle_ids = self._obstacle_ids
+        ids = [rover.body_id for rover in self.rovers]
+        out = [False] * len(ids)
+        for i, body in enumerate(ids):
+            for j in range(i + 1, len(ids)):
+                if contacts(bodyA=body, bodyB=ids[j]):
+                    out[i] = out[j] = True
+            if not out[i]:
+                for cp in contacts(bodyA=body, linkIndexA=-1):
+                    if cp[2] in obstacle_ids and abs(cp[7][2]) < RESTING_NORMAL_Z:
+                        out[i] = True
+                        break
+        return np.array(out, dtype=bool)
 
     # -- state ------------------------------------------------------------------------------------
 
     def read_into(self, out: np.ndarray) -> None:
         """Every rover's raw state into ``out`` (n, 19): the layout of :class:`RoverStates`."""
+        out[:] = np.reshape(self.read_values(), (self.n, STATE_WIDTH))
+
+    def read_values(self, velocities: bool = True) -> list[float]:
+        """Every rover's raw state row, concatenated (n * 19 floats in the layout of :class:`RoverStates`).
+
+        Without ``velocities`` the base velocities are not read (one PyBullet call less per rover)
+        and their six columns are NaN.
+        """
         sim = self.sim
         joint_states, base_pose, base_velocity = (
             sim.get_joint_states,
             sim.get_base_pose,
             sim.get_base_velocity,
         )
-        for i, (body, joints) in enumerate(self._reads):
+        values: list[float] = []
+        for body, joints in self._reads:
             s = joint_states(body, joints)
             (px, py, pz), (qx, qy, qz, qw) = base_pose(body)
-            (vx, vy, vz), (wx, wy, wz) = base_velocity(body)
-            out[i] = (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw) + (
-                vx,
-                vy,
-                vz,
-                wx,
-                wy,
-                wz,
-            )
+            values += (s[0][0], s[1][0], s[2][0], s[3][0], s[4][0], s[5][0], px, py, pz, qx, qy, qz, qw)
+            if velocities:
+                linear, angular = base_velocity(body)
+                values += linear
+                values += angular
+            else:
+                values += _NO_VELOCITIES
+        return values
 
     def read_state(self) -> RoverStates:
         """Every rover's joint and base state now, from the physics (one row per rover)."""
@@ -382,7 +395,10 @@ class World:
                 PyBullet clears after each step); without it each tick's steps run as one call.
         """
         sim, n, ticks = self.sim, self.n, len(times_s)
-        raw = np.empty((ticks, n, STATE_WIDTH))
+        encoders, reference, _ = self.sensors
+        # Velocities feed ground truth only: without truth at every tick, the last tick's will do.
+        every_tick = self._window_truth is not None
+        values: list[float] = []
         for k in range(ticks):
             if before_substep is None:
                 sim.step(substeps_per_tick)
@@ -390,8 +406,8 @@ class World:
                 for _ in range(substeps_per_tick):
                     before_substep()
                     sim.step(1)
-            self.read_into(raw[k])
-        encoders, reference, _ = self.sensors
+            values += self.read_values(every_tick or k == ticks - 1)
+        raw = np.array(values).reshape(ticks, n, STATE_WIDTH)
         states = RoverStates.from_rows(raw)
         enc = encoders.measure_window(times_s, states.wheel_angle_rad, states.steer_angle_rad)
         ref = reference.measure_window(times_s, states.position_m, states.quaternion)
