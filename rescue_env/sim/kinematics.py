@@ -131,3 +131,39 @@ def forward_kinematics(
     out[..., 0, 1] = w * geometry.rear_axle_offset_m
     out[..., 1, 2] = w
     return out[..., 0, :], out[..., 1, :]
+
+
+def forward_kinematics_floats(
+    wheel_speed_radps: list[list[float]], steer_angle_rad: np.ndarray, geometry: AckermannGeometry
+) -> list[float]:
+    """:func:`forward_kinematics` of ``M`` samples on Python floats, bit for bit.
+
+    For a handful of samples, where numpy's cost per call dominates: the same
+    operations in the same order (numpy's two-term sums start from +0.0, as
+    here), with the cosines and sines taken by numpy on the whole array.
+
+    Args:
+        wheel_speed_radps: ``M`` rows of 4 wheel speeds (rad/s), FL FR RL RR.
+        steer_angle_rad: (..., 2) steering angles of the ``M`` samples (rad), FL FR.
+
+    Returns:
+        The ``M`` twists concatenated, ``vx vy vz wx wy wz`` each (m/s, rad/s; body frame).
+    """
+    L, half, radius = geometry.wheelbase_m, geometry.track_m / 2, geometry.wheel_radius_m
+    offset, minus_half, rear_ww = geometry.rear_axle_offset_m, -half, 2.0 * half * half
+    cosines, sines = np.cos(steer_angle_rad).ravel().tolist(), np.sin(steer_angle_rad).ravel().tolist()
+    out: list[float] = []
+    for j, (q0, q1, q2, q3) in enumerate(wheel_speed_radps):
+        c0, c1, s0, s1 = cosines[2 * j], cosines[2 * j + 1], sines[2 * j], sines[2 * j + 1]
+        a0, a1 = c0 * minus_half + L * s0, c1 * half + L * s1
+        f0, f1, r0, r1 = q0 * radius, q1 * radius, q2 * radius, q3 * radius
+        s_vv = (0.0 + c0 * c0 + c1 * c1) + 2.0
+        s_vw = 0.0 + c0 * a0 + c1 * a1
+        s_ww = (0.0 + a0 * a0 + a1 * a1) + rear_ww
+        b_v = (0.0 + c0 * f0 + c1 * f1) + (0.0 + r0 + r1)
+        b_w = (0.0 + a0 * f0 + a1 * f1) + half * (r1 - r0)
+        det = s_vv * s_ww - s_vw * s_vw
+        v = (s_ww * b_v - s_vw * b_w) / det
+        w = (s_vv * b_w - s_vw * b_v) / det
+        out += (v, w * offset, 0.0, 0.0, 0.0, w)
+    return out

@@ -6,11 +6,15 @@ import math
 
 import numpy as np
 
-from rescue_env.sim.kinematics import AckermannGeometry, forward_kinematics
+from rescue_env.sim.kinematics import AckermannGeometry, forward_kinematics, forward_kinematics_floats
 from rescue_env.sim.sensors.arrays import draw_normals, readonly
 from rescue_env.sim.sensors.base import ClockedSensor
 from rescue_env.sim.sensors.config import EncoderConfig
 from rescue_env.sim.sensors.readings import EncoderReading, RoverRngs
+
+#: Windows of at most this many rover-samples (ticks times rovers) run on Python floats, where numpy's
+#: fixed cost per call would dominate; larger ones on arrays. Both give the same bits.
+FLOAT_PATH_MAX_SAMPLES = 16
 
 
 class Encoders(ClockedSensor[EncoderConfig, EncoderReading]):
@@ -141,6 +145,25 @@ class Encoders(ClockedSensor[EncoderConfig, EncoderReading]):
             noise *= self._noise_scale
             x += noise.transpose(1, 0, 2)
         steer = x[..., 4:].copy()
+        if steps * self._n <= FLOAT_PATH_MAX_SAMPLES:
+            ticks, speed, v, w = self._samples_floats(times, x, steer)
+        else:
+            ticks, speed, v, w = self._samples_arrays(times, x, steer)
+        readonly(ticks, speed, steer, v, w)
+        fresh = self._all_fresh.get(steps)
+        if fresh is None:
+            fresh = self._all_fresh[steps] = np.ones(steps, dtype=bool)
+            readonly(fresh)
+        self._last_t = times[-1]
+        self._last = EncoderReading(ticks[-1], speed[-1], steer[-1], v[-1], w[-1], True)
+        return EncoderReading(ticks, speed, steer, v, w, fresh)
+
+    def _samples_arrays(self, times: list[float], x: np.ndarray, steer: np.ndarray) -> tuple[np.ndarray, ...]:
+        """A window's ``(ticks, wheel speeds, v, w)`` from the loaded, noisy (T, N, 6) inputs ``x``.
+
+        ``steer`` is the (T, N, 2) steering part of ``x``, copied.
+        """
+        steps = len(times)
         # Row 0 holds the last sample's counts: each sample differences against the row before it.
         counts = np.empty((steps + 1, self._n, 4))
         np.subtract(x[..., :4], self._angle0, out=counts[1:])
@@ -151,13 +174,34 @@ class Encoders(ClockedSensor[EncoderConfig, EncoderReading]):
         tick_rad = self.config.tick_rad
         scale = [tick_rad / (b - a) for a, b in zip([self._last_t, *times[:-1]], times, strict=True)]
         speed = (ticks[1:] - ticks[:-1]) * np.array(scale)[:, None, None]
-        ticks = ticks[1:]
         v, w = forward_kinematics(speed, steer, self.geometry)
-        readonly(ticks, speed, steer, v, w)
-        fresh = self._all_fresh.get(steps)
-        if fresh is None:
-            fresh = self._all_fresh[steps] = np.ones(steps, dtype=bool)
-            readonly(fresh)
-        self._last_t = times[-1]
-        self._last = EncoderReading(ticks[-1], speed[-1], steer[-1], v[-1], w[-1], True)
-        return EncoderReading(ticks, speed, steer, v, w, fresh)
+        return ticks[1:], speed, v, w
+
+    def _samples_floats(self, times: list[float], x: np.ndarray, steer: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:meth:`_samples_arrays` on Python floats, bit for bit (a few rovers and ticks)."""
+        steps, n = len(times), self._n
+        inv_tick, tick_rad, last_t = self._inv_tick, self.config.tick_rad, self._last_t
+        angle0 = self._angle0.tolist()  # type: ignore[union-attr]
+        previous = self._last.ticks.tolist()
+        ticks: list[int] = []
+        speeds: list[list[float]] = []
+        for t, row in zip(times, x.tolist(), strict=True):
+            scale = tick_rad / (t - last_t)
+            last_t = t
+            for i, (x0, x1, x2, x3, _, _) in enumerate(row):
+                z0, z1, z2, z3 = angle0[i]
+                p0, p1, p2, p3 = previous[i]
+                k0 = math.floor((x0 - z0) * inv_tick)
+                k1 = math.floor((x1 - z1) * inv_tick)
+                k2 = math.floor((x2 - z2) * inv_tick)
+                k3 = math.floor((x3 - z3) * inv_tick)
+                previous[i] = (k0, k1, k2, k3)
+                ticks += previous[i]
+                speeds.append([(k0 - p0) * scale, (k1 - p1) * scale, (k2 - p2) * scale, (k3 - p3) * scale])
+        twist = np.array(forward_kinematics_floats(speeds, steer, self.geometry)).reshape(steps, n, 2, 3)
+        return (
+            np.array(ticks, dtype=np.int64).reshape(steps, n, 4),
+            np.array(speeds).reshape(steps, n, 4),
+            twist[:, :, 0],
+            twist[:, :, 1],
+        )

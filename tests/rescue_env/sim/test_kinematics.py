@@ -10,6 +10,7 @@ from rescue_env.sim.kinematics import (
     ackermann_steer_angles,
     ackermann_wheel_speeds,
     forward_kinematics,
+    forward_kinematics_floats,
 )
 
 GEOMETRY = AckermannGeometry(wheelbase_m=0.55, track_m=0.45, wheel_radius_m=0.13)
@@ -85,3 +86,16 @@ def test_bad_shapes_and_geometry_are_rejected():
         AckermannGeometry(wheelbase_m=0.5, track_m=0.4, wheel_radius_m=0.0)
     with pytest.raises(ValueError, match="track_m"):
         AckermannGeometry(wheelbase_m=0.5, track_m=float("nan"), wheel_radius_m=0.1)
+
+
+def test_forward_kinematics_on_floats_gives_the_array_bits():
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        m = int(rng.integers(1, 25))
+        speed = rng.normal(0, 10, (m, 4)) * rng.integers(0, 2, (m, 4))
+        steer = rng.normal(0, 0.4, (m, 2)) * rng.integers(0, 2, (m, 2))
+        speed[rng.random((m, 4)) < 0.1] = -0.0
+        steer[rng.random((m, 2)) < 0.1] = -0.0
+        v, w = forward_kinematics(speed, steer, GEOMETRY)
+        got = np.array(forward_kinematics_floats(speed.tolist(), steer, GEOMETRY)).reshape(m, 2, 3)
+        assert got[:, 0].tobytes() == v.tobytes() and got[:, 1].tobytes() == w.tobytes()

@@ -9,6 +9,7 @@ import pytest
 
 from rescue_env.sim.kinematics import forward_kinematics
 from rescue_env.sim.sensors import EncoderConfig, Encoders
+from rescue_env.sim.sensors import encoders as encoders_module
 from tests.rescue_env.sim.sensors.harness import stacked
 from tests.rescue_env.sim.sensors.trajectories import GEOMETRY, SENSOR_DT, CarOnArc
 
@@ -152,3 +153,33 @@ def test_encoder_batch_of_two_equals_two_singles():
 def test_encoders_need_a_geometry():
     with pytest.raises(ValueError, match="geometry"):
         Encoders(EncoderConfig(), None, 1, np.random.default_rng(0))
+
+
+def _window_run(config: EncoderConfig, n: int, seed: int) -> list[bytes]:
+    """The bytes of every field of the windows of a random drive (stops, reversals, hard steering)."""
+    rng = np.random.default_rng(seed)
+    encoders = Encoders(config, GEOMETRY, n, np.random.default_rng(seed))
+    angles = rng.uniform(-50, 50, (n, 4))
+    encoders.reset(0.0, angles, np.zeros((n, 2)))
+    out, t = [], 0.0
+    for steps in (5, 10, 1, 3, 5, 16, 5, 2):
+        times = [t + k / config.rate_hz for k in range(1, steps + 1)]
+        t = times[-1]
+        rates = rng.normal(0, 3, (steps, n, 4)) * rng.integers(0, 2, (steps, n, 1))
+        wheel = angles + np.cumsum(rates / config.rate_hz, axis=0)
+        angles = wheel[-1]
+        steer = rng.uniform(-0.7, 0.7, (steps, n, 2)) * rng.integers(0, 2, (steps, n, 1))
+        reading = encoders.measure_window(times, wheel, steer)
+        out += [np.asarray(x).tobytes() for x in reading] + [str(np.asarray(reading.ticks).dtype).encode()]
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+@pytest.mark.parametrize("noise", [0.0, 0.002])
+def test_windows_on_floats_give_the_array_paths_bits(monkeypatch, n, noise):
+    config = EncoderConfig(rate_hz=50.0, wheel_angle_noise_std_rad=noise / 2, steer_noise_std_rad=noise)
+    for seed in range(4):
+        monkeypatch.setattr(encoders_module, "FLOAT_PATH_MAX_SAMPLES", 10**6)
+        floats = _window_run(config, n, seed)
+        monkeypatch.setattr(encoders_module, "FLOAT_PATH_MAX_SAMPLES", 0)
+        assert floats == _window_run(config, n, seed)
