@@ -366,40 +366,49 @@ class NaiveBayesEntrapmentDetector:
         m = steps * n
         va, wa, vm, wm = (x.reshape(m, 3).tolist() for x in arrays)
         r00, r01, r11 = self._r00, self._r01, self._r11
+        two_r01 = 2.0 * r01
         (ad, bd, cd), (am, bm, cm) = self._llr_f
         hmm = self.recursion == "hmm"
         (keep_d, keep_m), (enter_d, enter_m) = self._keep_f, self._enter_f
         floor = self.probability_floor if self.recursion == "paper" else 0.0
         ceiling = 1.0 - floor
+        limit, exp, sqrt, isfinite = LLR_LIMIT, math.exp, math.sqrt, math.isfinite
         p_d, p_m = self._p.tolist()
         out: list[float] = []
-        for j in range(m):
-            i = j % n
-            (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = va[j], wa[j], vm[j], wm[j]
-            dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
-            ev2 = dx * dx + dy * dy + dz * dz
-            dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
-            ew2 = dx * dx + dy * dy + dz * dz
-            s2 = m0 * m0 + m1 * m1 + m2 * m2
-            q2 = r11 * ew2 + r00 * ev2
-            if r01 != 0.0:
-                q2 = max(q2 + 2.0 * r01 * math.sqrt(ev2 * ew2), 0.0)
-            if not math.isfinite(q2 + s2):
-                report_non_finite(TWIST_NAMES, arrays)
-            q, s = math.sqrt(q2), math.sqrt(s2)
-            ld = max(min((ad * q + bd) * q + cd, LLR_LIMIT), -LLR_LIMIT)
-            lm = max(min((am * s + bm) * s + cm, LLR_LIMIT), -LLR_LIMIT)
-            pd, pm = p_d[i], p_m[i]
-            if hmm:
-                pd = pd * keep_d + enter_d
-                pm = pm * keep_m + enter_m
-            ed, em = math.exp(ld) * pd, math.exp(lm) * pm
-            pd, pm = ed / ((1.0 - pd) + ed), em / ((1.0 - pm) + em)
-            if floor > 0.0:
-                pd = min(max(pd, floor), ceiling)
-                pm = min(max(pm, floor), ceiling)
-            p_d[i], p_m[i] = pd, pm
-            out += (q, s, pd, pm, pd * pm)
+        rovers = range(n)
+        samples = zip(va, wa, vm, wm, strict=True)
+        for _ in range(steps):
+            # The next n samples, one per rover (zip stops at the rovers without drawing another).
+            for i, sample in zip(rovers, samples, strict=False):
+                (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = sample
+                dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
+                ev2 = dx * dx + dy * dy + dz * dz
+                dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
+                ew2 = dx * dx + dy * dy + dz * dz
+                s2 = m0 * m0 + m1 * m1 + m2 * m2
+                q2 = r11 * ew2 + r00 * ev2
+                if r01 != 0.0:
+                    q2 = q2 + two_r01 * sqrt(ev2 * ew2)
+                    q2 = 0.0 if 0.0 > q2 else q2  # max(q2, 0.0), the builtin's result for -0.0 and NaN too
+                if not isfinite(q2 + s2):
+                    report_non_finite(TWIST_NAMES, arrays)
+                q, s = sqrt(q2), sqrt(s2)
+                # max(min(x, limit), -limit) as conditional expressions (NaN passes through both).
+                ld = (ad * q + bd) * q + cd
+                ld = -limit if ld < -limit else (limit if ld > limit else ld)
+                lm = (am * s + bm) * s + cm
+                lm = -limit if lm < -limit else (limit if lm > limit else lm)
+                pd, pm = p_d[i], p_m[i]
+                if hmm:
+                    pd = pd * keep_d + enter_d
+                    pm = pm * keep_m + enter_m
+                ed, em = exp(ld) * pd, exp(lm) * pm
+                pd, pm = ed / ((1.0 - pd) + ed), em / ((1.0 - pm) + em)
+                if floor > 0.0:
+                    pd = min(max(pd, floor), ceiling)
+                    pm = min(max(pm, floor), ceiling)
+                p_d[i], p_m[i] = pd, pm
+                out += (q, s, pd, pm, pd * pm)
         self._p = _readonly(np.array([p_d, p_m]))
         # One read-only allocation holds every output; its rows are the five fields.
         values = _readonly(np.array(out).reshape(m, 5).T)

@@ -534,3 +534,75 @@ def test_a_rejected_first_window_leaves_no_state_and_bad_shapes_are_named():
     detector.update_window(*arrays)
     with pytest.raises(ValueError, match=r"batch shape \(2,\)"):
         detector.update_window(*(a[:, :1] for a in arrays))
+
+
+def _floats_as_first_written(detector, arrays, steps):
+    """The float path's loop before its loop was tuned (builtin min/max, one flat sample index)."""
+    from detector.naive_bayes import LLR_LIMIT
+
+    n = detector._n
+    m = steps * n
+    va, wa, vm, wm = (np.asarray(x).reshape(m, 3).tolist() for x in arrays)
+    r00, r01, r11 = detector._r00, detector._r01, detector._r11
+    (ad, bd, cd), (am, bm, cm) = detector._llr_f
+    hmm = detector.recursion == "hmm"
+    (keep_d, keep_m), (enter_d, enter_m) = detector._keep_f, detector._enter_f
+    floor = detector.probability_floor if detector.recursion == "paper" else 0.0
+    ceiling = 1.0 - floor
+    p_d, p_m = detector._p.tolist()
+    out = []
+    for j in range(m):
+        i = j % n
+        (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = va[j], wa[j], vm[j], wm[j]
+        dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
+        ev2 = dx * dx + dy * dy + dz * dz
+        dx, dy, dz = b0 - n0, b1 - n1, b2 - n2
+        ew2 = dx * dx + dy * dy + dz * dz
+        s2 = m0 * m0 + m1 * m1 + m2 * m2
+        q2 = r11 * ew2 + r00 * ev2
+        if r01 != 0.0:
+            q2 = max(q2 + 2.0 * r01 * math.sqrt(ev2 * ew2), 0.0)
+        q, s = math.sqrt(q2), math.sqrt(s2)
+        ld = max(min((ad * q + bd) * q + cd, LLR_LIMIT), -LLR_LIMIT)
+        lm = max(min((am * s + bm) * s + cm, LLR_LIMIT), -LLR_LIMIT)
+        pd, pm = p_d[i], p_m[i]
+        if hmm:
+            pd = pd * keep_d + enter_d
+            pm = pm * keep_m + enter_m
+        ed, em = math.exp(ld) * pd, math.exp(lm) * pm
+        pd, pm = ed / ((1.0 - pd) + ed), em / ((1.0 - pm) + em)
+        if floor > 0.0:
+            pd = min(max(pd, floor), ceiling)
+            pm = min(max(pm, floor), ceiling)
+        p_d[i], p_m[i] = pd, pm
+        out.append((q, s, pd, pm, pd * pm))
+    return np.array(out).T, np.array([p_d, p_m])
+
+
+@pytest.mark.parametrize("recursion", ["hmm", "paper"])
+@pytest.mark.parametrize("weight", [AUTHORS_WEIGHT, [[1.0, 0.3], [0.3, 0.2]], [[1.0, -0.4], [-0.4, 0.2]]])
+@pytest.mark.parametrize("shape", [(1,), (2,), (4,)])
+def test_the_float_path_keeps_the_bits_of_its_first_loop(recursion, weight, shape):
+    # Extreme speeds saturate the log-likelihood ratios at both limits; an exact stop gives Q = 0.
+    model = EntrapmentModel(
+        SIM_MODEL.diverged, SIM_MODEL.consistent, SIM_MODEL.moving, SIM_MODEL.stopped, weight
+    )
+    rng = np.random.default_rng(11)
+    kwargs = dict(recursion=recursion, probability_floor=1e-3, batch_shape=shape)
+    detector, reference = (
+        NaiveBayesEntrapmentDetector(model, **kwargs),
+        NaiveBayesEntrapmentDetector(model, **kwargs),
+    )
+    for steps in (5, 10, 1, 16, 5, 5):
+        arrays = [rng.normal(0, 0.3, (steps, *shape, 3)) * rng.choice([0.0, 1.0, 1e3], (steps, *shape, 1))]
+        arrays += [rng.normal(0, 0.3, (steps, *shape, 3)) for _ in range(3)]
+        arrays[2][0] = arrays[0][0]
+        arrays[3][0] = arrays[1][0]
+        expected, state = _floats_as_first_written(reference, arrays, steps)
+        reference._p = state
+        window = detector.update_window(*arrays)
+        for row, field in zip(
+            expected, ("q", "speed_mps", "p_diverged", "p_stationary", "p_entrapped"), strict=True
+        ):
+            assert getattr(window, field).ravel().tobytes() == row.tobytes(), field
+    assert detector._p.tobytes() == reference._p.tobytes()
