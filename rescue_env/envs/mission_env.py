@@ -391,7 +391,7 @@ class RoverRescueEnv(ParallelEnv):
         tru = world.truth_now(state)
         crit = self.truth_criterion.holds(enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps)
         max_speed = cfg.rover_config.max_speed_mps
-        commanded = np.array([rover.last_command[0] * max_speed for rover in world.rovers])
+        commanded = [rover.last_command[0] * max_speed for rover in world.rovers]
         free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules, commanded)
         self._t_s = round(self._t_s + self.control_period_s, 9)
         self._state, self._enc, self._ref, self._tru = state, enc, ref, tru

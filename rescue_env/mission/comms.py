@@ -137,6 +137,28 @@ def _position(owner: str, name: str, value: Any) -> np.ndarray:
     return array
 
 
+def _position_now(owner: str, name: str, value: Any) -> list[float]:
+    """:func:`_position`'s checks, for a position only used during the call: its values, no copy kept."""
+    array = np.asarray(value, dtype=float)
+    if array.shape not in ((2,), (3,)):
+        raise ValueError(f"{owner}: {name} must have shape (2,) or (3,) (world m), got {array.shape}")
+    values = array.tolist()
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{owner}: {name} must be finite, got {values}")
+    return values
+
+
+#: Values a deep copy returns as they are.
+_ATOMS = (str, int, float, bool, type(None))
+
+
+def _deep_copy(value: Any, memo: dict) -> Any:
+    """``copy.deepcopy(value, memo)``, without its walk for an atom or a tuple of atoms (itself)."""
+    if type(value) in _ATOMS or (type(value) is tuple and all(type(v) in _ATOMS for v in value)):
+        return value
+    return copy.deepcopy(value, memo)
+
+
 def _name(owner: str, what: str, value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ValueError(f"{owner}: {what} must be a non-empty string, got {value!r}")
@@ -150,8 +172,10 @@ def _frozen_payload(owner: str, payload: Mapping[str, Any], estimate: np.ndarray
         raise ValueError(f"{owner}: payload must not set {ESTIMATE_KEY!r}; pass sender_position_estimate")
     for key in payload:
         _name(owner, "payload keys", key)
-    # A deep copy: later changes to the sender's objects must not change a message in flight.
-    content = copy.deepcopy(dict(payload))
+    # A deep copy: later changes to the sender's objects must not change a message in flight. (One
+    # memo for all values, as a copy of the whole dict would share it.)
+    memo: dict = {}
+    content = {key: _deep_copy(value, memo) for key, value in payload.items()}
     for value in content.values():
         if isinstance(value, np.ndarray):
             value.setflags(write=False)
@@ -251,7 +275,7 @@ class Channel:
         if not isinstance(true_positions, Mapping):
             raise ValueError(f"{owner}: true_positions must be a mapping of agent name to position")
         positions = {
-            _name(owner, "agent names", a): _position(owner, f"true_positions[{a!r}]", p)
+            _name(owner, "agent names", a): _position_now(owner, f"true_positions[{a!r}]", p)
             for a, p in true_positions.items()
         }
         delivered: list[Message] = []
@@ -270,10 +294,10 @@ class Channel:
             for recipient in recipients:
                 # Drawn for every pair, in range or not, so the random stream does not depend on geometry.
                 lost = p_drop > 0 and float(rng.random()) < p_drop
-                gap = positions[recipient][:2] - tx.sender_position_m[:2]
+                (rx, ry, *_), (sx, sy) = positions[recipient], tx.sender_position_m[:2].tolist()
                 if lost:
                     stats["dropped"] += 1
-                elif math.hypot(float(gap[0]), float(gap[1])) > range_m:
+                elif math.hypot(rx - sx, ry - sy) > range_m:
                     stats["out_of_range"] += 1
                 else:
                     stats["delivered"] += 1

@@ -205,6 +205,8 @@ class Mission:
         own = self._own_est.get(i)
         if own is None:
             return min(heard)
+        if len(heard) == 1:
+            return next(iter(heard))  # the nearest of one
         return min(heard, key=lambda j: (float(np.hypot(*(heard[j][1][:2] - own[:2]))), j))
 
     def rescue_for_rescuer(self, i: int) -> Rescue | None:
@@ -276,8 +278,7 @@ class Mission:
     def _start_routes(self, inp: MissionInputs) -> None:
         """Route progress starts from where each rover stands at its first step."""
         for i in range(self.n):
-            self.routes[i].update(inp.true_pose[i, :2])
-            self._progress[i] = self.routes[i].progress(inp.true_pose[i, :2])
+            self._progress[i] = self.routes[i].advance(inp.true_pose[i, :2])
         self._started = True
 
     def _broadcast(self, inp: MissionInputs, out: _StepOutcome) -> None:
@@ -410,10 +411,8 @@ class Mission:
 
     def _reward_route_progress(self, inp: MissionInputs, out: _StepOutcome) -> None:
         """Explorers (rovers resumed after a rescue too) earn their route progress."""
-        for i in range(self.n):
-            xy = inp.true_pose[i, :2]
-            self.routes[i].update(xy)
-            p = self.routes[i].progress(xy)
+        for i, pose in enumerate(inp.true_pose.tolist()):
+            p = self.routes[i].advance((pose[0], pose[1]))
             if self.role[i] == Role.EXPLORER:
                 out.rewards[i] += self.reward_config.progress_per_m * (p - self._progress[i])
             self._progress[i] = p
@@ -467,7 +466,7 @@ class Mission:
             t,
             self.agents[i],
             kind,
-            {"pose": tuple(float(v) for v in inp.est_pose[i])},
+            {"pose": tuple(inp.est_pose[i].tolist())},
             inp.true_pose[i, :2],
             inp.est_pose[i, :2],
         )
@@ -538,9 +537,7 @@ class Mission:
             self.phase[i] = Phase.RESUMED
             self.role[i] = Role.EXPLORER
             out.events[i].append(Event.RESUMED)
-            xy = inp.true_pose[i, :2]
-            self.routes[i].update(xy)
-            self._progress[i] = self.routes[i].progress(xy)
+            self._progress[i] = self.routes[i].advance(inp.true_pose[i, :2])
             rescue.progress_at_release[i] = self._progress[i]
             self._approach_dist.pop(i, None)
 

@@ -59,6 +59,17 @@ class RouteTracker:
             self._done_m += self._legs[self.index]
             self.index = (self.index + 1) % len(self._points)
 
+    def advance(self, xy: np.ndarray | tuple[float, float]) -> float:
+        """:meth:`update`, then :meth:`progress` at ``xy`` (m), with one distance per waypoint."""
+        x, y = xy.tolist() if isinstance(xy, np.ndarray) else xy
+        while True:
+            wx, wy = self._points[self.index]
+            distance = float(np.hypot(wx - x, wy - y))
+            if not distance < self.reached_m:
+                return self._done_m - distance
+            self._done_m += self._legs[self.index]
+            self.index = (self.index + 1) % len(self._points)
+
 
 def detour_route(
     route: np.ndarray, centre_xy: np.ndarray, clearance_m: float

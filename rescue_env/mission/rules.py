@@ -18,6 +18,7 @@ control step:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,7 +91,7 @@ def moving_freely(
     v_true: np.ndarray,
     criterion_true: np.ndarray,
     rules: MissionRules,
-    commanded_speed_mps: np.ndarray,
+    commanded_speed_mps: np.ndarray | Sequence[float],
 ) -> np.ndarray:
     """Per rover: moving under its own wheels now.
 
@@ -104,10 +105,29 @@ def moving_freely(
     rover dragged by the line turns its wheels too, so agreement of odometry
     and motion alone would count a towed rover as free.
     """
-    speed_true = np.hypot(v_true[:, 0], v_true[:, 1])
-    agree = np.hypot(v_assumed[:, 0] - v_true[:, 0], v_assumed[:, 1] - v_true[:, 1])
-    moving = speed_true > rules.freed_speed_mps
-    driven = (np.abs(commanded_speed_mps) > rules.freed_speed_mps) & (
-        np.sign(commanded_speed_mps) == np.sign(v_true[:, 0])
+    # A few rovers: Python floats, with both speeds of every rover from one np.hypot call.
+    true = np.asarray(v_true, dtype=float)[:, :2].tolist()
+    odometry = np.asarray(v_assumed, dtype=float)[:, :2].tolist()
+    commanded = np.asarray(commanded_speed_mps, dtype=float).tolist()
+    held = np.asarray(criterion_true, dtype=bool).tolist()
+    n = len(true)
+    xs = [t[0] for t in true] + [o[0] - t[0] for o, t in zip(odometry, true, strict=True)]
+    ys = [t[1] for t in true] + [o[1] - t[1] for o, t in zip(odometry, true, strict=True)]
+    norms = np.hypot(xs, ys).tolist()
+    speed, tolerance = rules.freed_speed_mps, rules.freed_odometry_tolerance_mps
+    return np.array(
+        [
+            norms[i] > speed
+            and abs(commanded[i]) > speed
+            and _same_sign(commanded[i], true[i][0])
+            and norms[n + i] < tolerance
+            and not held[i]
+            for i in range(n)
+        ],
+        dtype=bool,
     )
-    return moving & driven & (agree < rules.freed_odometry_tolerance_mps) & ~criterion_true
+
+
+def _same_sign(a: float, b: float) -> bool:
+    """``np.sign(a) == np.sign(b)``: both positive, both negative or both zero, and neither NaN."""
+    return a == a and b == b and (a > 0.0) - (a < 0.0) == (b > 0.0) - (b < 0.0)

@@ -197,3 +197,17 @@ def test_bad_messages_are_rejected_with_the_field_named():
         Channel(None, np.random.default_rng(0))
     with pytest.raises(ValueError, match="rng"):
         Channel(ChannelConfig(), 42)
+
+
+def test_the_payload_copy_is_a_deep_copy_that_keeps_atoms_and_shared_objects():
+    ch = channel(latency_s=0.0, drop_probability=0.0)
+    shared = [1.0]
+    pose = (1.0, 2.0, 0.5)
+    payload = {"pose": pose, "a": shared, "b": shared, "nested": (1.0, [2.0]), "n": 3, "s": "x"}
+    ch.send(0.0, "rover_0", "sos", payload, np.array([1.0, 2.0]), np.array([1.2, 1.9]))
+    shared.append(2.0)
+    payload["nested"][1].append(3.0)
+    (msg,) = ch.deliver(0.0, {"rover_0": HERE, "rover_1": NEAR})
+    assert msg.payload["pose"] is pose  # an immutable value needs no copy
+    assert msg.payload["a"] == [1.0] and msg.payload["a"] is msg.payload["b"]  # shared, as deepcopy keeps
+    assert msg.payload["nested"] == (1.0, [2.0]) and (msg.payload["n"], msg.payload["s"]) == (3, "x")

@@ -81,3 +81,17 @@ def test_route_tracker_distances_are_the_array_form_bit_for_bit():
             assert (tracker.index, tracker._done_m) == (index, done)
             expected = done - float(np.hypot(*(waypoints[index] - xy)))
             assert tracker.progress(xy).hex() == expected.hex()
+
+
+def test_advance_is_update_then_progress_bit_for_bit():
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        waypoints = rng.uniform(-10, 10, (int(rng.integers(2, 8)), 2))
+        a, b = RouteTracker(waypoints, 0.6), RouteTracker(waypoints, 0.6)
+        xy = rng.uniform(-10, 10, 2)
+        for _ in range(200):
+            xy = xy + rng.normal(0, 0.3, 2) + 0.05 * (a.current - xy)
+            b.update(xy)
+            expected = b.progress(xy)
+            got = a.advance(xy) if rng.random() < 0.5 else a.advance(tuple(xy.tolist()))
+            assert got.hex() == expected.hex() and (a.index, a._done_m) == (b.index, b._done_m)

@@ -30,6 +30,35 @@ def test_moving_freely_never_holds_while_the_criterion_does():
     np.testing.assert_array_equal(free, [False, True])  # reversing under its own drive counts
 
 
+def _moving_freely_on_arrays(v_assumed, v_true, criterion_true, rules, commanded):
+    """The freed test as first written, on arrays."""
+    speed_true = np.hypot(v_true[:, 0], v_true[:, 1])
+    agree = np.hypot(v_assumed[:, 0] - v_true[:, 0], v_assumed[:, 1] - v_true[:, 1])
+    moving = speed_true > rules.freed_speed_mps
+    driven = (np.abs(commanded) > rules.freed_speed_mps) & (np.sign(commanded) == np.sign(v_true[:, 0]))
+    return moving & driven & (agree < rules.freed_odometry_tolerance_mps) & ~criterion_true
+
+
+def test_moving_freely_on_floats_equals_the_array_rule():
+    rng = np.random.default_rng(2)
+    rules = MissionRules()
+    # Speeds around the thresholds, exact zeros of both signs, NaN; both speeds from np.hypot.
+    values = np.array([0.0, -0.0, 0.04, -0.04, 0.05, 0.1, 0.25, -0.25, 0.3, math.nan, 1e-300])
+    cases = 0
+    for n in (1, 2, 3, 5):
+        for _ in range(400):
+            v_true = rng.choice(values, (n, 3)) + rng.normal(0, 0.02, (n, 3)) * rng.integers(0, 2, (n, 3))
+            v_assumed = v_true + rng.normal(0, 0.05, (n, 3)) * rng.integers(0, 2, (n, 1))
+            commanded = rng.choice(values, n)
+            crit = rng.random(n) < 0.2
+            expected = _moving_freely_on_arrays(v_assumed, v_true, crit, rules, commanded)
+            got = moving_freely(v_assumed, v_true, crit, rules, commanded)
+            assert got.dtype == bool and got.tolist() == expected.tolist()
+            assert moving_freely(v_assumed, v_true, crit, rules, commanded.tolist()).tolist() == got.tolist()
+            cases += int(expected.any())
+    assert cases > 100
+
+
 def test_configs_reject_bad_values():
     with pytest.raises(ValueError, match="freed_hold_s"):
         MissionRules(freed_hold_s=0.0)
