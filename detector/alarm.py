@@ -217,7 +217,7 @@ class EntrapmentAlarm:
         above_count = self._above.ravel().tolist()
         moving_count = self._moving.ravel().tolist()
         raised = self._raised.ravel().tolist()
-        flags = []  # per step and rover: raised, rising, falling
+        flags: list[bool] = []  # per step and rover: raised, rising, falling
         rows = zip(score.reshape(steps, -1).tolist(), moving.reshape(steps, -1).tolist(), strict=True)
         for scores, movings in rows:
             for i, (value, seen_moving) in enumerate(zip(scores, movings, strict=True)):
@@ -228,7 +228,7 @@ class EntrapmentAlarm:
                 rise = not was and above_count[i] >= hold
                 release = was and moving_count[i] >= release_after and not above
                 raised[i] = (was or rise) and not release
-                flags.append((raised[i], rise, release))
+                flags += (raised[i], rise, release)
         trace = np.array(flags, dtype=bool).reshape(steps, *shape, 3)
         self._above = np.array(above_count, dtype=np.int64).reshape(shape)
         self._moving = np.array(moving_count, dtype=np.int64).reshape(shape)

@@ -14,14 +14,18 @@ def check_action(agent: str, value: Any) -> tuple[float, float, float]:
 
     Raises ``ValueError`` naming the agent for anything but three finite numbers.
     """
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"action for {agent!r} must be 3 numbers, got {value!r}") from None
-    if a.shape != (3,):
-        raise ValueError(f"action for {agent!r} must have shape (3,), got shape {a.shape}")
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype.char in "fd":
+        values = value.tolist()  # float32 or float64 to Python floats: the values float64 holds
+    else:
+        try:
+            a = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action for {agent!r} must be 3 numbers, got {value!r}") from None
+        if a.shape != (3,):
+            raise ValueError(f"action for {agent!r} must have shape (3,), got shape {a.shape}")
+        values = a.tolist()
     # On Python floats: for finite values min/max clip exactly as np.clip does.
-    x0, x1, x2 = values = a.tolist()
+    x0, x1, x2 = values
     if not (math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2)):
         raise ValueError(f"action for {agent!r} must be finite, got {values}")
     return min(1.0, max(-1.0, x0)), min(1.0, max(-1.0, x1)), min(1.0, max(-1.0, x2))

@@ -149,7 +149,17 @@ class ObservationBuilder:
 
     def build(self, mission: Mission, inputs: ObservationInputs) -> np.ndarray:
         """The (N, size) float32 observations, clipped to their bounds."""
-        rows = [self._row(mission, inputs, i) for i in range(self.n)]
+        own = zip(
+            inputs.odom_v_mps.tolist(),
+            inputs.odom_w_radps.tolist(),
+            inputs.meas_v_mps.tolist(),
+            inputs.meas_w_radps.tolist(),
+            np.asarray(inputs.est_pose, dtype=float).tolist(),
+            inputs.posteriors.tolist(),
+            inputs.alarms.tolist(),
+            strict=True,
+        )
+        rows = [self._row(mission, inputs, i, *values) for i, values in enumerate(own)]
         patch = self._patch
         obs = np.empty((self.n, len(self.low)))
         obs[:, : patch.start] = rows
@@ -158,25 +168,31 @@ class ObservationBuilder:
         np.maximum(obs, self.low, out=obs)
         return obs.astype(np.float32)
 
-    def _row(self, mission: Mission, inp: ObservationInputs, i: int) -> list[float]:
+    def _row(
+        self,
+        mission: Mission,
+        inp: ObservationInputs,
+        i: int,
+        odom_v: list[float],
+        odom_w: list[float],
+        meas_v: list[float],
+        meas_w: list[float],
+        pose: list[float],
+        posteriors: list[float],
+        alarm: bool,
+    ) -> list[float]:
+        """Rover ``i``'s row before the height patch; ``odom_v`` ... ``alarm`` are row ``i`` of ``inp``."""
         idx = OBS_INDEX
         row = [0.0] * self._patch.start
-        odom_v, odom_w = inp.odom_v_mps[i].tolist(), inp.odom_w_radps[i].tolist()
-        meas_v, meas_w = inp.meas_v_mps[i].tolist(), inp.meas_w_radps[i].tolist()
         row[idx["odom_vx_mps"]], row[idx["odom_vy_mps"]] = odom_v[0], odom_v[1]
         row[idx["odom_wz_radps"]] = odom_w[2]
         row[idx["meas_vx_mps"]], row[idx["meas_vy_mps"]] = meas_v[0], meas_v[1]
         row[idx["meas_wz_radps"]] = meas_w[2]
-        x, y, yaw = np.asarray(inp.est_pose[i], dtype=float).tolist()
+        x, y, yaw = pose
         row[idx["x_m"]], row[idx["y_m"]] = x, y
         row[idx["cos_yaw"]], row[idx["sin_yaw"]] = math.cos(yaw), math.sin(yaw)
-        p_diverged, p_stationary, p_entrapped = inp.posteriors[i].tolist()
-        row[idx["p_diverged"]], row[idx["p_stationary"]], row[idx["p_entrapped"]] = (
-            p_diverged,
-            p_stationary,
-            p_entrapped,
-        )
-        row[idx["alarm"]] = float(bool(inp.alarms[i]))
+        row[idx["p_diverged"]], row[idx["p_stationary"]], row[idx["p_entrapped"]] = posteriors
+        row[idx["alarm"]] = float(bool(alarm))
         row[idx["role_explorer"] + ROLE_INDEX[mission.role[i]]] = 1.0
         row[idx["phase_explore"] + PHASE_INDEX[mission.phase[i]]] = 1.0
         self._fill_peer(row, mission, inp.t_s, i, x, y, yaw)

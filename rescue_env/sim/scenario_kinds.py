@@ -39,11 +39,10 @@ class StrEnum(str, Enum):
     ``enum.StrEnum`` does the same from Python 3.11 on; this one also runs on 3.10.
     """
 
-    def __str__(self) -> str:
-        return str(self.value)
-
-    def __format__(self, format_spec: str) -> str:
-        return format(str(self.value), format_spec)
+    # The member is a str holding its value: str's own methods give the value (what
+    # enum.StrEnum does), without a Python-level call for every str() of a phase in the env's infos.
+    __str__ = str.__str__
+    __format__ = str.__format__
 
 
 class TerrainKind(StrEnum):
