@@ -195,15 +195,19 @@ def _algorithm_class(model_path: Path, algo: str | None):
         name = json.loads(meta.read_text()).get("algo")
         if name in classes:
             return classes[name]
-    # SB3 stores the policy class in the zip; PPO's policies have a value net, SAC's and TQC's
-    # have critics, and TQC's come from sb3-contrib.
+    # SB3 stores the policy class's module in the zip's "data" JSON: SAC's and TQC's policies live
+    # in their algorithm's module, PPO's in stable_baselines3.common.policies.
     import zipfile
 
-    with zipfile.ZipFile(model_path) as archive:
-        data = archive.read("data").decode("utf-8", errors="replace")
-    if "sb3_contrib.tqc" in data:
+    try:
+        with zipfile.ZipFile(model_path) as archive:
+            data = json.loads(archive.read("data").decode("utf-8"))
+        module = str(data["policy_class"]["__module__"])
+    except (zipfile.BadZipFile, KeyError, ValueError, TypeError) as exc:
+        raise ValueError(f"{model_path}: not a Stable-Baselines3 model ({exc})") from None
+    if module.startswith("sb3_contrib.tqc"):
         return TQC
-    return SAC if '"critic' in data or "SACPolicy" in data else PPO
+    return SAC if module.startswith("stable_baselines3.sac") else PPO
 
 
 def load_model(path: Path, algo: str | None = None):
