@@ -15,7 +15,7 @@ Two kinds of model drive a rescuer:
   the ``training.json`` of its ``rover-rescue train`` folder (the model's folder,
   or for a model in ``checkpoints/`` the folder above), else taken from the task's defaults
   (:class:`rescue_env.envs.approach_goal.ApproachGoalConfig`,
-  :func:`rescue_env.envs.approach_goal.goal_mission_config`). Goal policies
+  :func:`rescue_env.envs.approach_goal_config.goal_mission_config`). Goal policies
   train on raw observations: no statistics file.
 * **flat policies**, trained on ``RoverRescue/Approach-v0`` (the shipped
   behaviour clone): described below.

@@ -127,6 +127,13 @@ def _add_train_parser(sub) -> None:
         default=None,
         help="time limit of training episodes (goal: actions, default 300; approach: control steps, 600)",
     )
+    train.add_argument(
+        "--near-start-probability",
+        type=float,
+        default=None,
+        help="chance that a training episode starts the rescuer behind the victim (curriculum; "
+        "evaluations never do)",
+    )
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
     hyper.add_argument("--learning-rate", type=float, default=None)
     hyper.add_argument("--batch-size", type=int, default=None)

@@ -18,6 +18,7 @@ from agents.training.config import TrainConfig
 #: ``rover-rescue train`` options that set the TrainConfig field of the same name when given.
 HYPERPARAMETER_OPTIONS = (
     "max_steps",
+    "near_start_probability",
     "learning_rate",
     "batch_size",
     "gamma",

@@ -115,7 +115,7 @@ def run_goal_episode(env, policy: ApproachPolicy, seed: int, fresh: bool = True)
 def goal_task_config(fidelity: str = "fast", env_overrides: dict | None = None):
     """The ApproachGoal-v0 configuration evaluated: the task over ``goal_mission_config(fidelity=...)``
     with ``env_overrides`` (ApproachGoalConfig fields; a ``mission`` there wins)."""
-    from rescue_env.envs.approach_goal import ApproachGoalConfig, goal_mission_config
+    from rescue_env.envs.approach_goal_config import ApproachGoalConfig, goal_mission_config
 
     one_of(*FIDELITIES)("fidelity", fidelity)
     fields = {"mission": goal_mission_config(fidelity=fidelity), **dict(env_overrides or {})}

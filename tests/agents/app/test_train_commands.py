@@ -153,7 +153,14 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
     ]
     argv += ["--net-arch", "128,64", "--ent-coef", "auto_0.1", "--tau", "0.01", "--buffer-size", "5000"]
     argv += ["--learning-starts", "100", "--train-freq", "2", "--gradient-steps", "-1", "--max-steps", "80"]
-    argv += ["--n-sampled-goal", "6", "--goal-selection-strategy", "episode"]
+    argv += [
+        "--n-sampled-goal",
+        "6",
+        "--goal-selection-strategy",
+        "episode",
+        "--near-start-probability",
+        "0.3",
+    ]
     assert main(argv) == 0
     config = seen.pop("config")
     assert config.task is Task.GOAL and config.algo is Algorithm.TQC and config.her
@@ -171,6 +178,7 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
     )
     assert (config.train_freq, config.gradient_steps, config.max_steps) == (2, -1, 80)
     assert (config.n_sampled_goal, config.goal_selection_strategy) == (6, "episode")
+    assert config.near_start_probability == 0.3
     assert (
         main(["train", "--algo", "sac"]) == 0
         and seen.pop("config").batch_size == ALGORITHM_DEFAULTS["sac"]["batch_size"]
@@ -189,7 +197,15 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
         TrainConfig(
             algo="tqc", her=True, learning_rate=0.0007, net_arch=(64, 32), ent_coef="auto_0.5", out="x"
         ),
-        TrainConfig(algo="sac", task="goal", gradient_steps=-1, gamma=0.975, timesteps=5000, seed=3),
+        TrainConfig(
+            algo="sac",
+            task="goal",
+            gradient_steps=-1,
+            gamma=0.975,
+            timesteps=5000,
+            seed=3,
+            near_start_probability=0.25,
+        ),
         TrainConfig(task="approach", bc_episodes=4, bc_noise=(0.2, 0.3), learning_rate=1e-4, max_steps=300),
         TrainConfig(),
     ],
