@@ -10,7 +10,10 @@ Prints, measured in this run (tests assert none of these):
    through ``step_rescuer()``): success (latch) rate, collision rate, mean and
    95th-percentile time to dock (SOS reception to latch);
 2. reset time of the goal task: a start simulated afresh (the run-up to the SOS)
-   and a pooled start restored (medians over ``--resets`` each);
+   and a pooled start restored (medians over ``--resets`` each), the wall time
+   of one step (random actions), and the pooled reset's share of an average
+   episode's wall time (the RL policy's mean episode length in step 1, else the
+   task's limit);
 3. training throughput: ``--train-steps`` steps of ``--algo`` (with HER) on the
    goal task in one worker and in ``--n-envs`` ``SubprocVecEnv`` workers:
    env steps/s and gradient steps/s of the learning loop (its first 301 steps
@@ -45,7 +48,9 @@ def docking(policy: str, episodes: int, seed: int, workers: int, fidelity: str) 
     # Until a goal policy ships, "learned" is the clone: evaluate it once, by that name.
     same = resolve_policy_path(policy) == resolve_policy_path("clone")
     report = evaluate_goal(["clone"] if same else [policy, "clone"], episodes, seed, workers, fidelity)
-    report.pop("per_episode")
+    per_episode = report.pop("per_episode")
+    rl = per_episode.get(policy) or next(iter(per_episode.values()))
+    report["rl_mean_episode_steps"] = float(np.mean([e["steps"] for e in rl]))
     return report
 
 
@@ -54,7 +59,7 @@ def reset_times(resets: int, seed: int = 0) -> dict:
     from rescue_env.envs.approach_goal import ApproachGoalEnv
 
     env = ApproachGoalEnv()
-    fresh, pooled = [], []
+    fresh, pooled, step_s = [], [], []
     try:
         for k in range(resets):
             start = time.perf_counter()
@@ -65,13 +70,27 @@ def reset_times(resets: int, seed: int = 0) -> dict:
             _, info = env.reset(seed=seed + k)
             pooled.append(time.perf_counter() - start)
             assert info["pooled"]
+            env.action_space.seed(seed + k)
+            for _ in range(50):
+                start = time.perf_counter()
+                _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+                step_s.append(time.perf_counter() - start)
+                if terminated or truncated:
+                    break
     finally:
         env.close()
     return {
         "fresh_ms": round(1e3 * float(np.median(fresh)), 1),
         "pooled_ms": round(1e3 * float(np.median(pooled)), 2),
+        "step_ms": round(1e3 * float(np.median(step_s)), 2),
         "resets": resets,
     }
+
+
+def reset_share(resets: dict, episode_steps: float) -> float:
+    """The pooled reset's share of an episode of ``episode_steps`` steps, reset included."""
+    episode_ms = resets["pooled_ms"] + episode_steps * resets["step_ms"]
+    return resets["pooled_ms"] / episode_ms
 
 
 def training_throughput(steps: int, algo: str, n_envs: int) -> dict:
@@ -132,6 +151,14 @@ def measure(args: argparse.Namespace) -> dict:
     if not args.skip_docking:
         figures["docking"] = docking(args.policy, args.episodes, args.seed, args.workers, args.fidelity)
     figures["resets"] = reset_times(args.resets)
+    if "docking" in figures:
+        steps = figures["docking"]["rl_mean_episode_steps"]
+    else:
+        from rescue_env.envs.approach_goal import ApproachGoalConfig
+
+        steps = float(ApproachGoalConfig.max_steps)
+    figures["resets"]["episode_steps"] = round(steps, 1)
+    figures["resets"]["pooled_share_of_episode"] = round(reset_share(figures["resets"], steps), 4)
     load_before = os.getloadavg()[0]
     figures["training"] = {
         "algo": args.algo,
@@ -163,7 +190,8 @@ def _print_resets_and_training(figures: dict) -> None:
     r = figures["resets"]
     print(
         f"Goal-task reset: fresh start {r['fresh_ms']:.0f} ms, pooled start {r['pooled_ms']:.1f} ms "
-        f"(medians of {r['resets']})"
+        f"(medians of {r['resets']}); one step {r['step_ms']:.1f} ms; a pooled reset is "
+        f"{100 * r['pooled_share_of_episode']:.1f}% of an episode of {r['episode_steps']:.0f} steps"
     )
     t = figures["training"]
     print(

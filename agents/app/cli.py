@@ -125,7 +125,7 @@ def _add_train_parser(sub) -> None:
         "--max-steps",
         type=int,
         default=None,
-        help="time limit of training episodes (goal: actions, default 300; approach: control steps, 600)",
+        help="time limit of training episodes (goal: actions, default 150; approach: control steps, 600)",
     )
     train.add_argument(
         "--near-start-probability",

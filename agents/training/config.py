@@ -21,7 +21,7 @@ does (probability 0). The periodic evaluation keeps the 60 s cut (it only ranks
 models); ``rover-rescue evaluate`` uses the task's limit.
 
 The goal task trains
-on its own starts (``near_start_probability`` 0) and limit (300 actions, 60 s)
+on its own starts (``near_start_probability`` 0) and limit (150 actions, 60 s)
 unless told otherwise.
 
 Seeds (both tasks): training workers are seeded ``seed + rank``; the periodic evaluation

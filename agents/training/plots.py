@@ -60,6 +60,55 @@ def plot_learning_curve(run_dir: str | Path, png: str | Path, title: str = "lear
     return png
 
 
+def plot_compared_runs(runs: dict[str, str | Path], png: str | Path, title: str = "docking success") -> Path:
+    """Docking success of several runs in one figure (``runs``: label -> ``rover-rescue train`` folder).
+
+    Two panels, against environment steps and against wall minutes: the periodic held-out
+    evaluations as points joined by lines, the training episodes' running mean as a faint line.
+    Returns the path of ``png``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not runs:
+        raise ValueError("plot_compared_runs needs at least one run")
+    fig, (ax_steps, ax_wall) = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for k, (label, folder) in enumerate(runs.items()):
+        folder = Path(folder)
+        if not folder.is_dir():
+            raise FileNotFoundError(f"run folder {str(folder)!r} of {label!r} does not exist")
+        color = f"C{k}"
+        episodes = _monitor_episodes(folder / "monitor")
+        window = max(1, min(50, len(episodes) // 10))
+        if len(episodes) >= window and len(episodes):
+            mean = _running_mean(episodes[:, SUCCESS], window)
+            ax_steps.plot(episodes[window - 1 :, STEPS], mean, color=color, alpha=0.35)
+            ax_wall.plot(episodes[window - 1 :, WALL] / 60.0, mean, color=color, alpha=0.35)
+        evaluations = folder / "eval" / "evaluations.npz"
+        if evaluations.is_file():
+            data = np.load(evaluations)
+            success = data["successes"].mean(axis=1)
+            ax_steps.plot(data["timesteps"], success, "o-", color=color, label=label)
+            if "wall_time_s" in data:
+                ax_wall.plot(np.asarray(data["wall_time_s"]) / 60.0, success, "o-", color=color, label=label)
+    ax_steps.set_xlabel("environment steps")
+    ax_wall.set_xlabel("wall time (min)")
+    ax_steps.set_ylabel("docking success rate")
+    for ax in (ax_steps, ax_wall):
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    ax_steps.legend(loc="lower right", fontsize="small")
+    fig.suptitle(f"{title} (points: held-out evaluations; faint: training episodes)")
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return png
+
+
 def _running_mean(values: np.ndarray, window: int) -> np.ndarray:
     """Means over ``window`` consecutive values, ignoring NaN (NaN where all of them are)."""
     finite = np.isfinite(values)
@@ -168,4 +217,4 @@ def _number(text: str) -> float:
         return float("nan")
 
 
-__all__ = ["plot_learning_curve"]
+__all__ = ["plot_compared_runs", "plot_learning_curve"]

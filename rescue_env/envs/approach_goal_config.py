@@ -84,8 +84,10 @@ class ApproachGoalConfig:
     terrains: tuple[str, ...] = checked(TERRAIN_KINDS, tuple_of(one_of(*TERRAIN_KINDS), min_length=1))
     victims: tuple[str, ...] = checked(VICTIMS, tuple_of(one_of(*VICTIMS), min_length=1))
     terrain_seed: int = checked(7, at_least(0))
-    max_steps: int = checked(300, positive_int)
-    action_repeat: int = checked(2, positive_int)
+    max_steps: int = checked(150, positive_int)
+    # 0.4 s a decision: the rover moves at most 12 cm per action, well inside the 0.3 m capture
+    # region, and an episode needs half the decisions (and gradient steps) of 0.2 s ones.
+    action_repeat: int = checked(4, positive_int)
     pool_size: int = checked(16, positive_int)
     refresh_probability: float = checked(0.05, unit_float)
     sos_timeout_s: float = checked(40.0, positive_float)

@@ -183,7 +183,7 @@ def test_a_goal_policy_loads_with_its_task_numbers(goal_policy, tmp_path):
 
 def test_a_goal_policy_holds_each_armed_action_for_the_tasks_action_repeat(goal_policy):
     rescuer = LearnedRescuer.load(goal_policy)
-    assert ARMED_TOW == approach_goal.ARMED_TOW and rescuer.task.action_repeat == 2
+    assert ARMED_TOW == approach_goal.ARMED_TOW and rescuer.task.action_repeat == 4
     rng = np.random.default_rng(3)
     low, high = obs_bounds()
     observations = rng.uniform(np.maximum(low, -3), np.minimum(high, 3), (5, OBS_SIZE)).astype(np.float32)
@@ -191,10 +191,10 @@ def test_a_goal_policy_holds_each_armed_action_for_the_tasks_action_repeat(goal_
     actions = [rescuer(o) for o in observations]
     assert all(a.shape == (3,) and a.dtype == np.float32 and np.isfinite(a).all() for a in actions)
     assert all(a[2] == ARMED_TOW for a in actions)
-    # Decided on the 1st, 3rd and 5th observation, held on the 2nd and 4th.
-    assert np.array_equal(actions[0], actions[1]) and np.array_equal(actions[2], actions[3])
+    # Decided on the 1st and 5th observation, held on the 2nd to 4th.
+    assert all(np.array_equal(actions[0], actions[k]) for k in (1, 2, 3))
     fresh = rescuer.act_batch(observations)
-    np.testing.assert_allclose(fresh[[0, 2, 4]], np.stack(actions)[[0, 2, 4]], atol=1e-5)
+    np.testing.assert_allclose(fresh[[0, 4]], np.stack(actions)[[0, 4]], atol=1e-5)
     rescuer.reset()
     np.testing.assert_allclose(rescuer(observations[1]), fresh[1], atol=1e-5)  # decides afresh
 

@@ -66,7 +66,13 @@ def test_the_clone_runs_on_mission_steps_and_the_same_episode_repeats():
         assert run_goal_episode(env, clone, 5, fresh=False) == first  # and from the pool
     finally:
         env.close()
-    assert first.steps == 16 and first.episode_return is None and first.duration_s == pytest.approx(1.6)
+    # 8 actions of the task are 8 * action_repeat mission steps of 0.1 s.
+    steps = 8 * QUICK.action_repeat
+    assert (
+        first.steps == steps
+        and first.episode_return is None
+        and first.duration_s == pytest.approx(steps / 10)
+    )
 
 
 def test_summary_counts_success_collisions_and_time_to_dock():

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.training.plots import plot_learning_curve
+import pytest
+
+from agents.training.plots import plot_compared_runs, plot_learning_curve
 
 
 def _monitor_log(folder, name: str, episodes: int) -> None:
@@ -59,3 +61,24 @@ def test_learning_curve_with_docking_figures_and_wall_time(tmp_path):
     assert png.stat().st_size > 10_000
     (monitor / "0.monitor.csv").unlink()  # the wall-time axis then comes from the evaluations
     assert plot_learning_curve(tmp_path, tmp_path / "curve2.png").stat().st_size > 10_000
+
+
+def test_runs_compared_in_one_figure_and_a_missing_run_named(tmp_path):
+    for name, episodes in (("sac", 30), ("tqc", 12)):
+        (tmp_path / name / "monitor").mkdir(parents=True)
+        _monitor_log(tmp_path / name / "monitor", "0.monitor.csv", episodes)
+    (tmp_path / "sac" / "eval").mkdir()
+    np.savez(
+        tmp_path / "sac" / "eval" / "evaluations.npz",
+        timesteps=[100, 200],
+        results=[[1.0, 2.0], [3.0, 4.0]],
+        successes=[[False, True], [True, True]],
+        wall_time_s=[10.0, 20.0],
+    )
+    runs = {"SAC + HER": tmp_path / "sac", "TQC + HER": tmp_path / "tqc"}
+    png = plot_compared_runs(runs, tmp_path / "figs" / "compared.png")
+    assert png.stat().st_size > 10_000
+    with pytest.raises(FileNotFoundError, match="'PPO'"):
+        plot_compared_runs({"PPO": tmp_path / "ppo"}, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="at least one run"):
+        plot_compared_runs({}, tmp_path / "x.png")
