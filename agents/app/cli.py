@@ -134,6 +134,9 @@ def _add_train_parser(sub) -> None:
         help="chance that a training episode starts the rescuer behind the victim (curriculum; "
         "evaluations never do)",
     )
+    train.add_argument(
+        "--torch-threads", type=int, default=None, help="threads of the gradient steps (default 1)"
+    )
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
     hyper.add_argument("--learning-rate", type=float, default=None)
     hyper.add_argument("--batch-size", type=int, default=None)

@@ -31,6 +31,7 @@ HYPERPARAMETER_OPTIONS = (
     "gradient_steps",
     "n_sampled_goal",
     "goal_selection_strategy",
+    "torch_threads",
 )
 
 

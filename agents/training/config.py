@@ -254,6 +254,9 @@ class TrainConfig:
             (:class:`rescue_env.envs.approach_goal.ApproachGoalConfig` or
             :class:`rescue_env.envs.approach.ApproachConfig`).
         progress_bar: show SB3's progress bar (needs tqdm and rich).
+        torch_threads: threads of the trainer's gradient steps. With ``SubprocVecEnv`` workers
+            the trainer and the workers take turns (the workers wait during gradient steps), so
+            a second thread uses a core that would otherwise idle.
         bc_episodes: scripted demonstration episodes of the behaviour-cloning warm start
             (approach task and PPO only; 0 = none, see :mod:`agents.training.train`).
         bc_max_steps: time limit (control steps) of the demonstration episodes; the task's
@@ -308,6 +311,7 @@ class TrainConfig:
     her_copy_info: bool = checked(True, boolean)
     env_overrides: dict = checked(dataclasses.MISSING, instance_of(dict), default_factory=dict)
     progress_bar: bool = checked(True, boolean)
+    torch_threads: int = checked(1, positive_int)
     bc_episodes: int = checked(0, non_negative_int)
     # The scripted rescuer needs up to ~80 s for a sand trap, so the demonstrations get the task's 120 s.
     bc_max_steps: int = checked(1200, positive_int)

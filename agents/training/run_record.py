@@ -84,7 +84,8 @@ def command_line(config: TrainConfig) -> str:
         f"rover-rescue train --algo {config.algo} --timesteps {config.timesteps} --n-envs {config.n_envs} "
         f"--seed {config.seed} --out {config.out} --eval-freq {config.eval_freq} "
         f"--eval-episodes {config.eval_episodes} --task {config.task} --max-steps {config.max_steps} "
-        f"--near-start-probability {_option(config.near_start_probability)}"
+        f"--near-start-probability {_option(config.near_start_probability)} "
+        f"--torch-threads {config.torch_threads}"
     )
     if config.her:
         command += " --her"

@@ -96,8 +96,7 @@ def train(config: TrainConfig) -> dict:
     """Run one training (see the module docstring); returns the summary also written to training.json."""
     out = Path(config.out)
     (out / "monitor").mkdir(parents=True, exist_ok=True)
-    # One thread per process: the workers already use the cores, and tiny MLPs gain nothing from more.
-    torch.set_num_threads(1)
+    torch.set_num_threads(config.torch_threads)
     total_start = time.perf_counter()
     demos, demo_wall = _demonstrations(config)
     train_env = _make_train_env(config, out)

@@ -160,6 +160,8 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
         "episode",
         "--near-start-probability",
         "0.3",
+        "--torch-threads",
+        "2",
     ]
     assert main(argv) == 0
     config = seen.pop("config")
@@ -178,7 +180,7 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
     )
     assert (config.train_freq, config.gradient_steps, config.max_steps) == (2, -1, 80)
     assert (config.n_sampled_goal, config.goal_selection_strategy) == (6, "episode")
-    assert config.near_start_probability == 0.3
+    assert config.near_start_probability == 0.3 and config.torch_threads == 2
     assert (
         main(["train", "--algo", "sac"]) == 0
         and seen.pop("config").batch_size == ALGORITHM_DEFAULTS["sac"]["batch_size"]
@@ -205,6 +207,7 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
             timesteps=5000,
             seed=3,
             near_start_probability=0.25,
+            torch_threads=2,
         ),
         TrainConfig(task="approach", bc_episodes=4, bc_noise=(0.2, 0.3), learning_rate=1e-4, max_steps=300),
         TrainConfig(),

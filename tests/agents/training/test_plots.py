@@ -4,7 +4,6 @@ and from either alone."""
 from __future__ import annotations
 
 import numpy as np
-
 import pytest
 
 from agents.training.plots import plot_compared_runs, plot_learning_curve
