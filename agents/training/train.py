@@ -79,6 +79,7 @@ from agents.training.callbacks import (
 )
 from agents.training.config import Task, TrainConfig
 from agents.training.evaluation import EpisodeResult, run_episodes, summarize
+from agents.training.goal_reward import LocalGoalReward
 from agents.training.imitation import (
     BC_SEED_BASE,
     Demonstration,
@@ -162,6 +163,11 @@ def _make_train_env(config: TrainConfig, out: Path) -> VecEnv:
         monitor_kwargs={"info_keywords": ("is_success", "collision", time_key)},
     )
     if goal:
+        if config.her and config.n_envs > 1:
+            from rescue_env.envs.approach_goal import ApproachGoalEnv
+
+            reward_env = ApproachGoalEnv(config=config.task_config(config.near_start_probability))
+            return LocalGoalReward(train_env, reward_env)
         return train_env
     return VecNormalize(train_env, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=config.gamma)
 
