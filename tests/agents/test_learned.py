@@ -1,5 +1,6 @@
-"""Learned rescuers: the shipped flat PPO policy with its VecNormalize statistics, goal policies with
-their task numbers and held actions (in the goal task and in a real mission), loader errors."""
+"""Learned rescuers: the shipped goal policy (trained from reward), the shipped flat PPO clone with its
+VecNormalize statistics, goal policies with their task numbers and held actions (in the goal task and in
+a real mission), loader errors."""
 
 from __future__ import annotations
 
@@ -30,20 +31,47 @@ from rescue_env.mission.observation import LEGACY_OBS_SIZE, OBS_INDEX, OBS_SIZE,
 
 @pytest.fixture(scope="module")
 def shipped():
-    return LearnedRescuer.load("learned")
+    """The shipped behaviour clone (a flat policy with statistics)."""
+    return LearnedRescuer.load("clone")
 
 
-def test_shipped_files_are_small_and_describe_their_training():
-    for suffix in (".zip", "_vecnormalize.pkl", ".json"):
-        path = POLICY_DIR / f"{SHIPPED_POLICY}{suffix}"
-        assert path.is_file(), path
-    assert (POLICY_DIR / f"{SHIPPED_POLICY}.zip").stat().st_size < 1_000_000  # a small MLP
+def test_the_shipped_policy_was_trained_from_reward_alone_and_says_how():
+    assert SHIPPED_POLICY != CLONE_POLICY
+    for suffix in (".zip", ".json"):
+        assert (POLICY_DIR / f"{SHIPPED_POLICY}{suffix}").is_file()
+    assert (POLICY_DIR / f"{SHIPPED_POLICY}.zip").stat().st_size < 2_000_000  # a small MLP
     meta = shipped_metadata()
-    assert meta["algo"] == "ppo" and meta["command"].startswith("rover-rescue train --algo ppo")
+    assert meta["demonstrations"] == 0 and meta["her"] and meta["task"] == "goal"
+    assert meta["command"].startswith(f"rover-rescue train --algo {meta['algo']} ")
     assert meta["timesteps"] > 0 and meta["wall_time_s"] > 0
+    assert meta["evaluation"]["episodes"] >= 50 and 0.0 <= meta["evaluation"]["success_rate"] <= 1.0
+    rescuer = LearnedRescuer.load("learned")
+    assert rescuer.goal and rescuer.task == GoalTaskSpec(**meta[GOAL_TASK_KEY])
 
 
-def test_shipped_policy_loads_with_its_statistics(shipped):
+def test_the_shipped_policy_drives_a_rescuer_in_mission_v0():
+    import rescue_env
+    from agents.scripted.behaviours.team import ScriptedTeam
+
+    env = rescue_env.parallel_env(scenario="high_centered", max_cycles=400)
+    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory("learned"))
+    try:
+        observations, _ = env.reset(seed=0)
+        team.reset(env.known_map())
+        driven = []
+        while env.agents and len(driven) < 12:
+            actions = team.act(observations)
+            driven += [actions[a] for a in env.agents if team.behaviour(a) == "rescuer/learned"]
+            observations, *_ = env.step(actions)
+    finally:
+        env.close()
+    assert len(driven) == 12, "no rover answered the SOS"
+    driven = np.stack(driven)
+    assert np.isfinite(driven).all() and np.all(np.abs(driven) <= 1) and np.all(driven[:, 2] == ARMED_TOW)
+    assert np.ptp(driven[:, :2], axis=0).max() > 0  # it decides, not one constant command
+
+
+def test_the_shipped_clone_loads_with_its_statistics(shipped):
     assert type(shipped.model).__name__ == "PPO"
     # Trained before the observation gained its dock block: it reads the older layout.
     assert shipped.model.observation_space.shape == (LEGACY_OBS_SIZE,) and shipped.legacy
@@ -55,7 +83,7 @@ def test_shipped_policy_loads_with_its_statistics(shipped):
     np.testing.assert_allclose(shipped.normalize(obs), expected, rtol=1e-5, atol=1e-5)
 
 
-def test_shipped_policy_acts_deterministically_in_the_action_box(shipped):
+def test_the_shipped_clone_acts_deterministically_in_the_action_box(shipped):
     low, high = obs_bounds()
     rng = np.random.default_rng(2)
     batch = rng.uniform(np.maximum(low, -3), np.minimum(high, 3), (5, OBS_SIZE)).astype(np.float32)
@@ -68,7 +96,7 @@ def test_shipped_policy_acts_deterministically_in_the_action_box(shipped):
         np.testing.assert_array_equal(shipped.act(batch[k]), shipped(batch[k]))  # the RolePolicy name
 
 
-def test_shipped_policy_drives_an_approach_episode(shipped):
+def test_the_shipped_clone_drives_an_approach_episode(shipped):
     env = ApproachEnv(config=ApproachConfig.quick(max_steps=60))
     try:
         obs, info = env.reset(seed=11)
@@ -86,7 +114,7 @@ def test_shipped_policy_drives_an_approach_episode(shipped):
 
 
 def test_factory_shares_one_model_across_rovers():
-    factory = learned_rescuer_factory("learned")
+    factory = learned_rescuer_factory("clone")
     a, b = factory("rover_0"), factory("rover_1")
     # One loaded model and its statistics; each rover its own rescuer (a goal policy's hold is per rover).
     assert a.model is b.model and a.normalizer is b.normalizer and a is not b
@@ -113,6 +141,7 @@ def test_policy_paths_are_resolved_or_rejected(tmp_path):
         resolve_policy_path(tmp_path)
     with pytest.raises(ValueError, match="is not 'learned'"):
         resolve_policy_path(tmp_path / "nothing.zip")
+    assert resolve_policy_path("clone") == POLICY_DIR / f"{CLONE_POLICY}.zip"
     with pytest.raises(ValueError, match="algo"):
         LearnedRescuer.load("learned", algo="dqn")
     assert load_normalizer(tmp_path / "none.pkl") is None

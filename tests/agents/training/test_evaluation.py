@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.learned import POLICY_DIR, SHIPPED_POLICY, LearnedRescuer
+from agents.learned import CLONE_POLICY, POLICY_DIR, LearnedRescuer
 from agents.training.evaluation import (
     EpisodeResult,
     ScriptedRescuer,
@@ -19,7 +19,7 @@ from rescue_env.envs.approach import ApproachConfig
 
 QUICK = ApproachConfig.quick()
 QUICK_OVERRIDES = {"mission": QUICK.mission, "terrains": QUICK.terrains, "hazard_kinds": QUICK.hazard_kinds}
-SHIPPED_MODEL = POLICY_DIR / f"{SHIPPED_POLICY}.zip"
+CLONE_MODEL = POLICY_DIR / f"{CLONE_POLICY}.zip"  # a flat policy: the approach task's evaluator
 
 
 def _row(seed, success, collision, t, episode_return=0.0):
@@ -30,13 +30,13 @@ def _row(seed, success, collision, t, episode_return=0.0):
 
 def test_evaluate_compares_on_the_same_seeds():
     report = evaluate(
-        str(SHIPPED_MODEL), episodes=2, seed=3, env_overrides={**QUICK_OVERRIDES, "max_steps": 15}
+        str(CLONE_MODEL), episodes=2, seed=3, env_overrides={**QUICK_OVERRIDES, "max_steps": 15}
     )
     seeds = [row["seed"] for row in report["per_episode"]["policy"]]
     assert seeds == [row["seed"] for row in report["per_episode"]["scripted"]] == [3, 4]
     starts = [row["start_distance_m"] for row in report["per_episode"]["policy"]]
     assert starts == [row["start_distance_m"] for row in report["per_episode"]["scripted"]]
-    assert report["policy"] == str(SHIPPED_MODEL) and report["wall_time_s"] >= 0
+    assert report["policy"] == str(CLONE_MODEL) and report["wall_time_s"] >= 0
 
 
 def test_summarize_counts_success_time_and_collisions():
@@ -78,7 +78,7 @@ def test_scripted_evaluation_reuses_its_own_episodes():
 
 def test_policies_by_name():
     assert isinstance(make_policy("scripted"), ScriptedRescuer)
-    assert isinstance(make_policy(str(SHIPPED_MODEL)), LearnedRescuer)
+    assert isinstance(make_policy(str(CLONE_MODEL)), LearnedRescuer)
     with pytest.raises(RuntimeError, match="reset"):
         ScriptedRescuer()(np.zeros(3, np.float32))
 

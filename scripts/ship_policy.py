@@ -1,0 +1,102 @@
+"""Ship a trained goal policy as ``agents/policies/NAME.zip`` and ``NAME.json``.
+
+    python scripts/ship_policy.py RUN_DIR --evaluation EVAL.json [--model best_model.zip] [--name NAME]
+
+``RUN_DIR`` is a ``rover-rescue train`` output folder. The model (its
+``best_model.zip`` by default) is saved again with fresh optimiser states: the
+Adam moments double the file and only matter to a run that resumes training,
+which starts from a checkpoint of its own run. ``NAME.json`` is the run's
+``training.json`` plus ``shipped_model`` (the file and the periodic
+evaluation it was chosen at) and ``evaluation``: the policy's figures from
+``EVAL.json``, the ``--json`` output of
+``rover-rescue evaluate --task goal --policy RUN_DIR/best_model.zip ...`` or of
+``benchmarks/bench_training.py``. Both files are written to a temporary name and
+renamed into place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _policy_figures(report: dict, model: Path) -> dict:
+    """The figures of ``model`` in an evaluation report (``evaluate --json`` or bench_training)."""
+    report = report.get("docking", report)
+    policies, paths = report.get("policies", {}), report.get("paths", {})
+    for spec, path in paths.items():
+        if path is not None and Path(path).resolve() == model.resolve():
+            figures = dict(policies[spec])
+            break
+    else:
+        held = sorted(str(p) for p in paths.values())
+        raise ValueError(f"the evaluation report does not hold {model} (it has {held})")
+    for key in ("episodes", "seed", "fidelity", "env_id"):
+        figures.setdefault(key, report.get(key))
+    return figures
+
+
+def _write_atomically(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def ship(run_dir: Path, evaluation: Path, model_name: str, name: str) -> tuple[Path, Path]:
+    from agents.learned import POLICY_DIR, load_model
+
+    model_path = run_dir / model_name
+    summary_path = run_dir / "training.json"
+    for path in (model_path, summary_path, evaluation):
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} does not exist")
+    summary = json.loads(summary_path.read_text())
+    figures = _policy_figures(json.loads(evaluation.read_text()), model_path)
+    model = load_model(model_path)
+    for part in ("actor", "critic"):
+        optimizer = getattr(getattr(model, part, None), "optimizer", None)
+        if optimizer is not None:
+            optimizer.state.clear()
+    if getattr(model, "ent_coef_optimizer", None) is not None:
+        model.ent_coef_optimizer.state.clear()
+    best = summary.get("best_evaluation") or {}
+    summary["shipped_model"] = {"file": model_name, "chosen_at": best}
+    summary["evaluation"] = figures
+    zip_out, json_out = POLICY_DIR / f"{name}.zip", POLICY_DIR / f"{name}.json"
+    # SB3 appends ".zip" to a name without it, so the temporary name keeps the suffix.
+    _write_atomically(zip_out, lambda tmp: model.save(str(tmp), exclude=["replay_buffer"]))
+    _write_atomically(json_out, lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    return zip_out, json_out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--evaluation", type=Path, required=True)
+    parser.add_argument("--model", default="best_model.zip")
+    parser.add_argument("--name", default="approach_goal_sac")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(REPO))
+    try:
+        paths = ship(args.run_dir, args.evaluation, args.model, args.name)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        print(f"ship_policy: {exc}", file=sys.stderr)
+        return 2
+    for path in paths:
+        print(f"wrote {path} ({path.stat().st_size} bytes)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
