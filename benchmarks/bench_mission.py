@@ -1,4 +1,8 @@
-"""The scripted rescue team on the mission: success rate, detection delay, time to free, false SOS.
+"""The rescue team on the mission: success rate, detection delay, time to free, false SOS.
+
+The team is the scripted one; ``--rescuer learned`` (or a model path) gives its
+rescuers a learned approach, followed by the scripted tow, as ``rover-rescue demo
+--rescuer`` does.
 
 Runs ``--episodes`` seeds (default 50) of each hazard scenario (``high_centered``
 and ``jiggling``, on rocky terrain) and as many no-hazard missions on rocky
@@ -11,6 +15,7 @@ success >= 95% per scenario, zero false SOS, median detection delay <= 1.5 s.
     python benchmarks/bench_mission.py                 # 3 x 50 episodes
     python benchmarks/bench_mission.py --episodes 4    # a quick look
     python benchmarks/bench_mission.py --fidelity fast --json
+    python benchmarks/bench_mission.py --rescuer learned --episodes 5 --scenarios high_centered jiggling
 """
 
 from __future__ import annotations
@@ -32,15 +37,17 @@ TARGET_SUCCESS = 0.95
 TARGET_MEDIAN_DELAY_S = 1.5
 
 
-def run_case(case: tuple[str, int, dict]) -> dict:
-    """One episode in a worker: ``(scenario, seed, env overrides)`` -> its summary plus wall time."""
+def run_case(case: tuple[str, int, dict, str]) -> dict:
+    """One episode in a worker: ``(scenario, seed, env overrides, rescuer)`` -> its summary plus wall
+    time; ``rescuer`` is a ``rover-rescue demo --rescuer`` value (scripted, learned or a model path)."""
     import rescue_env
+    from agents.app.demo import rescuer_factory
     from agents.scripted.behaviours.team import ScriptedTeam
     from agents.scripted.episode import run_episode, summarize
 
-    scenario, seed, overrides = case
+    scenario, seed, overrides, rescuer = case
     env = rescue_env.parallel_env(scenario=scenario, **overrides)
-    team = ScriptedTeam.for_env(env)
+    team = ScriptedTeam.for_env(env, rescuer_factory=rescuer_factory(rescuer))
     start = time.perf_counter()
     record = run_episode(env, team, seed, record_truth=False)
     wall = time.perf_counter() - start
@@ -162,6 +169,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--hazard-clearance-m", type=float, default=None, help="MissionRules.hazard_clearance_m (detour)"
     )
+    parser.add_argument(
+        "--rescuer",
+        default="scripted",
+        help="scripted, learned or a model path (the approach; the tow is scripted)",
+    )
     parser.add_argument("--json", action="store_true", help="also print every episode's summary as JSON")
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.workers < 1 or not args.nominal_s > 0:
@@ -188,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides = dict(base)
         if scenario == NOMINAL_SCENARIO:
             overrides["max_cycles"] = int(round(args.nominal_s * defaults.control_rate_hz))
-        cases += [(scenario, args.seed + k, overrides) for k in range(args.episodes)]
+        cases += [(scenario, args.seed + k, overrides, args.rescuer) for k in range(args.episodes)]
     start = time.perf_counter()
     if args.workers == 1:
         results = [run_case(c) for c in cases]
