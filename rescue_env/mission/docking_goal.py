@@ -152,7 +152,7 @@ def docking_path_m(
     claw_x_m: float,
     turn_radius_m: float,
     heading_weight_m_per_rad: float = 2.0,
-    lateral_weight: float = 4.0,
+    lateral_weight: float = 2.0,
 ) -> np.ndarray:
     """How far (m) a car-like rover must drive to bring its claw from ``achieved`` to ``desired``.
 
@@ -160,11 +160,7 @@ def docking_path_m(
     (a reversed Dubins path), the one-cusp paths that first drive out in the other gear to a pose on
     the docking axis :data:`PRE_DOCK_M` out and then back in (a stand-in for the Reeds-Shepp length),
     and, where those jump (a few centimetres off the axis needs a full loop), the distance plus
-    weighted heading error plus ``lateral_weight * sqrt(turn_radius_m * offset)`` for an offset from
-    the docking axis: an S-turn of two arcs of the turning radius shifts a car sideways by ``y``
-    over about ``2 sqrt(turn_radius_m * y)`` of drive, and it has to be driven out and back. A
-    linear offset cost made a claw 0.3 m off the axis look one metre from docked, and a policy
-    shuffled there instead of driving out to come in again. Vectorised over batches of goals.
+    weighted heading error and axis offset. Vectorised over batches of goals.
     """
     from rescue_env.mission.dubins import dubins_length_m
 
@@ -181,6 +177,5 @@ def docking_path_m(
     other = np.stack([-start[..., 0], -start[..., 1], dpsi], -1)
     outs = other[..., None, :] - np.stack([PRE_DOCK_M, 0.0 * PRE_DOCK_M, 0.0 * PRE_DOCK_M], -1)
     via = np.min(dubins_length_m(outs, turn_radius_m) + PRE_DOCK_M, axis=-1)
-    offset = np.sqrt(turn_radius_m * np.abs(start[..., 1]))
-    near = np.hypot(dx, dy) + heading_weight_m_per_rad * np.abs(dpsi) + lateral_weight * offset
+    near = np.hypot(dx, dy) + heading_weight_m_per_rad * np.abs(dpsi) + lateral_weight * np.abs(start[..., 1])
     return np.minimum(np.minimum(direct, via), near)
