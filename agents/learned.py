@@ -30,7 +30,7 @@ signature as the scripted rescuer (observation -> action), so the demo, the
 evaluator and Mission-v0 users can swap one for the other::
 
     from agents.learned import LearnedRescuer
-    rescuer = LearnedRescuer.load("learned")  # the shipped PPO policy
+    rescuer = LearnedRescuer.load("learned")  # the shipped SAC + HER goal policy
     action = rescuer(obs["rover_0"])           # float32 (3,): throttle, steer, tow
 
     # or as the rescuer behaviour of the scripted team in Mission-v0:
@@ -45,7 +45,7 @@ The shipped policies live in ``agents/policies/`` (package data): the
 behaviour clone (``"clone"``) is ``approach_ppo.zip``,
 ``approach_ppo_vecnormalize.pkl`` and ``approach_ppo.json`` (how it was
 trained, with the command that reproduces it); ``"learned"`` names
-:data:`SHIPPED_POLICY`.
+:data:`SHIPPED_POLICY`, a goal policy (``approach_goal_sac.zip`` and ``.json``).
 """
 
 from __future__ import annotations
@@ -68,8 +68,9 @@ from rescue_env.mission.observation import LEGACY_OBS_SIZE, OBS_SIZE, without_do
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 #: Base name of the shipped behaviour clone (PPO on Approach-v0) inside :data:`POLICY_DIR`.
 CLONE_POLICY = "approach_ppo"
-#: Base name inside :data:`POLICY_DIR` of the policy ``"learned"`` names.
-SHIPPED_POLICY = CLONE_POLICY
+#: Base name inside :data:`POLICY_DIR` of the policy ``"learned"`` names: SAC + HER on the goal task,
+#: trained from reward alone (its JSON records the command, the wall time and the evaluation).
+SHIPPED_POLICY = "approach_goal_sac"
 #: Suffix that names a model's VecNormalize statistics: ``NAME.zip`` -> ``NAME_vecnormalize.pkl``.
 VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
 ALGORITHMS = ("ppo", "sac", "tqc")
@@ -418,7 +419,7 @@ def load_normalizer(path: str | Path):
 
 
 def shipped_metadata() -> dict:
-    """The shipped policy's training metadata (``approach_ppo.json``)."""
+    """The shipped policy's training metadata (``NAME.json`` of :data:`SHIPPED_POLICY`)."""
     path = POLICY_DIR / f"{SHIPPED_POLICY}.json"
     if not path.is_file():
         raise ValueError(f"the shipped policy's metadata is missing: {path}")

@@ -14,9 +14,10 @@ Run::
 
     python examples/train_approach.py --timesteps 20000 --out out/example_train
 
-A policy that docks reliably needs far more steps (the shipped one:
-``agents/policies/approach_ppo.json`` records how it was trained); pass
-``--policy learned`` to skip training and use the shipped policy.
+A flat policy that docks reliably needs far more steps (the shipped behaviour
+clone: ``agents/policies/approach_ppo.json`` records how it was trained); pass
+``--policy clone`` (or ``learned``, the shipped SAC + HER goal policy, see
+``examples/train_goal_her.py``) to skip training and use a shipped policy.
 """
 
 from __future__ import annotations

@@ -1,13 +1,15 @@
 """Ship a trained goal policy as ``agents/policies/NAME.zip`` and ``NAME.json``.
 
-    python scripts/ship_policy.py RUN_DIR --evaluation EVAL.json [--model best_model.zip] [--name NAME]
+    python scripts/ship_policy.py RUN_DIR --evaluation EVAL.json [--model PATH] [--at-steps N] [--name NAME]
 
 ``RUN_DIR`` is a ``rover-rescue train`` output folder. The model (its
-``best_model.zip`` by default) is saved again with fresh optimiser states: the
+``best_model.zip`` by default, or ``--model``: a copy of ``best_model.zip`` taken
+while the run went on, when a later evaluation replaced it; ``--at-steps`` names
+the periodic evaluation it was chosen at) is saved again with fresh optimiser states: the
 Adam moments double the file and only matter to a run that resumes training,
 which starts from a checkpoint of its own run. ``NAME.json`` is the run's
 ``training.json`` plus ``shipped_model`` (the file and the periodic
-evaluation it was chosen at) and ``evaluation``: the policy's figures from
+evaluation it was chosen at, with its wall time) and ``evaluation``: the policy's figures from
 ``EVAL.json``, the ``--json`` output of
 ``rover-rescue evaluate --task goal --policy RUN_DIR/best_model.zip ...`` or of
 ``benchmarks/bench_training.py``. Both files are written to a temporary name and
@@ -53,10 +55,30 @@ def _write_atomically(path: Path, write) -> None:
         raise
 
 
-def ship(run_dir: Path, evaluation: Path, model_name: str, name: str) -> tuple[Path, Path]:
+def _evaluation_at(run_dir: Path, steps: int) -> dict:
+    """The run's periodic evaluation at ``steps`` (from ``eval/evaluations.npz``)."""
+    import numpy as np
+
+    data = np.load(run_dir / "eval" / "evaluations.npz")
+    hits = np.flatnonzero(data["timesteps"] == steps)
+    if not hits.size:
+        raise ValueError(
+            f"{run_dir} has no periodic evaluation at {steps} steps (it has {list(data['timesteps'])})"
+        )
+    k = int(hits[0])
+    return {
+        "timesteps": steps,
+        "success_rate": float(data["successes"][k].mean()),
+        "collision_rate": float(data["collisions"][k].mean()),
+        "mean_return": float(data["results"][k].mean()),
+        "wall_time_s": round(float(data["wall_time_s"][k]), 1),
+    }
+
+
+def ship(run_dir: Path, evaluation: Path, model: str, name: str, at_steps: int | None) -> tuple[Path, Path]:
     from agents.learned import POLICY_DIR, load_model
 
-    model_path = run_dir / model_name
+    model_path = Path(model) if Path(model).is_absolute() else run_dir / model
     summary_path = run_dir / "training.json"
     for path in (model_path, summary_path, evaluation):
         if not path.is_file():
@@ -70,8 +92,8 @@ def ship(run_dir: Path, evaluation: Path, model_name: str, name: str) -> tuple[P
             optimizer.state.clear()
     if getattr(model, "ent_coef_optimizer", None) is not None:
         model.ent_coef_optimizer.state.clear()
-    best = summary.get("best_evaluation") or {}
-    summary["shipped_model"] = {"file": model_name, "chosen_at": best}
+    chosen = _evaluation_at(run_dir, at_steps) if at_steps is not None else summary.get("best_evaluation")
+    summary["shipped_model"] = {"file": model_path.name, "chosen_at": chosen}
     summary["evaluation"] = figures
     zip_out, json_out = POLICY_DIR / f"{name}.zip", POLICY_DIR / f"{name}.json"
     # SB3 appends ".zip" to a name without it, so the temporary name keeps the suffix.
@@ -84,12 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--evaluation", type=Path, required=True)
-    parser.add_argument("--model", default="best_model.zip")
+    parser.add_argument("--model", default="best_model.zip", help="a file of RUN_DIR or an absolute path")
+    parser.add_argument("--at-steps", type=int, default=None, help="the periodic evaluation it was chosen at")
     parser.add_argument("--name", default="approach_goal_sac")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(REPO))
     try:
-        paths = ship(args.run_dir, args.evaluation, args.model, args.name)
+        paths = ship(args.run_dir, args.evaluation, args.model, args.name, args.at_steps)
     except (FileNotFoundError, ValueError, KeyError) as exc:
         print(f"ship_policy: {exc}", file=sys.stderr)
         return 2
