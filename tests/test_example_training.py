@@ -84,3 +84,10 @@ def test_train_approach_example_runs(tmp_path):
     line = next(ln for ln in result.stdout.splitlines() if ln.startswith("approach episode:"))
     episode = json.loads(line.split(":", 1)[1])
     assert episode["seed"] == 1000 and episode["steps"] >= 1
+
+
+def test_goal_her_example_trains_saves_and_docks_a_held_out_episode(tmp_path):
+    example = load_example("train_goal_her")
+    path = example.train_her(timesteps=80, out=tmp_path, quick=True)
+    assert path.is_file()
+    assert example.main(["--quick", "--timesteps", "80", "--out", str(tmp_path / "again")]) == 0
