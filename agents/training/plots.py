@@ -82,11 +82,17 @@ def plot_compared_runs(runs: dict[str, str | Path], png: str | Path, title: str 
         color = f"C{k}"
         episodes = _monitor_episodes(folder / "monitor")
         window = max(1, min(50, len(episodes) // 10))
+        evaluations = folder / "eval" / "evaluations.npz"
+        # A run without evaluations is labelled by its training line.
+        faint = {
+            "color": color,
+            "alpha": 0.35,
+            "label": None if evaluations.is_file() else f"{label} (training)",
+        }
         if len(episodes) >= window and len(episodes):
             mean = _running_mean(episodes[:, SUCCESS], window)
-            ax_steps.plot(episodes[window - 1 :, STEPS], mean, color=color, alpha=0.35)
+            ax_steps.plot(episodes[window - 1 :, STEPS], mean, **faint)
             ax_wall.plot(episodes[window - 1 :, WALL] / 60.0, mean, color=color, alpha=0.35)
-        evaluations = folder / "eval" / "evaluations.npz"
         if evaluations.is_file():
             data = np.load(evaluations)
             success = data["successes"].mean(axis=1)
