@@ -49,24 +49,29 @@ def test_the_shipped_policy_was_trained_from_reward_alone_and_says_how():
     assert rescuer.goal and rescuer.task == GoalTaskSpec(**meta[GOAL_TASK_KEY])
 
 
-def test_the_shipped_policy_drives_a_rescuer_in_mission_v0():
+def learned_rescuer_actions(policy, count: int, **mission) -> np.ndarray:
+    """The first ``count`` actions the learned rescuer of the scripted team takes in Mission-v0."""
     import rescue_env
     from agents.scripted.behaviours.team import ScriptedTeam
 
-    env = rescue_env.parallel_env(scenario="high_centered", max_cycles=400)
-    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory("learned"))
+    env = rescue_env.parallel_env(**mission)
+    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory(policy))
     try:
         observations, _ = env.reset(seed=0)
         team.reset(env.known_map())
         driven = []
-        while env.agents and len(driven) < 12:
+        while env.agents and len(driven) < count:
             actions = team.act(observations)
             driven += [actions[a] for a in env.agents if team.behaviour(a) == "rescuer/learned"]
             observations, *_ = env.step(actions)
     finally:
         env.close()
-    assert len(driven) == 12, "no rover answered the SOS"
-    driven = np.stack(driven)
+    assert len(driven) == count, "no rover answered the SOS"
+    return np.stack(driven)
+
+
+def test_the_shipped_policy_drives_a_rescuer_in_mission_v0():
+    driven = learned_rescuer_actions("learned", 12, scenario="high_centered", max_cycles=400)
     assert np.isfinite(driven).all() and np.all(np.abs(driven) <= 1) and np.all(driven[:, 2] == ARMED_TOW)
     assert np.ptp(driven[:, :2], axis=0).max() > 0  # it decides, not one constant command
 
@@ -254,26 +259,10 @@ def test_a_goal_policy_on_mission_steps_drives_as_the_task_steps_it(goal_policy)
 
 
 def test_a_goal_policy_drives_the_rescuer_of_a_real_mission(goal_policy):
-    import rescue_env
-    from agents.scripted.behaviours.team import ScriptedTeam
-
     mission = GOAL_QUICK.mission_config.with_overrides(
         scenario="high_centered", terrain="flat", max_cycles=300
     )
-    env = rescue_env.parallel_env(config=mission)
-    team = ScriptedTeam.for_env(env, rescuer_factory=learned_rescuer_factory(goal_policy))
-    try:
-        observations, _ = env.reset(seed=0)
-        team.reset(env.known_map())
-        driven = []
-        while env.agents and len(driven) < 6:
-            actions = team.act(observations)
-            driven += [actions[a] for a in env.agents if team.behaviour(a) == "rescuer/learned"]
-            observations, *_ = env.step(actions)
-    finally:
-        env.close()
-    assert len(driven) == 6, "no rover answered the SOS"
-    driven = np.stack(driven)
+    driven = learned_rescuer_actions(goal_policy, 6, config=mission)
     assert np.isfinite(driven).all() and np.all(driven[:, 2] == ARMED_TOW)
     assert np.array_equal(driven[0], driven[1]) and np.array_equal(driven[2], driven[3])  # held
 
