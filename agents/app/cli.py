@@ -137,6 +137,12 @@ def _add_train_parser(sub) -> None:
     train.add_argument(
         "--torch-threads", type=int, default=None, help="threads of the gradient steps (default 1)"
     )
+    train.add_argument(
+        "--max-wall-minutes",
+        type=float,
+        default=None,
+        help="stop learning after this many wall minutes (then the final evaluation)",
+    )
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
     hyper.add_argument("--learning-rate", type=float, default=None)
     hyper.add_argument("--batch-size", type=int, default=None)

@@ -32,6 +32,7 @@ HYPERPARAMETER_OPTIONS = (
     "n_sampled_goal",
     "goal_selection_strategy",
     "torch_threads",
+    "max_wall_minutes",
 )
 
 

@@ -221,11 +221,35 @@ def make_goal_eval_env(config: TrainConfig):
     return ApproachGoalEnv(config=config.goal_config(0.0))
 
 
+class StopAtWallTime(BaseCallback):
+    """Ends the learning loop once ``limit_s`` wall seconds have passed since it began.
+
+    Training then finishes as after its last step (final model, final evaluation, training.json),
+    so a run can be given a time budget instead of a step count.
+    """
+
+    def __init__(self, limit_s: float, clock: Any = time.perf_counter) -> None:
+        super().__init__(verbose=0)
+        self.limit_s = float(limit_s)
+        self._clock = clock
+        self._start: float | None = None
+
+    def _on_training_start(self) -> None:
+        self._start = self._clock()
+
+    def _on_step(self) -> bool:
+        if self._start is None:
+            self._start = self._clock()
+        return self._clock() - self._start < self.limit_s
+
+
 def training_callbacks(config: TrainConfig, out: Path) -> tuple[list[BaseCallback], Any]:
-    """The checkpoint and periodic evaluation callbacks ``config`` asks for (writing under ``out``),
-    and the evaluation's env (None without evaluations), which the caller closes: a VecNormalize
-    over one Approach-v0 env, or one ApproachGoal-v0 env."""
+    """The checkpoint, periodic evaluation and wall-time callbacks ``config`` asks for (writing under
+    ``out``), and the evaluation's env (None without evaluations), which the caller closes: a
+    VecNormalize over one Approach-v0 env, or one ApproachGoal-v0 env."""
     callbacks: list[BaseCallback] = []
+    if config.max_wall_minutes is not None:
+        callbacks.append(StopAtWallTime(60.0 * config.max_wall_minutes))
     if config.checkpoint_freq > 0:
         callbacks.append(
             CheckpointCallback(

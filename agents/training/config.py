@@ -254,6 +254,8 @@ class TrainConfig:
             (:class:`rescue_env.envs.approach_goal.ApproachGoalConfig` or
             :class:`rescue_env.envs.approach.ApproachConfig`).
         progress_bar: show SB3's progress bar (needs tqdm and rich).
+        max_wall_minutes: stop the learning loop after this many wall minutes even if fewer than
+            ``timesteps`` steps were taken (``None``: no limit); the final evaluation follows.
         torch_threads: threads of the trainer's gradient steps. With ``SubprocVecEnv`` workers
             the trainer and the workers take turns (the workers wait during gradient steps), so
             a second thread uses a core that would otherwise idle.
@@ -312,6 +314,7 @@ class TrainConfig:
     env_overrides: dict = checked(dataclasses.MISSING, instance_of(dict), default_factory=dict)
     progress_bar: bool = checked(True, boolean)
     torch_threads: int = checked(1, positive_int)
+    max_wall_minutes: float | None = checked(None, optional(positive_float))
     bc_episodes: int = checked(0, non_negative_int)
     # The scripted rescuer needs up to ~80 s for a sand trap, so the demonstrations get the task's 120 s.
     bc_max_steps: int = checked(1200, positive_int)

@@ -89,6 +89,8 @@ def command_line(config: TrainConfig) -> str:
     )
     if config.her:
         command += " --her"
+    if config.max_wall_minutes is not None:
+        command += f" --max-wall-minutes {_option(config.max_wall_minutes)}"
     options: dict[str, Any] = {
         "learning-rate": config.learning_rate,
         "batch-size": config.batch_size,

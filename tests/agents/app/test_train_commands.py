@@ -208,6 +208,7 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
             seed=3,
             near_start_probability=0.25,
             torch_threads=2,
+            max_wall_minutes=30.0,
         ),
         TrainConfig(task="approach", bc_episodes=4, bc_noise=(0.2, 0.3), learning_rate=1e-4, max_steps=300),
         TrainConfig(),
@@ -317,3 +318,14 @@ def test_goal_evaluate_command_runs_scripted_episodes(capsys, monkeypatch):
     )
     report = json.loads(capsys.readouterr().out)
     assert list(report["policies"]) == ["scripted"] and report["policies"]["scripted"]["episodes"] == 1
+
+
+def test_a_wall_time_budget_ends_training_early_with_its_outputs(tmp_path):
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "sac", "--her", "--timesteps", "100000", "--n-envs", "1", "--max-steps", "8"]
+    argv += ["--learning-starts", "16", "--batch-size", "16", "--net-arch", "16,16", "--eval-freq", "0"]
+    argv += ["--max-wall-minutes", "0.05", "--eval-episodes", "1", "--out", str(out)]
+    assert main(argv) == 0
+    meta = json.loads((out / "training.json").read_text())
+    assert 0 < meta["timesteps"] < 100_000 and "--max-wall-minutes 0.05" in meta["command"]
+    assert meta["wall_time_s"] < 60 and (out / "final_model.zip").is_file()

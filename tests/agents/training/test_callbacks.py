@@ -162,3 +162,15 @@ def test_the_goal_evaluation_keeps_the_model_with_the_best_success_then_return(t
     assert data["successes"].mean(axis=1).tolist() == [0.5, 0.5, 1.0, 0.5]
     assert np.isnan(data["times_to_dock_s"][0, 1]) and data["times_to_dock_s"][0, 0] == 30.0
     assert data["collisions"].shape == (4, 2) and data["wall_time_s"].shape == (4,)
+
+
+def test_the_wall_time_budget_stops_learning_once_spent():
+    from agents.training.callbacks import StopAtWallTime
+
+    now = [100.0]
+    stop = StopAtWallTime(60.0, clock=lambda: now[0])
+    stop._on_training_start()
+    now[0] = 159.9
+    assert stop._on_step()
+    now[0] = 160.0
+    assert not stop._on_step()
