@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -291,4 +291,25 @@ def check_batch_shape(expected: tuple[int, ...] | None, got: tuple[int, ...], ow
         raise ValueError(
             f"{owner} holds state for batch shape {expected}, got inputs of batch shape {got}; "
             "call reset() before changing the number of rovers"
+        )
+
+
+class UnknownFieldError(TypeError, ValueError):
+    """A configuration was given a field it does not have.
+
+    A ``TypeError`` worded as Python words an unknown keyword argument, so callers that probe
+    optional keywords and retry on that error (TorchRL's ``GymEnv`` probing ``frameskip``) work;
+    also a ``ValueError``, as every other bad configuration value.
+    """
+
+
+def check_known_fields(owner: str, given: Iterable[str], known: Iterable[str]) -> None:
+    """Raise :class:`UnknownFieldError` naming the first of ``given`` not in ``known``, and ``known``."""
+    known = sorted(known)
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise UnknownFieldError(
+            f"{owner} got an unexpected keyword argument {unknown[0]!r}"
+            + (f" (and {unknown[1:]})" if len(unknown) > 1 else "")
+            + f"; known fields: {known}"
         )

@@ -47,6 +47,7 @@ import numpy as np
 from detector.validation import (
     at_least,
     boolean,
+    check_known_fields,
     checked,
     finite_float,
     instance_of,
@@ -392,13 +393,10 @@ class TrainConfig:
         """The ApproachGoal-v0 configuration of training episodes with this start curriculum."""
         from rescue_env.envs.approach_goal import ApproachGoalConfig
 
-        known = {f.name for f in dataclasses.fields(ApproachGoalConfig) if f.init}
-        unknown = sorted(set(self.env_overrides) - known)
-        if unknown:
-            raise ValueError(
-                f"{type(self).__name__}.env_overrides: unknown ApproachGoalConfig field(s) {unknown}; "
-                f"known: {sorted(known)}"
-            )
+        known = (f.name for f in dataclasses.fields(ApproachGoalConfig) if f.init)
+        check_known_fields(
+            f"{type(self).__name__}.env_overrides: ApproachGoalConfig", self.env_overrides, known
+        )
         fields = {"max_steps": self.max_steps, **self.env_overrides}
         return ApproachGoalConfig(**{**fields, "near_start_probability": near_start_probability})
 

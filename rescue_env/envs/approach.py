@@ -130,6 +130,7 @@ import gymnasium
 import numpy as np
 
 from detector.validation import (
+    check_known_fields,
     checked,
     instance_of,
     non_negative_float,
@@ -273,10 +274,7 @@ class ApproachConfig:
 
     def with_overrides(self, **overrides: Any) -> ApproachConfig:
         """A copy with some fields replaced (validated again)."""
-        known = {f.name for f in fields(self) if f.init}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"unknown ApproachConfig field(s) {unknown}; known: {sorted(known)}")
+        check_known_fields("ApproachConfig", overrides, (f.name for f in fields(self) if f.init))
         return replace(self, **overrides)
 
 

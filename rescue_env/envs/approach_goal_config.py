@@ -11,6 +11,7 @@ from typing import Any
 
 from detector.validation import (
     at_least,
+    check_known_fields,
     checked,
     instance_of,
     non_negative_float,
@@ -153,10 +154,5 @@ class ApproachGoalConfig:
 
     def with_overrides(self, **overrides: Any) -> ApproachGoalConfig:
         """A copy with some fields replaced; an unknown field is a ``TypeError``, as for a keyword."""
-        known = sorted(f.name for f in fields(self) if f.init)
-        for name in overrides:
-            if name not in known:
-                raise TypeError(
-                    f"ApproachGoalConfig got an unexpected keyword argument {name!r}; known fields: {known}"
-                )
+        check_known_fields("ApproachGoalConfig", overrides, (f.name for f in fields(self) if f.init))
         return replace(self, **overrides)

@@ -27,6 +27,7 @@ from typing import Any
 
 from detector.validation import (
     at_least,
+    check_known_fields,
     checked,
     instance_of,
     non_negative_float,
@@ -258,9 +259,5 @@ class MissionConfig:
 
     def with_overrides(self, **overrides: Any) -> MissionConfig:
         """A copy with some fields replaced (validated again)."""
-        unknown = sorted(set(overrides) - set(self.__dataclass_fields__))
-        if unknown:
-            raise ValueError(
-                f"unknown MissionConfig field(s) {unknown}; known: {sorted(self.__dataclass_fields__)}"
-            )
+        check_known_fields("MissionConfig", overrides, self.__dataclass_fields__)
         return replace(self, **overrides)

@@ -99,3 +99,16 @@ def test_required_fields_have_no_default_and_are_checked():
         _Required()
     with pytest.raises(ValueError, match="_Required.steps must be a positive integer, got 0"):
         _Required(0)
+
+
+def test_an_unknown_field_is_a_type_error_worded_as_python_words_it_and_a_value_error():
+    from detector.validation import UnknownFieldError, check_known_fields
+
+    check_known_fields("Thing", ["a"], ["a", "b"])
+    with pytest.raises(
+        TypeError, match=r"Thing got an unexpected keyword argument 'frameskip'; known fields: \['a', 'b'\]"
+    ):
+        check_known_fields("Thing", ["frameskip"], ["b", "a"])
+    with pytest.raises(ValueError, match=r"'x' \(and \['y'\]\)"):
+        check_known_fields("Thing", ["y", "x"], ["a"])
+    assert issubclass(UnknownFieldError, TypeError) and issubclass(UnknownFieldError, ValueError)

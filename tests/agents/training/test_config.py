@@ -40,9 +40,12 @@ def test_train_config_rejects_bad_values():
     ):
         with pytest.raises(ValueError, match=field if field != "batch_size" else "batch_size"):
             TrainConfig(**{field: value})
-    with pytest.raises(ValueError, match="unknown ApproachConfig"):
+    with pytest.raises(ValueError, match="ApproachConfig got an unexpected keyword argument"):
         TrainConfig(task="approach", env_overrides={"colour": "red"})
-    with pytest.raises(ValueError, match=r"TrainConfig.env_overrides: unknown ApproachGoalConfig.*'colour'"):
+    with pytest.raises(
+        ValueError,
+        match=r"TrainConfig.env_overrides: ApproachGoalConfig got an unexpected keyword argument 'colour'",
+    ):
         TrainConfig(task="goal", env_overrides={"colour": "red"})
 
 

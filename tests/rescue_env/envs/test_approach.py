@@ -213,7 +213,7 @@ def test_reset_options_and_config_are_validated(quick_env):
     ):
         with pytest.raises(ValueError, match=field):
             ApproachConfig(**{field: value})
-    with pytest.raises(ValueError, match="unknown ApproachConfig"):
+    with pytest.raises(TypeError, match="ApproachConfig got an unexpected keyword argument"):
         ApproachEnv(colour="red")
     with pytest.raises(ValueError, match="render_mode"):
         ApproachEnv(render_mode="ascii")
