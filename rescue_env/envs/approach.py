@@ -112,6 +112,8 @@ SOS reception), ``hazard``, ``terrain``, ``victim``, ``rescuer``, ``phase``,
 ``gymnasium.make("RoverRescue/Approach-v0", render_mode=None, config=None, **overrides)``
 with ``overrides`` any :class:`ApproachConfig` field, e.g.
 ``gymnasium.make("RoverRescue/Approach-v0", terrains=("flat",), max_steps=300)``.
+``ApproachEnv(env_config)`` takes the fields as one mapping (RLlib's ``EnvContext``);
+``render_mode`` and ``config`` are keyword-only.
 ``reset(options={"hazard": ..., "terrain": ..., "near_start": bool})`` forces
 one episode's hazard kind, terrain or start.
 
@@ -283,7 +285,16 @@ class ApproachEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
-    def __init__(self, render_mode: str | None = None, config: ApproachConfig | None = None, **overrides):
+    def __init__(
+        self,
+        env_config: Any = None,
+        *,
+        render_mode: str | None = None,
+        config: ApproachConfig | None = None,
+        **overrides: Any,
+    ):
+        # RLlib passes its config mapping (an EnvContext) as the first positional argument.
+        overrides = {**dict(env_config or {}), **overrides}
         if render_mode not in (None, "human", "rgb_array"):
             raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         if config is not None and not isinstance(config, ApproachConfig):

@@ -99,6 +99,8 @@ string) and ``t_s`` (simulated time). No wall-clock values.
 ``rescue_env.parallel_env(render_mode=None, **config)`` with any field of
 :class:`rescue_env.mission.config.MissionConfig`, e.g.
 ``parallel_env(scenario="jiggling", num_rovers=3, fidelity="fast")``.
+``RoverRescueEnv(env_config)`` takes the fields as one mapping (RLlib's
+``EnvContext``); ``render_mode``, ``config`` and ``render_config`` are keyword-only.
 ``reset(seed=..., options={"scenario": ..., "victim": ..., "start": "lanes" |
 "behind_victim"})`` overrides the scenario, victim and start layout for one
 episode ("behind_victim" starts the nearest other rover 1 m behind the victim
@@ -167,11 +169,15 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
 
     def __init__(
         self,
+        env_config: Any = None,
+        *,
         render_mode: str | None = None,
         config: MissionConfig | None = None,
         render_config: RenderConfig | None = None,
         **overrides: Any,
     ):
+        # RLlib passes its config mapping (an EnvContext) as the first positional argument.
+        overrides = {**dict(env_config or {}), **overrides}
         if render_mode not in (None, "human", "rgb_array"):
             raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         base = config if config is not None else MissionConfig()

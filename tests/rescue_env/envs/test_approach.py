@@ -234,3 +234,11 @@ def test_render_and_close_twice():
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     env.close()
     env.close()
+
+
+def test_the_config_mapping_rllib_passes_first_is_taken_as_fields():
+    env = ApproachEnv({"max_steps": 7, "terrains": ("flat",)})
+    assert env.config.max_steps == 7 and env.config.terrains == ("flat",) and env.render_mode is None
+    env.close()
+    with pytest.raises(TypeError):
+        ApproachEnv(None, "rgb_array")  # render_mode is keyword-only

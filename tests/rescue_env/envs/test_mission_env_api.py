@@ -225,3 +225,13 @@ def test_every_detector_choice_runs(detector):
         obs, _, _, _, infos = env.step(zero_actions(env))
     assert all(0.0 <= infos[a]["p_entrapped"] <= 1.0 for a in infos)
     env.close()
+
+
+def test_the_config_mapping_rllib_passes_first_is_taken_as_fields():
+    from rescue_env.envs.mission_env import RoverRescueEnv
+
+    env = RoverRescueEnv({"terrain": "flat", "fidelity": "fast"})
+    assert env.config.terrain == "flat" and env.config.fidelity == "fast" and env.render_mode is None
+    env.close()
+    with pytest.raises(TypeError):
+        RoverRescueEnv(None, "rgb_array")  # render_mode is keyword-only
