@@ -45,7 +45,7 @@ def docking(policy: str, episodes: int, seed: int, workers: int, fidelity: str) 
     from agents.learned import resolve_policy_path
     from agents.training.goal_evaluation import evaluate_goal
 
-    # Until a goal policy ships, "learned" is the clone: evaluate it once, by that name.
+    # A policy given as the clone itself is evaluated once, by that name.
     same = resolve_policy_path(policy) == resolve_policy_path("clone")
     report = evaluate_goal(["clone"] if same else [policy, "clone"], episodes, seed, workers, fidelity)
     per_episode = report.pop("per_episode")
