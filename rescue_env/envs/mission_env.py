@@ -14,12 +14,10 @@ tow point to the victim's tow point, latch, and pull the victim free with the
 winch or by driving away. Once the victim moves again under its own wheels,
 the line is released and both resume exploring.
 
-This module is the PettingZoo layer. The physics runs on a
-:class:`~rescue_env.sim.world.World`, the mission logic in
-:mod:`rescue_env.mission.mission`, the layout in :mod:`rescue_env.mission.layout`,
-the observation in :mod:`rescue_env.mission.observation_builder`, each rover's
-detector and alarm in :mod:`rescue_env.envs.onboard` and the tow lines in
-:mod:`rescue_env.envs.towing`.
+This module is the PettingZoo layer. The physics runs on a :class:`~rescue_env.sim.world.World`, the
+mission logic in :mod:`rescue_env.mission.mission`, the layout in :mod:`rescue_env.mission.layout`, the
+observation in :mod:`rescue_env.mission.observation_builder`, each rover's detector and alarm in
+:mod:`rescue_env.envs.onboard` and the tow lines in :mod:`rescue_env.envs.towing`.
 
 Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default
 (20 physics substeps and 10 sensor/detector ticks per ``step``); the ``fast``
@@ -97,14 +95,12 @@ string) and ``t_s`` (simulated time). No wall-clock values.
 ## Arguments
 
 ``rescue_env.parallel_env(render_mode=None, **config)`` with any field of
-:class:`rescue_env.mission.config.MissionConfig`, e.g.
-``parallel_env(scenario="jiggling", num_rovers=3, fidelity="fast")``.
-``RoverRescueEnv(env_config)`` takes the fields as one mapping (RLlib's
+:class:`rescue_env.mission.config.MissionConfig`, e.g. ``parallel_env(scenario="jiggling", num_rovers=3,
+fidelity="fast")``. ``RoverRescueEnv(env_config)`` takes the fields as one mapping (RLlib's
 ``EnvContext``); ``render_mode``, ``config`` and ``render_config`` are keyword-only.
-``reset(seed=..., options={"scenario": ..., "victim": ..., "start": "lanes" |
-"behind_victim"})`` overrides the scenario, victim and start layout for one
-episode ("behind_victim" starts the nearest other rover 1 m behind the victim
-on its lane, facing away from it, ready to back in and dock).
+``reset(seed=..., options={"scenario": ..., "victim": ..., "start": "lanes" | "behind_victim"})``
+overrides the scenario, victim and start layout for one episode ("behind_victim" starts the nearest
+other rover 1 m behind the victim on its lane, facing away from it, ready to back in and dock).
 
 ## Version History
 
@@ -176,8 +172,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         render_config: RenderConfig | None = None,
         **overrides: Any,
     ):
-        # RLlib passes its config mapping (an EnvContext) as the first positional argument.
-        overrides = {**dict(env_config or {}), **overrides}
+        overrides = {**dict(env_config or {}), **overrides}  # RLlib passes its EnvContext first
         if render_mode not in (None, "human", "rgb_array"):
             raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         base = config if config is not None else MissionConfig()
