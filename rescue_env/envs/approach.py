@@ -146,9 +146,10 @@ from detector.validation import (
 )
 from rescue_env import APPROACH_ENV_ID
 from rescue_env.envs.actions import check_action
+from rescue_env.envs.run_up import run_up_to_sos
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.docking import docking_goal_pose
-from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
+from rescue_env.mission.drivers import TrafficDrivers
 from rescue_env.mission.dubins import dubins_length_m
 from rescue_env.mission.layout import LayoutConfig
 from rescue_env.mission.observation import obs_bounds
@@ -401,26 +402,14 @@ class ApproachEnv(gymnasium.Env):
             traffic = self._drivers[terrain] = TrafficDrivers.for_config(env.config)
         self._traffic = traffic
         traffic.reset()
-        victim = env.layout.victim
-        drivers = [a for a in env.possible_agents if a != victim]
-        dt = 1.0 / env.config.control_rate_hz
         scale = cfg.near_start_throttle_scale if near else 1.0
-        random_drive = RandomDrive(drivers, drive_rng, cfg.start_drive_segment_s, dt, scale)
-        limit = int(math.ceil(cfg.sos_timeout_s / dt))
-        for _ in range(limit):
-            actions = traffic.act(obs)
-            actions.update(random_drive.act())
-            obs, rewards, terms, truncs, infos = env.step(actions)
-            if any(terms.values()) or any(truncs.values()):
-                return None
-            if any(("collision" in infos[a]["events"] or "flipped" in infos[a]["events"]) for a in drivers):
-                return None
-            received = [a for a in drivers if "sos_received" in infos[a]["events"]]
-            if received:
-                self._rescuer = received[0]
-                self._victim = victim
-                return obs, infos
-        return None
+        arrival = run_up_to_sos(
+            env, obs, traffic, drive_rng, cfg.start_drive_segment_s, scale, cfg.sos_timeout_s
+        )
+        if arrival is None:
+            return None
+        self._rescuer, self._victim = arrival.rescuer, arrival.victim
+        return arrival.obs, arrival.infos
 
     # -- step -------------------------------------------------------------------------------------
 

@@ -118,6 +118,7 @@ from rescue_env.envs.approach_goal_config import (
     ApproachGoalConfig,
     goal_mission_config,
 )
+from rescue_env.envs.run_up import run_up_to_sos
 from rescue_env.envs.start_pool import PooledStart, StartPool
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.docking_goal import (
@@ -130,7 +131,7 @@ from rescue_env.mission.docking_goal import (
     policy_bounds,
     policy_indices,
 )
-from rescue_env.mission.drivers import RandomDrive, TrafficDrivers
+from rescue_env.mission.drivers import TrafficDrivers
 
 
 def goal_observation(mission_obs: np.ndarray, config: MissionConfig, index: np.ndarray) -> dict:
@@ -239,33 +240,23 @@ class ApproachGoalEnv(gymnasium.Env):
         cfg = self.config
         env = self._site_env(site)
         traffic = self._drivers[site]
-        obs, infos = env.reset(seed=mission_seed, options={"start": "behind_victim" if near else "lanes"})
+        obs, _ = env.reset(seed=mission_seed, options={"start": "behind_victim" if near else "lanes"})
         traffic.reset()
-        victim = env.layout.victim
-        others = [a for a in env.possible_agents if a != victim]
-        dt = env.control_period_s
         scale = cfg.near_start_throttle_scale if near else 1.0
-        drive = RandomDrive(others, drive_rng, cfg.start_drive_segment_s, dt, scale)
-        for _ in range(int(math.ceil(cfg.sos_timeout_s / dt))):
-            actions = traffic.act(obs)
-            actions.update(drive.act())
-            obs, _, terms, truncs, infos = env.step(actions)
-            if any(terms.values()) or any(truncs.values()):
-                return None
-            if any(("collision" in infos[a]["events"] or "flipped" in infos[a]["events"]) for a in others):
-                return None
-            received = [a for a in others if "sos_received" in infos[a]["events"]]
-            if received:
-                rescuer = received[0]
-                extra = {
-                    "rescuer": rescuer,
-                    "victim": victim,
-                    "sos_t_s": float(infos[rescuer]["t_s"]),
-                    "traffic": copy.deepcopy(traffic),
-                    "start_distance_m": self._centre_distance(env, rescuer, victim),
-                }
-                return PooledStart(env.save_state(), extra)
-        return None
+        arrival = run_up_to_sos(
+            env, obs, traffic, drive_rng, cfg.start_drive_segment_s, scale, cfg.sos_timeout_s
+        )
+        if arrival is None:
+            return None
+        rescuer, victim = arrival.rescuer, arrival.victim
+        extra = {
+            "rescuer": rescuer,
+            "victim": victim,
+            "sos_t_s": float(arrival.infos[rescuer]["t_s"]),
+            "traffic": copy.deepcopy(traffic),
+            "start_distance_m": self._centre_distance(env, rescuer, victim),
+        }
+        return PooledStart(env.save_state(), extra)
 
     @staticmethod
     def _centre_distance(env, a: str, b: str) -> float:
