@@ -62,7 +62,8 @@ def save_evaluations(callback: Any, path: Path) -> None:
 
 
 def _time_or_nan(seconds: float | None) -> float:
-    return math.nan if seconds is None else float(seconds)
+    """NaN for an episode without a latch (Approach-v0 reports an infinite time to dock)."""
+    return math.nan if seconds is None or not math.isfinite(seconds) else float(seconds)
 
 
 class HeldOutSeeds(gymnasium.Wrapper):

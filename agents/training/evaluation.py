@@ -117,7 +117,7 @@ def run_episode(env, policy: ApproachPolicy, seed: int) -> EpisodeResult:
         success=bool(info["is_success"]),
         collision=bool(info["collision"]),
         flipped=bool(info["flipped"]),
-        time_to_dock_s=info["time_to_dock_s"],
+        time_to_dock_s=float(info["time_to_dock_s"]) if info["is_success"] else None,
         steps=steps,
         episode_return=float(total),
         hazard=info["hazard"],

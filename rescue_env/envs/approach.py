@@ -102,10 +102,11 @@ to rescue; ``info["victim_self_freed"]``).
 ## Info
 
 ``is_success``, ``collision``, ``flipped``, ``time_since_sos_s``,
-``time_to_dock_s`` (None until success), ``claw_distance_m``,
+``time_to_dock_s`` (infinite until success), ``claw_distance_m``,
 ``misalignment_rad``, ``start_distance_m`` (rescuer centre to victim centre at
 SOS reception), ``hazard``, ``terrain``, ``victim``, ``rescuer``, ``phase``,
-``events`` (the rescuer's mission events this step), ``failure_reason``.
+``events`` (the rescuer's mission events this step), ``failure_reason``,
+``victim_self_freed``: the same keys at reset and at every step.
 
 ## Arguments
 
@@ -526,7 +527,7 @@ class ApproachEnv(gymnasium.Env):
             "collision": bool(collision),
             "flipped": bool(flipped),
             "time_since_sos_s": round(t, 9),
-            "time_to_dock_s": round(t, 9) if success else None,
+            "time_to_dock_s": round(t, 9) if success else math.inf,
             "claw_distance_m": float(distance),
             "misalignment_rad": float(misalignment),
             "start_distance_m": float(self._start_distance_m),
@@ -537,6 +538,7 @@ class ApproachEnv(gymnasium.Env):
             "phase": me["phase"],
             "events": list(me["events"]),
             "failure_reason": me["failure_reason"],
+            "victim_self_freed": False,
         }
 
     # -- rendering and closing --------------------------------------------------------------------

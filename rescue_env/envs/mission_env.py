@@ -90,14 +90,18 @@ tells whether a rescue was left unfinished.
 Per agent, always: ``phase``, ``role``, ``p_entrapped``, ``alarm``,
 ``entrapped_truth`` (the formal criterion on ground truth), ``sos_received``,
 ``tow_force_n``, ``events`` (this step's list), ``failure_reason`` (None or a
-string) and ``t_s`` (simulated time). No wall-clock values.
+string) and ``t_s`` (simulated time). No wall-clock values. With
+``numeric_infos=True`` every value is a number, a bool or a fixed-shape array
+(phase and role as indices, events as counts, ``failed`` for the reason; see
+:mod:`rescue_env.envs.numeric_infos`), for TorchRL's ``PettingZooWrapper``.
 
 ## Arguments
 
 ``rescue_env.parallel_env(render_mode=None, **config)`` with any field of
 :class:`rescue_env.mission.config.MissionConfig`, e.g. ``parallel_env(scenario="jiggling", num_rovers=3,
 fidelity="fast")``. ``RoverRescueEnv(env_config)`` takes the fields as one mapping (RLlib's
-``EnvContext``); ``render_mode``, ``config`` and ``render_config`` are keyword-only.
+``EnvContext``); ``render_mode``, ``config``, ``render_config`` and ``numeric_infos`` are keyword-only
+(``numeric_infos`` may also come in the mapping).
 ``reset(seed=..., options={"scenario": ..., "victim": ..., "start": "lanes" | "behind_victim"})``
 overrides the scenario, victim and start layout for one episode ("behind_victim" starts the nearest
 other rover 1 m behind the victim on its lane, facing away from it, ready to back in and dock).
@@ -121,7 +125,9 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from detector.criteria import TruthCriterion
+from detector.validation import boolean
 from rescue_env.envs.actions import validate_actions
+from rescue_env.envs.numeric_infos import numeric_info
 from rescue_env.envs.onboard import Onboard
 from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
 from rescue_env.envs.seeding import EpisodeSeeds
@@ -170,9 +176,12 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         render_mode: str | None = None,
         config: MissionConfig | None = None,
         render_config: RenderConfig | None = None,
+        numeric_infos: bool = False,
         **overrides: Any,
     ):
         overrides = {**dict(env_config or {}), **overrides}  # RLlib passes its EnvContext first
+        # An API-layer switch, not a mission field: it may also come in RLlib's env_config mapping.
+        self.numeric_infos = boolean("numeric_infos", overrides.pop("numeric_infos", numeric_infos))
         if render_mode not in (None, "human", "rgb_array"):
             raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         base = config if config is not None else MissionConfig()
@@ -464,6 +473,8 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
                 "failure_reason": failure,
                 "t_s": float(self._t_s),
             }
+        if self.numeric_infos:
+            return {a: numeric_info(info) for a, info in infos.items()}
         return infos
 
     # -- the reference hot path, for tests and benchmarks --------------------------------------------
@@ -587,7 +598,8 @@ def _last_tick(window: tuple) -> tuple:
 
 
 def parallel_env(render_mode: str | None = None, **config: Any) -> RoverRescueEnv:
-    """The mission as a PettingZoo ``ParallelEnv``; keyword arguments are MissionConfig fields."""
+    """The mission as a PettingZoo ``ParallelEnv``; keyword arguments are MissionConfig fields
+    (and ``numeric_infos``)."""
     return RoverRescueEnv(render_mode=render_mode, **config)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import gymnasium
 import numpy as np
 import pytest
@@ -134,7 +136,7 @@ def test_backing_into_the_victim_without_latching_is_a_collision_failure(quick_e
         quick_env, 0, lambda o: reverse_in(o, latch=False), near_start=True
     )
     assert terminated and not truncated
-    assert info["collision"] and not info["is_success"] and info["time_to_dock_s"] is None
+    assert info["collision"] and not info["is_success"] and math.isinf(info["time_to_dock_s"])
     assert total < -quick_env.config.failure_penalty + 5.0
 
 
@@ -145,6 +147,14 @@ def test_time_limit_truncates(quick_env):
         assert steps == 3 and truncated and not terminated and not info["is_success"]
     finally:
         env.close()
+
+
+def test_info_keys_and_types_are_the_same_at_reset_and_step(quick_env):
+    _, first = quick_env.reset(seed=2)
+    _, _, _, _, later = quick_env.step(np.zeros(3, np.float32))
+    assert list(first) == list(later)
+    assert {k: type(v) for k, v in first.items()} == {k: type(v) for k, v in later.items()}
+    assert math.isinf(first["time_to_dock_s"]) and first["victim_self_freed"] is False
 
 
 def test_same_seed_same_episode_and_seeds_differ():
