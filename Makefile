@@ -3,7 +3,7 @@ VENV := .venv
 STAMP := $(VENV)/.rover-rescue-installed
 PY := $(VENV)/bin/python
 
-.PHONY: setup demo test test-fast lint typecheck bench
+.PHONY: setup demo test test-fast integration lint typecheck bench
 
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh
@@ -20,6 +20,10 @@ test: $(STAMP)
 # Everything not marked slow.
 test-fast: $(STAMP)
 	$(PY) -m pytest -n 2 -q -m "not slow"
+
+# RLlib, TorchRL, Tianshou and RL Zoo on the envs, each library in its own venv (.venv-rllib, .venv-ecosystem).
+integration:
+	bash scripts/integration.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -116,7 +116,7 @@ def _add_train_parser(sub) -> None:
     )
     train.add_argument("--her", action="store_true", help="hindsight relabelling (goal task, sac or tqc)")
     train.add_argument("--timesteps", type=int, default=200_000)
-    train.add_argument("--n-envs", type=int, default=2)
+    train.add_argument("--n-envs", type=int, default=None, help="env workers (sb3; default 2)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--out", default="out/train")
     train.add_argument("--eval-freq", type=int, default=10_000, help="timesteps between evaluations")
@@ -172,7 +172,28 @@ def _add_train_parser(sub) -> None:
         help="noise std on the demonstrations' executed throttle and steering, or comma-separated "
         "levels for equal blocks of the episodes, e.g. 0.2,0.3 (default: 0)",
     )
+    _add_rllib_train_options(train)
     train.set_defaults(func=_lazy("agents.app.train_commands:cli_train"))
+
+
+def _add_rllib_train_options(train) -> None:
+    rllib = train.add_argument_group(
+        "RLlib (--engine rllib: multi-agent PPO on the whole mission, one policy shared by all rovers; "
+        "--timesteps, --seed, --out, --learning-rate, --gamma and --batch-size also apply)"
+    )
+    rllib.add_argument(
+        "--engine",
+        choices=["sb3", "rllib"],
+        default="sb3",
+        help="sb3: Stable-Baselines3 on an approach task (the default); rllib: Ray RLlib on the mission",
+    )
+    rllib.add_argument("--env-runners", type=int, default=1, help="Ray actors sampling episodes (default 1)")
+    rllib.add_argument(
+        "--address", default=None, help="Ray cluster to join (default: RAY_ADDRESS, else a local Ray)"
+    )
+    rllib.add_argument(
+        "--resume", default=None, metavar="DIR", help="continue the run in DIR to --timesteps env steps"
+    )
 
 
 def _add_evaluate_parser(sub) -> None:
@@ -183,7 +204,13 @@ def _add_evaluate_parser(sub) -> None:
         help="learned, clone, scripted or a path; on the goal task several, comma-separated "
         "(the scripted rescuer is always compared)",
     )
-    evaluate.add_argument("--task", choices=["goal", "approach"], default="goal")
+    evaluate.add_argument(
+        "--task",
+        choices=["goal", "approach", "mission"],
+        default="goal",
+        help="goal: ApproachGoal-v0 (default); approach: Approach-v0; mission: the whole team on "
+        "Mission-v0 (--policy scripted or an RLlib run folder)",
+    )
     evaluate.add_argument("--episodes", type=int, default=50)
     evaluate.add_argument("--seed", type=int, default=1000)
     evaluate.add_argument("--json", action="store_true")

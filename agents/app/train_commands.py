@@ -45,7 +45,7 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
         algo=args.algo,
         her=getattr(args, "her", False),
         timesteps=args.timesteps,
-        n_envs=args.n_envs,
+        n_envs=args.n_envs if args.n_envs is not None else TrainConfig.n_envs,
         seed=args.seed,
         out=args.out,
         eval_freq=args.eval_freq,
@@ -59,6 +59,13 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
 def cli_train(args: argparse.Namespace) -> int:
     """Train with the command's settings; prints one line, one more after a warm start and one
     for the final evaluation; exit code 0."""
+    if getattr(args, "engine", "sb3") == "rllib":
+        from agents.app.rllib_commands import cli_train_rllib
+
+        return cli_train_rllib(args)
+    if getattr(args, "resume", None) is not None or getattr(args, "address", None) is not None:
+        sys.stderr.write("rover-rescue: error: --resume and --address are options of --engine rllib\n")
+        return 2
     # Here, not at the top: it loads Stable-Baselines3, which `evaluate --policy scripted` does without.
     from agents.training import train as training
 
@@ -139,7 +146,21 @@ def cli_evaluate(args: argparse.Namespace) -> int:
     task = getattr(args, "task", "goal")
     policies = [p for p in str(args.policy).split(",") if p]
     workers = getattr(args, "workers", 1)
-    if task == "goal":
+    if task == "mission":
+        from agents.training import mission_evaluation
+
+        try:
+            report = mission_evaluation.evaluate_mission(
+                policy=args.policy,
+                episodes=args.episodes,
+                seed=args.seed,
+                fidelity=getattr(args, "fidelity", None) or "default",
+            )
+        except (ImportError, FileNotFoundError, ValueError) as error:
+            sys.stderr.write(f"rover-rescue: error: {error}\n")
+            return 2
+        text = mission_evaluation.format_mission_report
+    elif task == "goal":
         report = goal_evaluation.evaluate_goal(
             policies=policies,
             episodes=args.episodes,

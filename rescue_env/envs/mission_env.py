@@ -2,17 +2,15 @@
 
 ## Description
 
-Two (or more) AutoKrawler-like rovers explore their routes on flat or rocky
-ground. In a hazard scenario one of them, the victim, drives onto a ridge that
-high-centres it or into a trap where its wheels dig, and gets stuck through
-contacts and friction alone. Its onboard Naive Bayes detector notices that its
-wheel odometry and its reference sensor disagree while it is not moving; the
-alarm raises an SOS that travels through a lossy, delayed, range-limited radio
-channel with its estimated position. The nearest free rover receives it and
-becomes the rescuer: it must drive to the victim, bring the claw on its rear
-tow point to the victim's tow point, latch, and pull the victim free with the
-winch or by driving away. Once the victim moves again under its own wheels,
-the line is released and both resume exploring.
+Two (or more) AutoKrawler-like rovers explore their routes on flat or rocky ground. In a hazard
+scenario one of them, the victim, drives onto a ridge that high-centres it or into a trap where its
+wheels dig, and gets stuck through contacts and friction alone. Its onboard Naive Bayes detector
+notices that its wheel odometry and its reference sensor disagree while it is not moving; the alarm
+raises an SOS that travels through a lossy, delayed, range-limited radio channel with its estimated
+position. The nearest free rover receives it and becomes the rescuer: it must drive to the victim,
+bring the claw on its rear tow point to the victim's tow point, latch, and pull the victim free with
+the winch or by driving away. Once the victim moves again under its own wheels, the line is released
+and both resume exploring.
 
 This module is the PettingZoo layer. The physics runs on a :class:`~rescue_env.sim.world.World`, the
 mission logic in :mod:`rescue_env.mission.mission`, the layout in :mod:`rescue_env.mission.layout`, the
@@ -62,38 +60,33 @@ report (the ``dock`` block), the current waypoint and a local height patch.
 
 ## Rewards
 
-Per role, see :mod:`rescue_env.mission.rules`: explorers earn route progress
-(1 per metre); the rescuer earns approach progress of its claw towards the
-victim's tow point (1 per metre), +5 at the latch and +10 when the victim is
-freed, minus 0.05 per second of rescue; the victim earns +10 when freed;
-everyone +20 at mission success; penalties -0.2 per step in a collision, -20
-for a flip, -5 to the rescuer for a broken line. Rewards are Python floats.
+Per role, see :mod:`rescue_env.mission.rules`: explorers earn route progress (1 per metre); the
+rescuer earns approach progress of its claw towards the victim's tow point (1 per metre), +5 at the
+latch and +10 when the victim is freed, minus 0.05 per second of rescue; the victim earns +10 when
+freed; everyone +20 at mission success; penalties -0.2 per step in a collision, -20 for a flip, -5
+to the rescuer for a broken line. Rewards are Python floats.
 
 ## Starting State
 
-A layout drawn from the seed (:func:`rescue_env.mission.layout.make_layout`):
-rovers at the start of their lanes, the hazard across the victim's route
-about 2.5 m ahead. The rovers settle on the ground for ``settle_s`` before
-the first observation.
+A layout drawn from the seed (:func:`rescue_env.mission.layout.make_layout`): rovers at the start of
+their lanes, the hazard across the victim's route about 2.5 m ahead. The rovers settle on the ground
+for ``settle_s`` before the first observation.
 
 ## Episode End
 
-Termination (every agent at once): mission success (phase ``done``: both
-rovers made 1 m of route progress after the line's release) or an
-unrecoverable failure (a flip, the last tow line broken while the victim is
-still trapped); ``infos[agent]["failure_reason"]`` says which. Truncation at
-``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then
-tells whether a rescue was left unfinished.
+Termination (every agent at once): mission success (phase ``done``: both rovers made 1 m of route
+progress after the line's release) or an unrecoverable failure (a flip, the last tow line broken
+while the victim is still trapped); ``infos[agent]["failure_reason"]`` says which. Truncation at
+``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then tells whether a rescue
+was left unfinished.
 
 ## Infos
 
-Per agent, always: ``phase``, ``role``, ``p_entrapped``, ``alarm``,
-``entrapped_truth`` (the formal criterion on ground truth), ``sos_received``,
-``tow_force_n``, ``events`` (this step's list), ``failure_reason`` (None or a
-string) and ``t_s`` (simulated time). No wall-clock values. With
-``numeric_infos=True`` every value is a number, a bool or a fixed-shape array
-(phase and role as indices, events as counts, ``failed`` for the reason; see
-:mod:`rescue_env.envs.numeric_infos`), for TorchRL's ``PettingZooWrapper``.
+Per agent, always: ``phase``, ``role``, ``p_entrapped``, ``alarm``, ``entrapped_truth`` (the formal
+criterion on ground truth), ``sos_received``, ``tow_force_n``, ``events`` (this step's list),
+``failure_reason`` (None or a string) and ``t_s`` (simulated time). No wall-clock values. With
+``numeric_infos=True`` every value is a number, a bool or a fixed-shape array (phase and role as
+indices, events as counts, ``failed`` for the reason; :mod:`rescue_env.envs.numeric_infos`).
 
 ## Arguments
 
@@ -480,13 +473,8 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
     # -- the reference hot path, for tests and benchmarks --------------------------------------------
 
     def use_tick_by_tick(self, enabled: bool = True) -> None:
-        """Run the sensors, detector and alarm once per sensor tick instead of once per window.
-
-        The per-tick forms are the reference semantics the windows reproduce
-        (same readings, same random draws); tests compare the two and the env
-        benchmark times them side by side. Takes effect at once and in later
-        episodes, until called with ``False``.
-        """
+        """Run the sensors, detector and alarm once per sensor tick (the reference semantics the
+        windows reproduce, same readings and draws) instead of once per window, from now on."""
         self._tick_by_tick = bool(enabled)
         if self._episode_ready:
             self._use_hot_path(self._tick_by_tick)

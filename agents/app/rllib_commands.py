@@ -1,0 +1,94 @@
+"""``rover-rescue train --engine rllib``: the train command's options for :mod:`agents.training.rllib`.
+
+RLlib is optional (its own venv, the ``rllib`` extra); without it the command
+says so in one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+#: Train options that only the Stable-Baselines3 engine reads (their parser defaults are None or False).
+SB3_ONLY_OPTIONS = (
+    "task",
+    "n_envs",
+    "her",
+    "max_steps",
+    "near_start_probability",
+    "torch_threads",
+    "max_wall_minutes",
+    "net_arch",
+    "ent_coef",
+    "tau",
+    "buffer_size",
+    "learning_starts",
+    "train_freq",
+    "gradient_steps",
+    "n_sampled_goal",
+    "goal_selection_strategy",
+)
+
+
+def rllib_config_from_args(args: argparse.Namespace):
+    """The :class:`~agents.training.rllib.RllibTrainConfig` of the train command's arguments."""
+    from agents.training.rllib import RllibTrainConfig
+
+    sb3_only = [name for name in SB3_ONLY_OPTIONS if getattr(args, name, None) not in (None, False)]
+    if args.algo != "ppo":
+        sb3_only.insert(0, "algo")
+    if getattr(args, "bc_episodes", 0):
+        sb3_only.append("bc_episodes")
+    if sb3_only:
+        names = ", ".join("--" + name.replace("_", "-") for name in sb3_only)
+        raise ValueError(f"{names}: not an option of --engine rllib (multi-agent PPO on the mission)")
+    overrides = {
+        "learning_rate": args.learning_rate,
+        "gamma": args.gamma,
+        "train_batch_size": args.batch_size,
+    }
+    return RllibTrainConfig(
+        timesteps=args.timesteps,
+        env_runners=args.env_runners,
+        seed=args.seed,
+        out=args.resume or args.out,
+        address=args.address,
+        **{name: value for name, value in overrides.items() if value is not None},
+    )
+
+
+def cli_train_rllib(args: argparse.Namespace) -> int:
+    """Train (or resume) a multi-agent PPO run; one line per iteration and a last one; exit code 0."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        sys.stderr.write(
+            'rover-rescue: error: --engine rllib needs Ray RLlib: pip install -e ".[rllib]" in a venv '
+            "of its own (RLlib pins gymnasium; see the README)\n"
+        )
+        return 2
+    from agents.training import rllib
+
+    try:
+        config = rllib_config_from_args(args)
+    except (TypeError, ValueError) as error:
+        sys.stderr.write(f"rover-rescue: error: {error}\n")
+        return 2
+
+    def report(line: dict) -> None:
+        print(
+            f"iteration {line['iteration']}: {line['env_steps']} env steps, "
+            f"{line['env_steps_per_s']} steps/s, mean return {line['episode_return_mean']}",
+            flush=True,
+        )
+
+    try:
+        summary = rllib.train(config, resume=args.resume is not None, on_iteration=report)
+    except FileNotFoundError as error:
+        sys.stderr.write(f"rover-rescue: error: {error}\n")
+        return 2
+    print(
+        f"trained multi-agent PPO to {summary['env_steps']} env steps in {summary['wall_time_s']:.0f} s "
+        f"({summary['env_steps_per_s']} steps/s while training); outputs in {config.out}"
+    )
+    return 0
