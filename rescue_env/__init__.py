@@ -44,7 +44,13 @@ def env(render_mode: str | None = None, **config: Any):
     return make(render_mode=render_mode, **config)
 
 
-def _register() -> None:
+def register_envs() -> None:
+    """Register the envs with Gymnasium and PettingZoo (importing the package already does).
+
+    For worker processes that build envs by plain id without importing the package, e.g. RLlib's
+    env runners: ``ray.init(runtime_env={"worker_process_setup_hook": "rescue_env.register_envs"})``.
+    Calling it again changes nothing.
+    """
     # Importing the package twice (e.g. a spawned SubprocVecEnv worker) must not warn about overrides.
     if MISSION_ENV_ID not in pettingzoo.parallel_registry:
         pettingzoo.register(
@@ -60,4 +66,4 @@ def _register() -> None:
         gymnasium.register(id=APPROACH_ENV_ID, entry_point="rescue_env.envs.approach:ApproachEnv")
 
 
-_register()
+register_envs()

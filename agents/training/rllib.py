@@ -158,7 +158,13 @@ def train(cfg: RllibTrainConfig, resume: bool = False, on_iteration=None) -> dic
         raise FileNotFoundError(f"--resume {out}: no {CHECKPOINT}/ in that folder")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    ray.init(address=cfg.address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    ray.init(
+        address=cfg.address,
+        ignore_reinit_error=True,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"worker_process_setup_hook": "rescue_env.register_envs"},
+    )
     register_envs()
     algo = algorithm_config(cfg).build_algo()
     try:

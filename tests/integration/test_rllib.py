@@ -17,7 +17,9 @@ from agents.training import rllib  # noqa: E402
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    # The hook registers the envs in every worker, so plain ids work there too.
+    hook = {"worker_process_setup_hook": "rescue_env.register_envs"}
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=hook)
     yield
     ray.shutdown()
 
@@ -46,12 +48,13 @@ def test_multi_agent_iteration_checkpoint_resume_and_team(tmp_path):
     env.close()
 
 
-def test_single_agent_approach_by_id():
+@pytest.mark.parametrize("env_id", ["rescue_env:RoverRescue/Approach-v0", "RoverRescue/Approach-v0"])
+def test_single_agent_approach_by_id(env_id):
     from ray.rllib.algorithms.ppo import PPOConfig
 
     config = (
         PPOConfig()
-        .environment("rescue_env:RoverRescue/Approach-v0", env_config={"max_steps": 50})
+        .environment(env_id, env_config={"max_steps": 50})
         .env_runners(num_env_runners=1)
         .training(train_batch_size_per_learner=100, minibatch_size=50, num_epochs=1)
     )
