@@ -7,7 +7,8 @@ Runs in the RLlib venv (``scripts/integration.sh`` builds ``.venv-rllib``)::
 For each runner count: a multi-agent PPO run (:mod:`agents.training.rllib`, the
 fast preset) of ``--iterations`` iterations after one warm-up; per iteration,
 env steps over the env runners' sampling time (sampling rate, and per runner)
-and the learner update's time for one train batch. A cluster of N nodes with
+and the learner update's time for one train batch (sampling: the iteration's
+wall time minus the update). A cluster of N nodes with
 R runners each samples at most N * R times the per-runner rate; the learner's
 time per batch is the bound that does not shrink with more runners, so one
 iteration takes at least ``learn_s`` plus ``batch / (N * R * per_runner_rate)``.
@@ -40,8 +41,13 @@ def measure(runners: int, iterations: int, batch: int) -> dict:
         wall = time.perf_counter() - start
     timed = lines[1:]  # the first iteration warms up the runners and the learner
     steps = statistics.median(line["env_steps_per_s"] for line in timed)
-    sample_rate = statistics.median(batch / line["sample_s"] for line in timed if line["sample_s"])
+    # RLlib's timers are smoothed over iterations (the warm-up included): the learner's is steady,
+    # the sampling time is taken as the iteration's wall time minus the learner update.
     learn = statistics.median(line["learn_s"] for line in timed if line["learn_s"] is not None)
+    sample_rate = statistics.median(
+        line["env_steps_per_s"] * line["iteration_wall_s"] / (line["iteration_wall_s"] - learn)
+        for line in timed
+    )
     return {
         "env_runners": runners,
         "iterations_timed": len(timed),
