@@ -25,8 +25,9 @@ def test_pettingzoo_wrapper_on_the_mission():
     env.close()
 
 
-def test_gym_env_by_id():
-    env = GymEnv("rescue_env:RoverRescue/Approach-v0")
+@pytest.mark.parametrize("env_id", ["rescue_env:RoverRescue/Approach-v0", "RoverRescue/Approach-v0"])
+def test_gym_env_by_id(env_id):
+    env = GymEnv(env_id)  # the plain id: registered by the import of rescue_env above
     check_env_specs(env)
     assert env.rollout(20)["next", "observation"].shape == (20, 97)
     env.close()
