@@ -176,6 +176,8 @@ def resolve_policy_path(policy: str | Path) -> Path:
     if path.suffix != ".zip" and path.with_suffix(".zip").is_file():
         path = path.with_suffix(".zip")
     if not path.is_file():
+        if path.suffix == ".zip" or len(path.parts) > 1:
+            raise ValueError(f"policy file {str(policy)!r} does not exist")
         raise ValueError(
             f"policy {str(policy)!r} is not 'learned', 'clone', 'scripted', a model .zip or a train folder"
         )
@@ -220,10 +222,15 @@ def load_model(path: Path, algo: str | None = None):
     cls = _algorithm_class(path, algo)
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-    if not issubclass(cls, OffPolicyAlgorithm):
-        return cls.load(str(path), device="cpu")
-    acting_only = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
-    return cls.load(str(path), device="cpu", custom_objects=acting_only)
+    kwargs: dict[str, Any] = {"device": "cpu"}
+    if issubclass(cls, OffPolicyAlgorithm):
+        kwargs["custom_objects"] = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
+    try:
+        return cls.load(str(path), **kwargs)
+    except Exception as exc:  # a truncated or foreign zip fails anywhere inside SB3's loader
+        raise ValueError(
+            f"{path}: cannot load the {cls.__name__} model ({type(exc).__name__}: {exc})"
+        ) from exc
 
 
 def is_goal_model(model: Any) -> bool:

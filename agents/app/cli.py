@@ -9,8 +9,47 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
+import os
+import pickle
 import sys
+import zipfile
 from collections.abc import Callable, Sequence
+
+
+def _int_at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (argparse names the option in its error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _float_in(low: float, high: float = math.inf, *, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number in ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+    bounds = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
+            raise argparse.ArgumentTypeError(f"must be a number in {bounds}, got {text!r}")
+        return value
+
+    return parse
+
+
+COUNT, POSITIVE, NON_NEGATIVE = _int_at_least(1), _float_in(0.0, low_open=True), _int_at_least(0)
+UNIT = _float_in(0.0, 1.0)
 
 
 def _noise_levels(text: str) -> float | tuple[float, ...]:
@@ -52,9 +91,12 @@ def _lazy(target: str) -> Callable[[argparse.Namespace], int | None]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rover-rescue",
         description="Planetary rovers that detect their own entrapment and rescue each other.",
+    )
+    parser.add_argument(
+        "--debug", action="store_true", help=f"show the traceback of an error (or {DEBUG_VARIABLE}=1)"
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -63,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     replay = detect.add_parser("replay", help="replay the paper's experiment through the detectors")
     replay.add_argument("--out", default="out/replay", help="output folder (default: out/replay)")
-    replay.add_argument("--seed", type=int, default=0)
+    replay.add_argument("--seed", type=NON_NEGATIVE, default=0)
     replay.add_argument(
         "--source",
         choices=["synthetic", "sim"],
@@ -73,29 +115,29 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(func=_lazy("rescue_env.data.replay:cli_replay"))
 
     fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
-    fit.add_argument("--seeds", type=int, default=4, help="training seeds per scenario")
-    fit.add_argument("--eval-seeds", type=int, default=4, help="held-out seeds per scenario")
-    fit.add_argument("--duration", type=float, default=None, help="seconds per recording")
+    fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
+    fit.add_argument("--eval-seeds", type=COUNT, default=4, help="held-out seeds per scenario")
+    fit.add_argument("--duration", type=POSITIVE, default=None, help="seconds per recording")
     fit.add_argument("--out", default="out/fit", help="output folder")
     fit.add_argument("--json", action="store_true", help="print the result as JSON only")
     fit.set_defaults(func=_lazy("rescue_env.data.fitting:cli_fit"))
 
     record = sub.add_parser("record", help="drive one rover through a scenario and log its sensors")
     record.add_argument("--scenario", required=True, choices=["flat", "rocky", "high_centered", "jiggling"])
-    record.add_argument("--seed", type=int, default=0)
-    record.add_argument("--duration", type=float, default=None, help="seconds (default: scenario's)")
+    record.add_argument("--seed", type=NON_NEGATIVE, default=0)
+    record.add_argument("--duration", type=POSITIVE, default=None, help="seconds (default: scenario's)")
     record.add_argument("--out", required=True, help="output .npz file")
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))
 
     demo = sub.add_parser("demo", help="run the scripted rescue end to end and write video, plots, timeline")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=NON_NEGATIVE, default=0)
     demo.add_argument("--scenario", choices=["high_centered", "jiggling"], default="high_centered")
     demo.add_argument("--rescuer", default="scripted", help="scripted, learned, or a path to an SB3 policy")
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     demo.add_argument("--no-video", action="store_true", help="skip the video")
     demo.add_argument("--json", action="store_true", help="print summary.json to stdout and nothing else")
-    demo.add_argument("--max-cycles", type=int, default=None, help="cap on control steps")
+    demo.add_argument("--max-cycles", type=COUNT, default=None, help="cap on control steps")
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
 
     _add_train_parser(sub)
@@ -115,52 +157,58 @@ def _add_train_parser(sub) -> None:
         "(the default with --bc-episodes, which only it has)",
     )
     train.add_argument("--her", action="store_true", help="hindsight relabelling (goal task, sac or tqc)")
-    train.add_argument("--timesteps", type=int, default=200_000)
-    train.add_argument("--n-envs", type=int, default=None, help="env workers (sb3; default 2)")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--timesteps", type=COUNT, default=200_000)
+    train.add_argument("--n-envs", type=COUNT, default=None, help="env workers (sb3; default 2)")
+    train.add_argument("--seed", type=NON_NEGATIVE, default=0)
     train.add_argument("--out", default="out/train")
-    train.add_argument("--eval-freq", type=int, default=10_000, help="timesteps between evaluations")
-    train.add_argument("--eval-episodes", type=int, default=10)
+    train.add_argument("--eval-freq", type=NON_NEGATIVE, default=10_000, help="timesteps between evaluations (0: none)")
+    train.add_argument("--eval-episodes", type=COUNT, default=10)
     train.add_argument(
         "--max-steps",
-        type=int,
+        type=COUNT,
         default=None,
         help="time limit of training episodes (goal: actions, default 150; approach: control steps, 600)",
     )
     train.add_argument(
         "--near-start-probability",
-        type=float,
+        type=UNIT,
         default=None,
         help="chance that a training episode starts the rescuer behind the victim (curriculum; "
         "evaluations never do)",
     )
     train.add_argument(
-        "--torch-threads", type=int, default=None, help="threads of the gradient steps (default 1)"
+        "--torch-threads", type=COUNT, default=None, help="threads of the gradient steps (default 1)"
     )
     train.add_argument(
         "--max-wall-minutes",
-        type=float,
+        type=POSITIVE,
         default=None,
         help="stop learning after this many wall minutes (then the final evaluation)",
     )
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
-    hyper.add_argument("--learning-rate", type=float, default=None)
-    hyper.add_argument("--batch-size", type=int, default=None)
-    hyper.add_argument("--gamma", type=float, default=None)
+    hyper.add_argument("--learning-rate", type=POSITIVE, default=None)
+    hyper.add_argument("--batch-size", type=COUNT, default=None)
+    hyper.add_argument("--gamma", type=UNIT, default=None)
     hyper.add_argument("--net-arch", type=_net_arch, default=None, help="hidden layer sizes, e.g. 256,256")
     hyper.add_argument("--ent-coef", type=_entropy, default=None, help="a number, auto or auto_<initial>")
-    hyper.add_argument("--tau", type=float, default=None, help="target averaging (sac, tqc)")
-    hyper.add_argument("--buffer-size", type=int, default=None, help="replay transitions (sac, tqc)")
-    hyper.add_argument("--learning-starts", type=int, default=None, help="random steps first (sac, tqc)")
-    hyper.add_argument("--train-freq", type=int, default=None, help="env steps per training round")
-    hyper.add_argument("--gradient-steps", type=int, default=None, help="per training round, -1: as many")
-    hyper.add_argument("--n-sampled-goal", type=int, default=None, help="HER goals per transition")
+    hyper.add_argument(
+        "--tau", type=_float_in(0.0, 1.0, low_open=True), default=None, help="target averaging (sac, tqc)"
+    )
+    hyper.add_argument("--buffer-size", type=COUNT, default=None, help="replay transitions (sac, tqc)")
+    hyper.add_argument(
+        "--learning-starts", type=NON_NEGATIVE, default=None, help="random steps first (sac, tqc)"
+    )
+    hyper.add_argument("--train-freq", type=COUNT, default=None, help="env steps per training round")
+    hyper.add_argument(
+        "--gradient-steps", type=_int_at_least(-1), default=None, help="per training round, -1: as many"
+    )
+    hyper.add_argument("--n-sampled-goal", type=COUNT, default=None, help="HER goals per transition")
     hyper.add_argument(
         "--goal-selection-strategy", choices=["future", "final", "episode"], default=None, help="HER goals"
     )
     train.add_argument(
         "--bc-episodes",
-        type=int,
+        type=NON_NEGATIVE,
         default=0,
         help="scripted demonstrations to behaviour-clone before PPO fine-tunes (approach task; "
         "default: 0, none)",
@@ -187,7 +235,9 @@ def _add_rllib_train_options(train) -> None:
         default="sb3",
         help="sb3: Stable-Baselines3 on an approach task (the default); rllib: Ray RLlib on the mission",
     )
-    rllib.add_argument("--env-runners", type=int, default=1, help="Ray actors sampling episodes (default 1)")
+    rllib.add_argument(
+        "--env-runners", type=NON_NEGATIVE, default=1, help="Ray actors sampling episodes (default 1)"
+    )
     rllib.add_argument(
         "--address", default=None, help="Ray cluster to join (default: RAY_ADDRESS, else a local Ray)"
     )
@@ -211,10 +261,12 @@ def _add_evaluate_parser(sub) -> None:
         help="goal: ApproachGoal-v0 (default); approach: Approach-v0; mission: the whole team on "
         "Mission-v0 (--policy scripted or an RLlib run folder)",
     )
-    evaluate.add_argument("--episodes", type=int, default=50)
-    evaluate.add_argument("--seed", type=int, default=1000)
+    evaluate.add_argument("--episodes", type=COUNT, default=50)
+    evaluate.add_argument("--seed", type=NON_NEGATIVE, default=1000)
     evaluate.add_argument("--json", action="store_true")
-    evaluate.add_argument("--workers", type=int, default=1, help="processes (seeded episodes: same results)")
+    evaluate.add_argument(
+        "--workers", type=COUNT, default=1, help="processes (seeded episodes: same results)"
+    )
     evaluate.add_argument(
         "--fidelity",
         choices=["default", "fast"],
@@ -224,11 +276,49 @@ def _add_evaluate_parser(sub) -> None:
     evaluate.set_defaults(func=_lazy("agents.app.train_commands:cli_evaluate"))
 
 
+class _Parser(argparse.ArgumentParser):
+    """One line for a mistake in the arguments, as for every other user error (argparse adds the usage)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"rover-rescue: error: {message} (see {self.prog} --help)\n")
+
+
+#: What a user's mistake raises: a bad value (``ValueError``), a file that is missing, unreadable,
+#: corrupt or foreign, an optional library that is not installed.
+USER_ERRORS = (ValueError, OSError, EOFError, ImportError, zipfile.BadZipFile, pickle.UnpicklingError)
+DEBUG_VARIABLE = "ROVER_RESCUE_DEBUG"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; a user error is one line ``rover-rescue: error: ...`` and exit status 2.
+
+    ``--debug`` (or ``ROVER_RESCUE_DEBUG=1``) lets the exception and its traceback through instead.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
-    result = args.func(args)
+    try:
+        result = args.func(args)
+    except USER_ERRORS as error:
+        if args.debug or os.environ.get(DEBUG_VARIABLE, "") not in ("", "0"):
+            raise
+        sys.stderr.write(f"rover-rescue: error: {describe_error(error)}\n")
+        return 2
     return int(result or 0)
+
+
+def describe_error(error: BaseException) -> str:
+    """The one-line message of a user error: the file and the problem for OS errors."""
+    if isinstance(error, FileExistsError) and error.filename is not None:
+        return f"{error.filename}: exists and is not a folder (an output path needs a folder there)"
+    if isinstance(error, NotADirectoryError) and error.filename is not None:
+        return f"{error.filename}: a part of this path is a file, not a folder"
+    if isinstance(error, OSError) and error.filename is not None:
+        reason = error.strerror or type(error).__name__
+        return f"{error.filename}: {reason}"
+    text = " ".join(str(error).split()) or type(error).__name__
+    if isinstance(error, ImportError) and error.name and "install" not in text:
+        return f"{text} (an optional dependency: see the README's install notes)"
+    return text
 
 
 if __name__ == "__main__":

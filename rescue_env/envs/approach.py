@@ -126,6 +126,7 @@ one episode's hazard kind, terrain or start.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -545,7 +546,7 @@ class ApproachEnv(gymnasium.Env):
 
     def render(self):
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            warnings.warn("render() called without a render_mode; pass render_mode='rgb_array'", stacklevel=2)
             return None
         if self._env is None:
             raise RuntimeError("render() needs a reset() first")

@@ -106,6 +106,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from typing import Any
 
 import gymnasium
@@ -435,7 +436,7 @@ class ApproachGoalEnv(gymnasium.Env):
 
     def render(self):
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            warnings.warn("render() called without a render_mode; pass render_mode='rgb_array'", stacklevel=2)
             return None
         return self.mission_env.render()
 

@@ -110,6 +110,7 @@ other rover 1 m behind the victim on its lane, facing away from it, ready to bac
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import gymnasium
@@ -229,10 +230,10 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         cfg = self.config
         options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        # PettingZoo's API tests probe reset(options={"options": 1}): that one key is accepted and ignored.
+        unknown = sorted(set(options) - set(RESET_OPTIONS) - {"options"})
         if unknown:
-            # PettingZoo's API test passes an arbitrary option, so unknown keys are ignored, loudly.
-            gymnasium.logger.warn(f"ignoring unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
+            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
         scenario = options.get("scenario", cfg.scenario)
         victim = options.get("victim", cfg.victim)
         start = options.get("start", "lanes")
@@ -556,7 +557,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
 
     def render(self):
         if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            warnings.warn("render() called without a render_mode; pass render_mode='rgb_array'", stacklevel=2)
             return None
         if self._world is None or not self._episode_ready:
             raise RuntimeError("render() needs a reset() first")

@@ -36,9 +36,9 @@ def test_sb3_only_options_are_refused_by_name(extra, named):
         rllib_config_from_args(_args(*extra))
 
 
-def test_bad_values_name_the_field():
-    with pytest.raises(ValueError, match="env_runners"):
-        rllib_config_from_args(_args("--env-runners", "-1"))
+def test_bad_values_are_refused():
+    with pytest.raises(SystemExit):
+        _args("--env-runners", "-1")
     with pytest.raises(ValueError, match="minibatch_size"):
         rllib_config_from_args(_args("--batch-size", "100"))
 

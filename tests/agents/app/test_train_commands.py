@@ -186,8 +186,9 @@ def test_train_command_defaults_to_the_goal_task_and_takes_the_off_policy_settin
         and seen.pop("config").batch_size == ALGORITHM_DEFAULTS["sac"]["batch_size"]
     )
     assert main(["train", "--task", "approach"]) == 0 and seen.pop("config").task is Task.APPROACH
+    assert main(["train", "--her"]) == 2  # PPO cannot relabel: one line, status 2
     with pytest.raises(ValueError, match="her needs"):
-        main(["train", "--her"])  # PPO cannot relabel
+        main(["--debug", "train", "--her"])
     for bad in (["--net-arch", "64,x"], ["--ent-coef", "lots"], ["--task", "maze"], ["--algo", "td3"]):
         with pytest.raises(SystemExit):
             main(["train", *bad])

@@ -184,6 +184,13 @@ def test_bad_configuration_is_rejected():
     env.close()
 
 
+def test_unknown_reset_options_raise_except_the_checkers_probe(flat_env):
+    with pytest.raises(ValueError, match=r"\['vicitm'\]") as caught:
+        flat_env.reset(seed=0, options={"vicitm": "rover_1"})
+    assert "\x1b" not in str(caught.value)  # no terminal colour codes in messages
+    flat_env.reset(seed=0, options={"options": 1})  # what PettingZoo's api tests pass
+
+
 def test_three_rovers_and_mixed_reference_sensors():
     env = rescue_env.parallel_env(
         num_rovers=3, reference_sensors=("tracker", "vo", "tracker"), max_cycles=5, **FAST
