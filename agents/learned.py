@@ -314,9 +314,14 @@ class LearnedRescuer:
         """
         path = resolve_policy_path(policy)
         model = load_model(path, algo)
-        if is_goal_model(model):
-            return cls(model, deterministic=deterministic, task=goal_task_spec_for(path))
-        return cls(model, load_normalizer(stats_path_for(path)), deterministic=deterministic)
+        goal = is_goal_model(model)
+        normalizer = None if goal else load_normalizer(stats_path_for(path))  # names its own file
+        try:
+            if goal:
+                return cls(model, deterministic=deterministic, task=goal_task_spec_for(path))
+            return cls(model, normalizer, deterministic=deterministic)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from exc  # name the file whose model does not fit
 
     def reset(self, env: Any = None) -> None:
         """Start of an episode (or of a rescue): a goal policy drops the action it was holding."""
@@ -417,8 +422,13 @@ def load_normalizer(path: str | Path):
         return None
     from stable_baselines3.common.vec_env import VecNormalize
 
-    with path.open("rb") as handle:
-        normalizer = pickle.load(handle)
+    try:
+        with path.open("rb") as handle:
+            normalizer = pickle.load(handle)
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError, TypeError) as exc:
+        raise ValueError(
+            f"{path}: not readable VecNormalize statistics ({type(exc).__name__}: {exc})"
+        ) from None
     if not isinstance(normalizer, VecNormalize):
         raise ValueError(f"{path} does not hold VecNormalize statistics (got {type(normalizer).__name__})")
     normalizer.training = False

@@ -161,7 +161,9 @@ def _add_train_parser(sub) -> None:
     train.add_argument("--n-envs", type=COUNT, default=None, help="env workers (sb3; default 2)")
     train.add_argument("--seed", type=NON_NEGATIVE, default=0)
     train.add_argument("--out", default="out/train")
-    train.add_argument("--eval-freq", type=NON_NEGATIVE, default=10_000, help="timesteps between evaluations (0: none)")
+    train.add_argument(
+        "--eval-freq", type=NON_NEGATIVE, default=10_000, help="timesteps between evaluations (0: none)"
+    )
     train.add_argument("--eval-episodes", type=COUNT, default=10)
     train.add_argument(
         "--max-steps",

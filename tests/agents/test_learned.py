@@ -144,8 +144,10 @@ def test_policy_paths_are_resolved_or_rejected(tmp_path):
     assert resolve_policy_path(POLICY_DIR / SHIPPED_POLICY) == POLICY_DIR / f"{SHIPPED_POLICY}.zip"
     with pytest.raises(ValueError, match="neither best_model.zip nor final_model.zip"):
         resolve_policy_path(tmp_path)
-    with pytest.raises(ValueError, match="is not 'learned'"):
+    with pytest.raises(ValueError, match="nothing.zip' does not exist"):
         resolve_policy_path(tmp_path / "nothing.zip")
+    with pytest.raises(ValueError, match="is not 'learned'"):
+        resolve_policy_path("nothing")
     assert resolve_policy_path("clone") == POLICY_DIR / f"{CLONE_POLICY}.zip"
     with pytest.raises(ValueError, match="algo"):
         LearnedRescuer.load("learned", algo="dqn")

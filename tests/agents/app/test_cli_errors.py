@@ -68,3 +68,18 @@ def test_debug_shows_the_exception(tmp_path, monkeypatch):
     monkeypatch.setenv(DEBUG_VARIABLE, "1")
     with pytest.raises(ValueError, match="does not exist"):
         main(["evaluate", "--policy", missing, "--episodes", "1"])
+
+
+def test_a_policy_for_other_spaces_and_bad_statistics_are_named(tmp_path, capsys):
+    from stable_baselines3 import PPO
+
+    foreign = tmp_path / "pendulum.zip"
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=16, batch_size=16, device="cpu").save(foreign)
+    assert main(["evaluate", "--policy", str(foreign), "--episodes", "1"]) == 2
+    _one_line_error(capsys, str(foreign), "observation shape")
+    clone = tmp_path / "clone.zip"
+    clone.write_bytes((POLICY_DIR / "approach_ppo.zip").read_bytes())
+    stats = tmp_path / "clone_vecnormalize.pkl"
+    stats.write_bytes(b"\x80\x04junk")
+    assert main(["evaluate", "--task", "approach", "--policy", str(clone), "--episodes", "1"]) == 2
+    _one_line_error(capsys, str(stats), "VecNormalize")
