@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
+
+from rescue_env.data.atomic import atomic_path, write_json_atomic
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -42,17 +42,6 @@ def _policy_figures(report: dict, model: Path) -> dict:
     for key in ("episodes", "seed", "fidelity", "env_id"):
         figures.setdefault(key, report.get(key))
     return figures
-
-
-def _write_atomically(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _evaluation_at(run_dir: Path, steps: int) -> dict:
@@ -97,8 +86,9 @@ def ship(run_dir: Path, evaluation: Path, model: str, name: str, at_steps: int |
     summary["evaluation"] = figures
     zip_out, json_out = POLICY_DIR / f"{name}.zip", POLICY_DIR / f"{name}.json"
     # SB3 appends ".zip" to a name without it, so the temporary name keeps the suffix.
-    _write_atomically(zip_out, lambda tmp: model.save(str(tmp), exclude=["replay_buffer"]))
-    _write_atomically(json_out, lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    with atomic_path(zip_out) as tmp:
+        model.save(str(tmp), exclude=["replay_buffer"])
+    write_json_atomic(json_out, summary)
     return zip_out, json_out
 
 

@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rescue_env.data.atomic import atomic_path, partial_path, write_json_atomic
+
 #: Render every this many control steps (10 Hz control: 3.3 frames per simulated second). A frame
 #: of the rocky scene costs about 3 control steps of physics (TinyRenderer's cost follows the terrain's
 #: triangles), so this keeps the video to about half the demo's run time.
@@ -120,20 +122,27 @@ class _VideoWriter:
             import imageio_ffmpeg  # noqa: F401
 
             self.path = out_dir / "rescue.mp4"
+            self._partial = partial_path(self.path)
             self._writer = imageio.get_writer(
-                self.path, fps=VIDEO_FPS, codec="libx264", quality=6, macro_block_size=16
+                self._partial, fps=VIDEO_FPS, codec="libx264", quality=6, macro_block_size=16
             )
         except ImportError:
             self.path = out_dir / "rescue.gif"
-            self._writer = imageio.get_writer(self.path, mode="I", duration=1.0 / VIDEO_FPS, loop=0)
+            self._partial = partial_path(self.path)
+            self._writer = imageio.get_writer(self._partial, mode="I", duration=1.0 / VIDEO_FPS, loop=0)
         self.frames = 0
 
     def add(self, frame: np.ndarray) -> None:
         self._writer.append_data(frame)
         self.frames += 1
 
-    def close(self) -> None:
+    def close(self, keep: bool = True) -> None:
+        """Finish the file and move it into place (``keep=False``: drop it, e.g. after an error)."""
         self._writer.close()
+        if keep:
+            os.replace(self._partial, self.path)
+        else:
+            self._partial.unlink(missing_ok=True)
 
 
 def run_demo(
@@ -172,12 +181,14 @@ def run_demo(
     team = ScriptedTeam.for_env(env, rescuer_factory=factory)
     writer = _VideoWriter(out_dir) if video else None
     start = time.perf_counter()
+    finished = False
     try:
         record = _run_mission(env, team, seed, writer, progress)
         known_map, layout, cfg = env.known_map(), env.layout, env.config
+        finished = True
     finally:
         if writer is not None:
-            writer.close()
+            writer.close(keep=finished)  # an interrupted run leaves no truncated video behind
         env.close()
     wall_s = time.perf_counter() - start
     summary = summarize(record)
@@ -189,7 +200,7 @@ def run_demo(
         "video_frames": writer.frames if writer is not None else 0,
         **_write_figures(record, out_dir, cfg, summary, known_map, layout),
     }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json_atomic(out_dir / "summary.json", summary)
     summary["_wall_s"] = wall_s  # for the printed summary only, never in the file
     return summary
 
@@ -388,8 +399,8 @@ def write_trajectory_figure(record, path: Path, known_map: dict, layout, summary
     ax.legend(loc="best", fontsize=8)
     outcome = "success" if summary["success"] else f"failure: {summary['failure_reason']}"
     ax.set_title(f"{record.scenario}, seed {record.seed}: {outcome}", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     return path
 
 

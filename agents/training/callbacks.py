@@ -42,6 +42,7 @@ from agents.learned import LearnedRescuer
 from agents.training.config import ENV_ENTRY, Task, TrainConfig
 from agents.training.evaluation import EpisodeResult, summarize
 from agents.training.goal_evaluation import GoalEpisode, run_goal_episode
+from rescue_env.data.atomic import atomic_path
 
 
 def save_evaluations(callback: Any, path: Path) -> None:
@@ -57,8 +58,8 @@ def save_evaluations(callback: Any, path: Path) -> None:
         arrays["collisions"] = callback.evaluations_collisions
         arrays["times_to_dock_s"] = callback.evaluations_times_to_dock
         arrays["wall_time_s"] = callback.evaluations_wall_time_s
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **arrays)
+    with atomic_path(path) as tmp:
+        np.savez(tmp, **arrays)
 
 
 def _time_or_nan(seconds: float | None) -> float:
@@ -84,17 +85,38 @@ class HeldOutSeeds(gymnasium.Wrapper):
         return self.env.reset(seed=chosen, options=options)
 
 
-class SaveBestStatistics(BaseCallback):
-    """Saves the VecNormalize statistics at ``path`` beside each new best model (EvalCallback does not)."""
+def save_atomic(saveable: Any, path: Path) -> Path:
+    """``saveable.save(path)`` (an SB3 model or a VecNormalize) through a temporary name."""
+    with atomic_path(path) as tmp:
+        saveable.save(str(tmp))
+    return Path(path)
 
-    def __init__(self, path: Path) -> None:
+
+class SaveBest(BaseCallback):
+    """Saves each new best model as ``out/best_model.zip`` and its VecNormalize statistics beside it,
+    both atomically (EvalCallback's own save writes in place and skips the statistics)."""
+
+    def __init__(self, out: Path) -> None:
         super().__init__()
-        self.path = Path(path)
+        self.out = Path(out)
 
     def _on_step(self) -> bool:
+        save_atomic(self.model, self.out / "best_model.zip")
         vec_normalize = self.model.get_vec_normalize_env()
         if vec_normalize is not None:
-            vec_normalize.save(str(self.path))
+            save_atomic(vec_normalize, self.out / "best_model_vecnormalize.pkl")
+        return True
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's ``CheckpointCallback`` whose files appear whole (written under a temporary name first)."""
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            save_atomic(self.model, Path(self._checkpoint_path(extension="zip")))
+            vec_normalize = self.model.get_vec_normalize_env()
+            if self.save_vecnormalize and vec_normalize is not None:
+                save_atomic(vec_normalize, Path(self._checkpoint_path("vecnormalize_", extension="pkl")))
         return True
 
 
@@ -199,7 +221,7 @@ class GoalEvalCallback(BaseCallback):
         score = (figures["success_rate"], figures["mean_return"])
         if score > self.best_score:
             self.best_score = score
-            self.model.save(str(self.out / "best_model.zip"))
+            save_atomic(self.model, self.out / "best_model.zip")
         return True
 
 
@@ -253,7 +275,7 @@ def training_callbacks(config: TrainConfig, out: Path) -> tuple[list[BaseCallbac
         callbacks.append(StopAtWallTime(60.0 * config.max_wall_minutes))
     if config.checkpoint_freq > 0:
         callbacks.append(
-            CheckpointCallback(
+            AtomicCheckpointCallback(
                 save_freq=max(config.checkpoint_freq // config.n_envs, 1),
                 save_path=str(out / "checkpoints"),
                 name_prefix="model",
@@ -277,11 +299,10 @@ def training_callbacks(config: TrainConfig, out: Path) -> tuple[list[BaseCallbac
         callbacks.append(
             HeldOutEvalCallback(
                 eval_env,
-                callback_on_new_best=SaveBestStatistics(out / "best_model_vecnormalize.pkl"),
+                callback_on_new_best=SaveBest(out),
                 n_eval_episodes=config.eval_episodes,
                 eval_freq=max(config.eval_freq // config.n_envs, 1),
                 log_path=str(out / "eval"),
-                best_model_save_path=str(out),
                 deterministic=True,
                 verbose=0,
             )
@@ -304,19 +325,22 @@ def clone_as_first_evaluation(callback: EvalCallback, results: Sequence[EpisodeR
         callback.evaluations_wall_time_s.append(0.0)  # before learning started
     callback.best_mean_reward = float(np.mean(returns))
     save_evaluations(callback, out / "eval" / "evaluations.npz")
-    shutil.copyfile(out / "bc_model.zip", out / "best_model.zip")
-    shutil.copyfile(out / "bc_model_vecnormalize.pkl", out / "best_model_vecnormalize.pkl")
+    for name in ("model.zip", "model_vecnormalize.pkl"):
+        with atomic_path(out / f"best_{name}") as tmp:
+            shutil.copyfile(out / f"bc_{name}", tmp)
 
 
 __all__ = [
     "GoalEvalCallback",
     "HeldOutEvalCallback",
     "HeldOutSeeds",
-    "SaveBestStatistics",
+    "AtomicCheckpointCallback",
+    "SaveBest",
     "clone_as_first_evaluation",
     "goal_model_episodes",
     "make_eval_env",
     "make_goal_eval_env",
+    "save_atomic",
     "save_evaluations",
     "training_callbacks",
 ]

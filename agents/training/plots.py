@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rescue_env.data.atomic import atomic_path
+
 #: Columns of :func:`_monitor_episodes`'s rows.
 STEPS, RETURN, SUCCESS, COLLISION, TIME_TO_DOCK, WALL = range(6)
 #: Monitor columns that hold an episode's time to dock (goal task, approach task).
@@ -54,8 +56,8 @@ def plot_learning_curve(run_dir: str | Path, png: str | Path, title: str = "lear
     _wall_time_axis(ax_r, episodes, data)
     ax_r.set_title(title)
     fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
     return png
 
@@ -109,8 +111,8 @@ def plot_compared_runs(runs: dict[str, str | Path], png: str | Path, title: str 
     fig.suptitle(f"{title} (points: held-out evaluations; faint: training episodes)")
     fig.tight_layout()
     png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
     return png
 

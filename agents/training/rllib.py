@@ -46,6 +46,7 @@ from detector.validation import (
     unit_float,
     validate_fields,
 )
+from rescue_env.data.atomic import write_json_atomic
 from rescue_env.envs.approach import ApproachEnv
 from rescue_env.envs.approach_goal import ApproachGoalEnv
 from rescue_env.envs.mission_env import RoverRescueEnv
@@ -187,7 +188,7 @@ def train(cfg: RllibTrainConfig, resume: bool = False, on_iteration=None) -> dic
     finally:
         algo.stop()
     summary = _summary(cfg, lines, time.perf_counter() - started, resumed=checkpoint is not None)
-    _write_json(out / "training.json", summary)
+    write_json_atomic(out / "training.json", summary)
     return summary
 
 
@@ -260,12 +261,6 @@ def _save_checkpoint(algo, out: Path) -> None:
         final.rename(old)
     tmp.rename(final)
     shutil.rmtree(old, ignore_errors=True)
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
 
 
 class RllibTeam:

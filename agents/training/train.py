@@ -61,7 +61,6 @@ return. PPO then fine-tunes it for ``timesteps`` with
 from __future__ import annotations
 
 import importlib.util
-import json
 import time
 from pathlib import Path
 
@@ -75,6 +74,7 @@ from agents.training.callbacks import (
     clone_as_first_evaluation,
     goal_model_episodes,
     make_goal_eval_env,
+    save_atomic,
     training_callbacks,
 )
 from agents.training.config import Task, TrainConfig
@@ -91,6 +91,7 @@ from agents.training.imitation import (
 from agents.training.models import make_model
 from agents.training.plots import plot_learning_curve
 from agents.training.run_record import run_summary
+from rescue_env.data.atomic import write_json_atomic
 
 
 def train(config: TrainConfig) -> dict:
@@ -127,7 +128,7 @@ def train(config: TrainConfig) -> dict:
     title = f"{config.task.env_id} {config.algo.value.upper()}{' + HER' if config.her else ''} learning curve"
     plot_learning_curve(out, out / "learning_curve.png", title)
     summary["total_wall_time_s"] = round(time.perf_counter() - total_start, 1)
-    (out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json_atomic(out / "training.json", summary)
     return summary
 
 
@@ -186,9 +187,9 @@ def _learn(
         # Wall time depends on what else the machine runs; CPU time of this process and its workers
         # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.
         cpu = _cpu_time_s() - cpu_start
-        model.save(str(out / "final_model.zip"))
+        save_atomic(model, out / "final_model.zip")
         if isinstance(train_env, VecNormalize):
-            train_env.save(str(out / "final_model_vecnormalize.pkl"))
+            save_atomic(train_env, out / "final_model_vecnormalize.pkl")
     finally:
         train_env.close()
     return wall, cpu
@@ -237,8 +238,8 @@ def _warm_start(
         action_std=config.bc_action_std,
         seed=config.seed,
     )
-    model.save(str(out / "bc_model.zip"))
-    train_env.save(str(out / "bc_model_vecnormalize.pkl"))
+    save_atomic(model, out / "bc_model.zip")
+    save_atomic(train_env, out / "bc_model_vecnormalize.pkl")
     summary = {
         "episodes": config.bc_episodes,
         "seeds": [BC_SEED_BASE, BC_SEED_BASE + config.bc_episodes - 1],

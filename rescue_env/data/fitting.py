@@ -51,6 +51,7 @@ from detector import (
     fit_labelled,
 )
 from detector.criteria import twist_norm
+from rescue_env.data.atomic import write_json_atomic
 from rescue_env.data.logs import RoverLog
 from rescue_env.data.recording import RecordingConfig, ScenarioSimulation, log_summary, record
 from rescue_env.data.scenarios import SCENARIO_NAMES
@@ -351,7 +352,7 @@ def cli_fit(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "fit_result.json"
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    write_json_atomic(path, data, sort_keys=True)
     if args.json:
         print(json.dumps(data, sort_keys=True))
         return 0

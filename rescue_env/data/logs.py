@@ -49,6 +49,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rescue_env.data.atomic import atomic_path
 from rescue_env.sim.sensors import EncoderReading, TruthReading, VelocityMeasurement
 
 __all__ = [
@@ -305,7 +306,7 @@ class RoverLog(Mapping[str, np.ndarray]):
         arrays = {k: np.asarray(self[k]) for k in _FIELDS}
         arrays[_METADATA_KEY] = np.array(json.dumps(self.metadata.to_dict(), sort_keys=True))
         method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
-        with zipfile.ZipFile(path, "w", compression=method) as archive:
+        with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", compression=method) as archive:
             for key, array in arrays.items():
                 member = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
                 member.compress_type = method
@@ -328,7 +329,10 @@ class RoverLog(Mapping[str, np.ndarray]):
             data = self[spec.name].reshape(self.n_samples, -1)
             columns.append(data.astype(np.float64))
             formats += ["%d" if spec.dtype is np.bool_ else "%.17g"] * data.shape[1]
-        np.savetxt(path, np.hstack(columns), fmt=formats, delimiter=",", header=",".join(header), comments="")
+        with atomic_path(path) as tmp:
+            np.savetxt(
+                tmp, np.hstack(columns), fmt=formats, delimiter=",", header=",".join(header), comments=""
+            )
         return path
 
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rescue_env.data.atomic import atomic_path
+
 #: Probability rows of each detector series, plotted one panel each.
 SERIES_KEYS = ("p_diverged", "p_stationary", "p_entrapped")
 
@@ -83,8 +85,8 @@ def plot_detector_trace(
     if title:
         fig.suptitle(title)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     return path
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
-import json
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ from detector import (
     paper_like_trace,
 )
 from detector.evaluate import events
+from rescue_env.data.atomic import write_json_atomic
 
 #: Module and function a PyBullet recorder provides to serve ``--source sim``:
 #: ``record_paper_trace(seed: int) -> Mapping[str, np.ndarray]`` with the log schema.
@@ -296,7 +296,7 @@ def replay(out: str | Path, seed: int = 0, source: str | None = None) -> tuple[R
         result, out / "detector_replay.png", title=f"Entrapment detection replay ({name} trace, seed {seed})"
     )
     summary = {"source": name, "seed": seed, "threshold": THRESHOLD, **result.summary()}
-    (out / "replay_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json_atomic(out / "replay_summary.json", summary)
     return result, figure
 
 

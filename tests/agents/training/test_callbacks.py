@@ -3,6 +3,7 @@ the goal task's evaluation and its best model."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import gymnasium
@@ -13,7 +14,7 @@ from agents.training.callbacks import (
     GoalEvalCallback,
     HeldOutEvalCallback,
     HeldOutSeeds,
-    SaveBestStatistics,
+    SaveBest,
     clone_as_first_evaluation,
     training_callbacks,
 )
@@ -80,13 +81,17 @@ def test_callbacks_follow_the_config(tmp_path):
         eval_env.close()
 
 
-def test_best_statistics_are_saved_beside_the_best_model(tmp_path):
-    saved = []
-    callback = SaveBestStatistics(tmp_path / "best_model_vecnormalize.pkl")
-    statistics = SimpleNamespace(save=saved.append)
-    callback.model = SimpleNamespace(get_vec_normalize_env=lambda: statistics)
+def test_the_best_model_and_its_statistics_are_saved_whole(tmp_path):
+    def writer(content: bytes):
+        return lambda path: Path(path).write_bytes(content)
+
+    statistics = SimpleNamespace(save=writer(b"statistics"))
+    callback = SaveBest(tmp_path)
+    callback.model = SimpleNamespace(save=writer(b"model"), get_vec_normalize_env=lambda: statistics)
     assert callback._on_step() is True
-    assert saved == [str(tmp_path / "best_model_vecnormalize.pkl")]
+    assert (tmp_path / "best_model.zip").read_bytes() == b"model"
+    assert (tmp_path / "best_model_vecnormalize.pkl").read_bytes() == b"statistics"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best_model.zip", "best_model_vecnormalize.pkl"]
 
 
 def test_the_clone_is_the_first_evaluation_and_the_first_best_model(tmp_path):
@@ -144,11 +149,16 @@ class _ScriptedEvaluations(GoalEvalCallback):
 
 def test_the_goal_evaluation_keeps_the_model_with_the_best_success_then_return(tmp_path):
     saved = []
+
+    def save(path: str) -> None:  # written through a temporary name, then moved into place
+        saved.append(path)
+        Path(path).write_bytes(b"model %d" % len(saved))
+
     model = SimpleNamespace(
         num_timesteps=0,
         get_env=lambda: None,
         logger=SimpleNamespace(record=lambda *args, **kwargs: None, dump=lambda *args: None),
-        save=saved.append,
+        save=save,
     )
     outcomes = [((True, False), -10.0), ((False, True), -5.0), ((True, True), -20.0), ((True, False), -1.0)]
     callback = _ScriptedEvaluations(outcomes, tmp_path)
@@ -157,6 +167,7 @@ def test_the_goal_evaluation_keeps_the_model_with_the_best_success_then_return(t
         model.num_timesteps = 10 * step
         callback.on_step()
     assert len(saved) == 3  # the last has a lower success rate than the third
+    assert (tmp_path / "best_model.zip").read_bytes() == b"model 3"
     data = np.load(tmp_path / "eval" / "evaluations.npz")
     assert data["timesteps"].tolist() == [10, 20, 30, 40]
     assert data["successes"].mean(axis=1).tolist() == [0.5, 0.5, 1.0, 0.5]

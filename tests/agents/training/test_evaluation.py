@@ -61,7 +61,7 @@ def test_evaluate_rejects_bad_arguments(tmp_path):
         evaluate("scripted", episodes=1, seed=-1)
     with pytest.raises(ValueError, match="neither best_model.zip nor final_model.zip"):
         evaluate(str(tmp_path), episodes=1)
-    with pytest.raises(ValueError, match="is not 'learned'"):
+    with pytest.raises(ValueError, match="does not exist"):
         evaluate(str(tmp_path / "missing.zip"), episodes=1)
     with pytest.raises(ValueError, match="policy must be"):
         evaluate(3, episodes=1)

@@ -104,6 +104,6 @@ def test_fidelity_and_bad_arguments(tmp_path):
         evaluate_goal("scripted", episodes=0)
     with pytest.raises(ValueError, match="policies"):
         evaluate_goal([], episodes=1)
-    with pytest.raises(ValueError, match="is not 'learned'"):
+    with pytest.raises(ValueError, match="does not exist"):
         evaluate_goal(str(tmp_path / "missing.zip"), episodes=1)  # before any episode runs
     assert goal_task_config(env_overrides={"max_steps": 5}).max_steps == 5
