@@ -157,7 +157,12 @@ def _add_train_parser(sub) -> None:
         "(the default with --bc-episodes, which only it has)",
     )
     train.add_argument("--her", action="store_true", help="hindsight relabelling (goal task, sac or tqc)")
-    train.add_argument("--timesteps", type=COUNT, default=200_000)
+    train.add_argument(
+        "--timesteps",
+        type=COUNT,
+        default=None,
+        help="env steps to train to in all (default 200000; --engine rllib 20000; --resume: the run's own)",
+    )
     train.add_argument("--n-envs", type=COUNT, default=None, help="env workers (sb3; default 2)")
     train.add_argument("--seed", type=NON_NEGATIVE, default=0)
     train.add_argument("--out", default="out/train")

@@ -48,7 +48,7 @@ def rllib_config_from_args(args: argparse.Namespace):
         "train_batch_size": args.batch_size,
     }
     return RllibTrainConfig(
-        timesteps=args.timesteps,
+        timesteps=args.timesteps if args.timesteps is not None else RllibTrainConfig.timesteps,
         env_runners=args.env_runners,
         seed=args.seed,
         out=args.resume or args.out,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 
 from agents.training import evaluation, goal_evaluation
@@ -44,7 +45,7 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
         task=getattr(args, "task", None),
         algo=args.algo,
         her=getattr(args, "her", False),
-        timesteps=args.timesteps,
+        timesteps=args.timesteps if args.timesteps is not None else TrainConfig.timesteps,
         n_envs=args.n_envs if args.n_envs is not None else TrainConfig.n_envs,
         seed=args.seed,
         out=args.out,
@@ -63,14 +64,28 @@ def cli_train(args: argparse.Namespace) -> int:
         from agents.app.rllib_commands import cli_train_rllib
 
         return cli_train_rllib(args)
-    if getattr(args, "resume", None) is not None or getattr(args, "address", None) is not None:
-        sys.stderr.write("rover-rescue: error: --resume and --address are options of --engine rllib\n")
+    if getattr(args, "address", None) is not None:
+        sys.stderr.write("rover-rescue: error: --address is an option of --engine rllib\n")
         return 2
     # Here, not at the top: it loads Stable-Baselines3, which `evaluate --policy scripted` does without.
+    from agents.training import resume
     from agents.training import train as training
 
-    config = train_config_from_args(args)
-    summary = training.train(config)
+    state = None
+    if getattr(args, "resume", None) is not None:
+        _refuse_settings_with_resume(args)
+        state = resume.load_resume_state(args.resume)
+        config = resume.resumed_config(args.resume, state, args.timesteps, args.max_wall_minutes)
+    else:
+        config = train_config_from_args(args)
+    summary = training.train(config, resume_state=state)
+    if summary["interrupted"] is not None:
+        signum = int(getattr(signal, summary["interrupted"]))
+        print(
+            f"interrupted by {summary['interrupted']} at {summary['timesteps']} steps; the state is in "
+            f"{config.out}/resume: continue with rover-rescue train --resume {config.out} --timesteps N"
+        )
+        return 128 + signum
     best = summary["best_evaluation"] or {}
     print(
         f"trained {summary['algo']} for {summary['timesteps']} steps in {summary['wall_time_s']:.0f} s "
@@ -92,6 +107,26 @@ def cli_train(args: argparse.Namespace) -> int:
             f"{_seconds(final['mean_time_to_dock_s'])}"
         )
     return 0
+
+
+#: What ``--resume`` may change: the total steps and the time budget; the rest is the run's own.
+RESUME_OPTIONS = ("resume", "timesteps", "max_wall_minutes", "engine", "func", "command", "debug")
+
+
+def _refuse_settings_with_resume(args: argparse.Namespace) -> None:
+    from agents.app.cli import build_parser
+
+    defaults = vars(build_parser().parse_args(["train"]))
+    changed = [
+        "--" + name.replace("_", "-")
+        for name, value in vars(args).items()
+        if name in defaults and name not in RESUME_OPTIONS and value != defaults[name]
+    ]
+    if changed:
+        raise ValueError(
+            f"{', '.join(changed)}: --resume continues the run with its own settings "
+            "(only --timesteps and --max-wall-minutes apply)"
+        )
 
 
 def _seconds(value: float | None) -> str:

@@ -134,7 +134,8 @@ class HeldOutEvalCallback(EvalCallback):
         self._start = time.perf_counter()
 
     def _on_training_start(self) -> None:
-        self._start = time.perf_counter()
+        # A resumed run (agents.training.resume) carries on the wall-time axis of its evaluations.
+        self._start = time.perf_counter() - getattr(self, "wall_offset_s", 0.0)
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         super()._log_success_callback(locals_, globals_)
@@ -193,7 +194,8 @@ class GoalEvalCallback(BaseCallback):
         self._start = time.perf_counter()
 
     def _on_training_start(self) -> None:
-        self._start = time.perf_counter()
+        # A resumed run (agents.training.resume) carries on the wall-time axis of its evaluations.
+        self._start = time.perf_counter() - getattr(self, "wall_offset_s", 0.0)
 
     def evaluate(self) -> list[GoalEpisode]:
         """The current model's episodes on the held-out seeds (:func:`goal_model_episodes`)."""

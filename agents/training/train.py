@@ -61,6 +61,7 @@ return. PPO then fine-tunes it for ``timesteps`` with
 from __future__ import annotations
 
 import importlib.util
+import signal
 import time
 from pathlib import Path
 
@@ -69,6 +70,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
+from agents.training import resume
 from agents.training.callbacks import (
     HeldOutEvalCallback,
     clone_as_first_evaluation,
@@ -88,22 +90,32 @@ from agents.training.imitation import (
     init_normalization,
     noise_schedule,
 )
-from agents.training.models import make_model
+from agents.training.models import ALGORITHM_CLASSES, make_model
 from agents.training.plots import plot_learning_curve
 from agents.training.run_record import run_summary
 from rescue_env.data.atomic import write_json_atomic
 
 
-def train(config: TrainConfig) -> dict:
-    """Run one training (see the module docstring); returns the summary also written to training.json."""
+def train(config: TrainConfig, resume_state: dict | None = None) -> dict:
+    """Run one training (see the module docstring); returns the summary also written to training.json.
+
+    ``resume_state`` (:func:`agents.training.resume.load_resume_state` of ``config.out``) continues
+    an interrupted run instead of starting one. A SIGINT or SIGTERM during learning saves the
+    resume state and returns a summary with ``"interrupted"`` set to the signal's name.
+    """
     out = Path(config.out)
     (out / "monitor").mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
     total_start = time.perf_counter()
-    demos, demo_wall = _demonstrations(config)
-    train_env = _make_train_env(config, out)
+    demos, demo_wall = _demonstrations(config) if resume_state is None else (None, 0.0)
+    done = resume_state["num_timesteps"] if resume_state is not None else 0
+    train_env = _make_train_env(config, out, done)
     tensorboard = str(out / "tb") if importlib.util.find_spec("tensorboard") is not None else None
-    model = make_model(config, train_env, tensorboard)
+    if resume_state is None:
+        model = make_model(config, train_env, tensorboard)
+    else:
+        train_env = resume.restore_statistics(out, train_env)
+        model = resume.restore_model(out, ALGORITHM_CLASSES[config.algo], train_env)
     bc_summary = None
     if demos is not None:
         try:
@@ -113,18 +125,33 @@ def train(config: TrainConfig) -> dict:
             raise
         bc_summary["demonstrations_wall_time_s"] = round(demo_wall, 1)
     callbacks, eval_env = training_callbacks(config, out)
-    if demos is not None:
-        for callback in callbacks:
-            if isinstance(callback, HeldOutEvalCallback):
-                clone_as_first_evaluation(callback, bc_results, out)
+    evaluation = next((c for c in callbacks if hasattr(c, "evaluations_timesteps")), None)
+    if demos is not None and isinstance(evaluation, HeldOutEvalCallback):
+        clone_as_first_evaluation(evaluation, bc_results, out)
+    if resume_state is not None and evaluation is not None:
+        resume.restore_evaluations(evaluation, out, resume_state, config.n_envs)
+    stop = resume.StopOnSignal()
     try:
-        wall, cpu = _learn(config, model, train_env, callbacks, out)
-        final = _final_evaluation(config, model, eval_env, out) if config.final_eval else None
+        wall, cpu = _learn(config, model, train_env, [*callbacks, stop], out, resume_state is None, stop)
+        interrupted = stop.signal_received is not None
+        if interrupted:
+            earlier = resume_state["wall_time_s"] if resume_state is not None else 0.0
+            best = resume.best_score_of(evaluation)
+            resume.save_resume_state(
+                out, model, train_env, config, stop.signal_received, best, earlier + wall
+            )
+        elif resume_state is not None:
+            resume.finish_resumed(out)
+        run_final = config.final_eval and not interrupted
+        final = _final_evaluation(config, model, eval_env, out) if run_final else None
     finally:
+        train_env.close()
         if eval_env is not None:
             eval_env.close()
     summary = run_summary(config, model, wall, cpu, bc_summary, tensorboard is not None, out, total_start)
     summary["final_evaluation"] = final
+    summary["interrupted"] = signal.Signals(stop.signal_received).name if interrupted else None
+    summary["resumed_from_timesteps"] = done if resume_state is not None else None
     title = f"{config.task.env_id} {config.algo.value.upper()}{' + HER' if config.her else ''} learning curve"
     plot_learning_curve(out, out / "learning_curve.png", title)
     summary["total_wall_time_s"] = round(time.perf_counter() - total_start, 1)
@@ -146,9 +173,9 @@ def _demonstrations(config: TrainConfig) -> tuple[list[Demonstration] | None, fl
     return demos, time.perf_counter() - start
 
 
-def _make_train_env(config: TrainConfig, out: Path) -> VecEnv:
-    """The training workers (seeded ``seed + rank``, logged under ``out/monitor``); normalised on
-    the approach task only (see the module docstring)."""
+def _make_train_env(config: TrainConfig, out: Path, done_steps: int = 0) -> VecEnv:
+    """The training workers (seeded ``seed + done_steps + rank``, logged under ``out/monitor``,
+    appended to when resuming); normalised on the approach task only (see the module docstring)."""
     vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
     vec_kwargs = {"start_method": "forkserver"} if config.n_envs > 1 else None
     goal = config.task == Task.GOAL
@@ -156,12 +183,15 @@ def _make_train_env(config: TrainConfig, out: Path) -> VecEnv:
     train_env = make_vec_env(
         config.task.entry,
         n_envs=config.n_envs,
-        seed=config.seed,
+        seed=config.seed + done_steps,
         monitor_dir=str(out / "monitor"),
         env_kwargs={"config": config.task_config(config.near_start_probability)},
         vec_env_cls=vec_cls,
         vec_env_kwargs=vec_kwargs,
-        monitor_kwargs={"info_keywords": ("is_success", "collision", time_key)},
+        monitor_kwargs={
+            "info_keywords": ("is_success", "collision", time_key),
+            "override_existing": not done_steps,
+        },
     )
     if goal:
         if config.her and config.n_envs > 1:
@@ -174,24 +204,35 @@ def _make_train_env(config: TrainConfig, out: Path) -> VecEnv:
 
 
 def _learn(
-    config: TrainConfig, model: BaseAlgorithm, train_env: VecEnv, callbacks: list, out: Path
+    config: TrainConfig,
+    model: BaseAlgorithm,
+    train_env: VecEnv,
+    callbacks: list,
+    out: Path,
+    fresh: bool,
+    stop: resume.StopOnSignal,
 ) -> tuple[float, float]:
-    """SB3's learning loop, then the final model (and its statistics) saved; closes the workers.
+    """SB3's learning loop to ``config.timesteps`` in all, then (unless a signal stopped it) the
+    final model and its statistics saved.
 
     Returns the loop's wall seconds and the CPU seconds this process and its workers spent in it.
     """
     start, cpu_start = time.perf_counter(), _cpu_time_s()
-    try:
-        model.learn(total_timesteps=config.timesteps, callback=callbacks, progress_bar=config.progress_bar)
-        wall = time.perf_counter() - start
-        # Wall time depends on what else the machine runs; CPU time of this process and its workers
-        # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.
-        cpu = _cpu_time_s() - cpu_start
+    remaining = config.timesteps - (0 if fresh else model.num_timesteps)
+    model.learn(
+        total_timesteps=remaining,
+        callback=callbacks,
+        progress_bar=config.progress_bar,
+        reset_num_timesteps=fresh,
+    )
+    wall = time.perf_counter() - start
+    # Wall time depends on what else the machine runs; CPU time of this process and its workers
+    # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.
+    cpu = _cpu_time_s() - cpu_start
+    if stop.signal_received is None:
         save_atomic(model, out / "final_model.zip")
         if isinstance(train_env, VecNormalize):
             save_atomic(train_env, out / "final_model_vecnormalize.pkl")
-    finally:
-        train_env.close()
     return wall, cpu
 
 
