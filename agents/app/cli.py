@@ -94,18 +94,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="rover-rescue",
         description="Planetary rovers that detect their own entrapment and rescue each other.",
+        epilog=EXIT_STATUS,
     )
     parser.add_argument(
         "--debug", action="store_true", help=f"show the traceback of an error (or {DEBUG_VARIABLE}=1)"
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     detect = sub.add_parser("detect", help="entrapment detector tools").add_subparsers(
         dest="detect_command", required=True
     )
     replay = detect.add_parser("replay", help="replay the paper's experiment through the detectors")
-    replay.add_argument("--out", default="out/replay", help="output folder (default: out/replay)")
-    replay.add_argument("--seed", type=NON_NEGATIVE, default=0)
+    replay.add_argument("--out", default="out/replay", help="output folder")
+    replay.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the trace")
     replay.add_argument(
         "--source",
         choices=["synthetic", "sim"],
@@ -117,27 +119,55 @@ def build_parser() -> argparse.ArgumentParser:
     fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
     fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
     fit.add_argument("--eval-seeds", type=COUNT, default=4, help="held-out seeds per scenario")
-    fit.add_argument("--duration", type=POSITIVE, default=None, help="seconds per recording")
+    fit.add_argument(
+        "--duration",
+        type=POSITIVE,
+        default=None,
+        help="simulated seconds per recording (default: each scenario's)",
+    )
     fit.add_argument("--out", default="out/fit", help="output folder")
     fit.add_argument("--json", action="store_true", help="print the result as JSON only")
     fit.set_defaults(func=_lazy("rescue_env.data.fitting:cli_fit"))
 
     record = sub.add_parser("record", help="drive one rover through a scenario and log its sensors")
-    record.add_argument("--scenario", required=True, choices=["flat", "rocky", "high_centered", "jiggling"])
-    record.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    record.add_argument("--duration", type=POSITIVE, default=None, help="seconds (default: scenario's)")
+    record.add_argument(
+        "--scenario",
+        required=True,
+        choices=["flat", "rocky", "high_centered", "jiggling"],
+        help="what to drive through",
+    )
+    record.add_argument(
+        "--seed", type=NON_NEGATIVE, default=0, help="seed of the scenario and the sensor noise"
+    )
+    record.add_argument(
+        "--duration", type=POSITIVE, default=None, help="simulated seconds (default: the scenario's)"
+    )
     record.add_argument("--out", required=True, help="output .npz file")
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))
 
     demo = sub.add_parser("demo", help="run the scripted rescue end to end and write video, plots, timeline")
-    demo.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    demo.add_argument("--scenario", choices=["high_centered", "jiggling"], default="high_centered")
+    demo.add_argument(
+        "--seed", type=NON_NEGATIVE, default=0, help="seed of the mission (layout, noise, radio)"
+    )
+    demo.add_argument(
+        "--scenario",
+        choices=["high_centered", "jiggling"],
+        default="high_centered",
+        help="the hazard: a ledge that high-centres the victim, or a sand hollow it digs into",
+    )
     demo.add_argument("--rescuer", default="scripted", help="scripted, learned, or a path to an SB3 policy")
-    demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    demo.add_argument(
+        "--out", default=None, help="output folder (default: out/demo/SCENARIO-seedSEED, one per run)"
+    )
     demo.add_argument("--no-video", action="store_true", help="skip the video")
     demo.add_argument("--json", action="store_true", help="print summary.json to stdout and nothing else")
-    demo.add_argument("--max-cycles", type=COUNT, default=None, help="cap on control steps")
+    demo.add_argument(
+        "--max-cycles",
+        type=COUNT,
+        default=None,
+        help="cap on control steps of 0.1 s (default: the mission's 1800)",
+    )
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
 
     _add_train_parser(sub)
@@ -148,7 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_train_parser(sub) -> None:
     train = sub.add_parser("train", help="train a rescuer policy with Stable-Baselines3 (SAC, TQC, PPO)")
-    train.add_argument("--algo", choices=["ppo", "sac", "tqc"], default="ppo")
+    train.add_argument(
+        "--algo", choices=["ppo", "sac", "tqc"], default="ppo", help="the algorithm (tqc: sb3-contrib's)"
+    )
     train.add_argument(
         "--task",
         choices=["goal", "approach"],
@@ -164,12 +196,12 @@ def _add_train_parser(sub) -> None:
         help="env steps to train to in all (default 200000; --engine rllib 20000; --resume: the run's own)",
     )
     train.add_argument("--n-envs", type=COUNT, default=None, help="env workers (sb3; default 2)")
-    train.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    train.add_argument("--out", default="out/train")
+    train.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the model and of the workers")
+    train.add_argument("--out", default="out/train", help="run folder (models, logs, training.json)")
     train.add_argument(
         "--eval-freq", type=NON_NEGATIVE, default=10_000, help="timesteps between evaluations (0: none)"
     )
-    train.add_argument("--eval-episodes", type=COUNT, default=10)
+    train.add_argument("--eval-episodes", type=COUNT, default=10, help="held-out episodes per evaluation")
     train.add_argument(
         "--max-steps",
         type=COUNT,
@@ -193,9 +225,9 @@ def _add_train_parser(sub) -> None:
         help="stop learning after this many wall minutes (then the final evaluation)",
     )
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
-    hyper.add_argument("--learning-rate", type=POSITIVE, default=None)
-    hyper.add_argument("--batch-size", type=COUNT, default=None)
-    hyper.add_argument("--gamma", type=UNIT, default=None)
+    hyper.add_argument("--learning-rate", type=POSITIVE, default=None, help="optimiser step size")
+    hyper.add_argument("--batch-size", type=COUNT, default=None, help="samples per gradient step")
+    hyper.add_argument("--gamma", type=UNIT, default=None, help="discount per decision")
     hyper.add_argument("--net-arch", type=_net_arch, default=None, help="hidden layer sizes, e.g. 256,256")
     hyper.add_argument("--ent-coef", type=_entropy, default=None, help="a number, auto or auto_<initial>")
     hyper.add_argument(
@@ -268,9 +300,13 @@ def _add_evaluate_parser(sub) -> None:
         help="goal: ApproachGoal-v0 (default); approach: Approach-v0; mission: the whole team on "
         "Mission-v0 (--policy scripted or an RLlib run folder)",
     )
-    evaluate.add_argument("--episodes", type=COUNT, default=50)
-    evaluate.add_argument("--seed", type=NON_NEGATIVE, default=1000)
-    evaluate.add_argument("--json", action="store_true")
+    evaluate.add_argument(
+        "--episodes", type=COUNT, default=50, help="seeded episodes per policy (and scenario)"
+    )
+    evaluate.add_argument(
+        "--seed", type=NON_NEGATIVE, default=1000, help="the first seed (held out from training)"
+    )
+    evaluate.add_argument("--json", action="store_true", help="print the report as one JSON line")
     evaluate.add_argument(
         "--workers", type=COUNT, default=1, help="processes (seeded episodes: same results)"
     )
@@ -283,8 +319,26 @@ def _add_evaluate_parser(sub) -> None:
     evaluate.set_defaults(func=_lazy("agents.app.train_commands:cli_evaluate"))
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Adds each option's default to its help, unless the help already says it or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        unset = action.default is None or action.default is False or action.default == argparse.SUPPRESS
+        if "default" in text or unset or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
-    """One line for a mistake in the arguments, as for every other user error (argparse adds the usage)."""
+    """One line for a mistake in the arguments, as for every other user error (argparse adds the usage).
+
+    Subcommand parsers are of this class too, so they share the error line and the help format.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"rover-rescue: error: {message} (see {self.prog} --help)\n")
@@ -294,6 +348,20 @@ class _Parser(argparse.ArgumentParser):
 #: corrupt or foreign, an optional library that is not installed.
 USER_ERRORS = (ValueError, OSError, EOFError, ImportError, zipfile.BadZipFile, pickle.UnpicklingError)
 DEBUG_VARIABLE = "ROVER_RESCUE_DEBUG"
+EXIT_STATUS = """exit status:
+  0    success
+  1    the mission failed (demo: the victim was not freed)
+  2    a usage or input error (one line on stderr; --debug shows the traceback)
+  128+N  train stopped by signal N (130 Ctrl-C, 143 SIGTERM); continue with train --resume DIR"""
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rover-rescue")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

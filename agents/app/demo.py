@@ -3,7 +3,7 @@
 One mission of :mod:`rescue_env.envs.mission_env` with its default configuration
 (the embedded scenario: two rovers on rocky ground, one drives onto the
 hazard) is run by :class:`agents.scripted.behaviours.team.ScriptedTeam` under a progress
-bar. Written to ``--out`` (default ``out/demo``):
+bar. Written to ``--out`` (default ``out/demo/SCENARIO-seedSEED``):
 
 * ``rescue.mp4`` (``rescue.gif`` if no ffmpeg): the env's ``rgb_array``
   overview camera with the phase and P(entrapped) of each rover overlaid,
@@ -267,7 +267,7 @@ def _progress_bar(total: int, enabled: bool):
         unit="step",
         desc="rescue",
         file=sys.stderr,
-        disable=not enabled,
+        disable=None if enabled else True,  # None: off when stderr is not a terminal
         leave=False,
         mininterval=0.5,
     )
@@ -452,7 +452,9 @@ def format_summary(summary: dict, out_dir: Path) -> str:
 
 def cli_demo(args) -> int:
     """``rover-rescue demo``: see the module docstring. Exit code 0 on success, 1 on a failed mission."""
-    out_dir = Path(args.out)
+    out_dir = (
+        Path(args.out) if args.out is not None else Path("out/demo") / f"{args.scenario}-seed{args.seed}"
+    )
     kwargs = {
         "seed": args.seed,
         "scenario": args.scenario,

@@ -78,8 +78,8 @@ def cli_train(args: argparse.Namespace) -> int:
         config = resume.resumed_config(args.resume, state, args.timesteps, args.max_wall_minutes)
     else:
         config = train_config_from_args(args)
-    summary = training.train(config, resume_state=state)
-    if summary["interrupted"] is not None:
+    summary = training.train(config) if state is None else training.train(config, resume_state=state)
+    if summary.get("interrupted") is not None:
         signum = int(getattr(signal, summary["interrupted"]))
         print(
             f"interrupted by {summary['interrupted']} at {summary['timesteps']} steps; the state is in "

@@ -92,6 +92,7 @@ from agents.training.imitation import (
 )
 from agents.training.models import ALGORITHM_CLASSES, make_model
 from agents.training.plots import plot_learning_curve
+from agents.training.progress import ProgressLines, stderr_is_terminal
 from agents.training.run_record import run_summary
 from rescue_env.data.atomic import write_json_atomic
 
@@ -219,12 +220,10 @@ def _learn(
     """
     start, cpu_start = time.perf_counter(), _cpu_time_s()
     remaining = config.timesteps - (0 if fresh else model.num_timesteps)
-    model.learn(
-        total_timesteps=remaining,
-        callback=callbacks,
-        progress_bar=config.progress_bar,
-        reset_num_timesteps=fresh,
-    )
+    bar = config.progress_bar and stderr_is_terminal()
+    if config.progress_bar and not bar:
+        callbacks = [*callbacks, ProgressLines(config.timesteps, 0 if fresh else model.num_timesteps)]
+    model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=bar, reset_num_timesteps=fresh)
     wall = time.perf_counter() - start
     # Wall time depends on what else the machine runs; CPU time of this process and its workers
     # (forkserver children, not reaped by us, so psutil rather than RUSAGE_CHILDREN) does not.

@@ -25,10 +25,33 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
-from rescue_env.sim.physics_config import PhysicsConfig
+
+def _import_pybullet_quietly():
+    """Import PyBullet with file descriptor 2 at /dev/null: its C code prints a build-time banner
+    on stderr at import, in front of every command's output and error line."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stderr (e.g. captured): nothing to guard
+        fd = None
+    if fd is not None:
+        sys.stderr.flush()
+        saved = os.dup(fd)
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), fd)
+    try:
+        import pybullet as module
+    finally:
+        if fd is not None:
+            os.dup2(saved, fd)
+            os.close(saved)
+    return module
+
+
+pybullet = _import_pybullet_quietly()
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402 (after the quiet import above)
+
+from rescue_env.sim.physics_config import PhysicsConfig  # noqa: E402
 
 #: Motor control modes of :meth:`Sim.set_joint_motors` and :meth:`Sim.set_joint_motor`.
 VELOCITY_CONTROL: int = pybullet.VELOCITY_CONTROL

@@ -51,5 +51,5 @@ def test_without_ray_one_line_and_status_2(monkeypatch, capsys):
 
 
 def test_rllib_only_options_are_refused_by_the_sb3_engine(capsys):
-    assert main(["train", "--resume", "somewhere", "--timesteps", "10"]) == 2
+    assert main(["train", "--address", "ray://head:10001", "--timesteps", "10"]) == 2
     assert "--engine rllib" in capsys.readouterr().err
