@@ -9,24 +9,16 @@ from __future__ import annotations
 import argparse
 import sys
 
+from agents.app.train_commands import HYPERPARAMETER_OPTIONS
+
+#: What RLlib's PPO also takes from the train command (as learning rate, discount, train batch).
+SHARED_HYPERPARAMETERS = ("learning_rate", "gamma", "batch_size")
 #: Train options that only the Stable-Baselines3 engine reads (their parser defaults are None or False).
 SB3_ONLY_OPTIONS = (
     "task",
     "n_envs",
     "her",
-    "max_steps",
-    "near_start_probability",
-    "torch_threads",
-    "max_wall_minutes",
-    "net_arch",
-    "ent_coef",
-    "tau",
-    "buffer_size",
-    "learning_starts",
-    "train_freq",
-    "gradient_steps",
-    "n_sampled_goal",
-    "goal_selection_strategy",
+    *(name for name in HYPERPARAMETER_OPTIONS if name not in SHARED_HYPERPARAMETERS),
 )
 
 
