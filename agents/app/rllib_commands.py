@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from agents.app.train_commands import HYPERPARAMETER_OPTIONS
+from agents.app.train_options import HYPERPARAMETER_OPTIONS
 
 #: What RLlib's PPO also takes from the train command (as learning rate, discount, train batch).
 SHARED_HYPERPARAMETERS = ("learning_rate", "gamma", "batch_size")

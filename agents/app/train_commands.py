@@ -13,28 +13,9 @@ import json
 import signal
 import sys
 
+from agents.app.train_options import HYPERPARAMETER_OPTIONS
 from agents.training import evaluation, goal_evaluation
 from agents.training.config import TrainConfig
-
-#: ``rover-rescue train`` options that set the TrainConfig field of the same name when given.
-HYPERPARAMETER_OPTIONS = (
-    "max_steps",
-    "near_start_probability",
-    "learning_rate",
-    "batch_size",
-    "gamma",
-    "net_arch",
-    "ent_coef",
-    "tau",
-    "buffer_size",
-    "learning_starts",
-    "train_freq",
-    "gradient_steps",
-    "n_sampled_goal",
-    "goal_selection_strategy",
-    "torch_threads",
-    "max_wall_minutes",
-)
 
 
 def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
