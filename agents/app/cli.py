@@ -102,6 +102,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
+    _add_data_parsers(sub)
+    _add_train_parser(sub)
+    _add_evaluate_parser(sub)
+
+    return parser
+
+
+def _add_data_parsers(sub) -> None:
+    """``detect replay``, ``detect fit``, ``record`` and ``demo``."""
     detect = sub.add_parser("detect", help="entrapment detector tools").add_subparsers(
         dest="detect_command", required=True
     )
@@ -146,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))
 
+    _add_demo_parser(sub)
+
+
+def _add_demo_parser(sub) -> None:
     demo = sub.add_parser("demo", help="run the scripted rescue end to end and write video, plots, timeline")
     demo.add_argument(
         "--seed", type=NON_NEGATIVE, default=0, help="seed of the mission (layout, noise, radio)"
@@ -169,11 +182,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="cap on control steps of 0.1 s (default: the mission's 1800)",
     )
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
-
-    _add_train_parser(sub)
-    _add_evaluate_parser(sub)
-
-    return parser
 
 
 def _add_train_parser(sub) -> None:
@@ -224,6 +232,26 @@ def _add_train_parser(sub) -> None:
         default=None,
         help="stop learning after this many wall minutes (then the final evaluation)",
     )
+    _add_hyperparameter_options(train)
+    train.add_argument(
+        "--bc-episodes",
+        type=NON_NEGATIVE,
+        default=0,
+        help="scripted demonstrations to behaviour-clone before PPO fine-tunes (approach task; "
+        "default: 0, none)",
+    )
+    train.add_argument(
+        "--bc-noise",
+        type=_noise_levels,
+        default=0.0,
+        help="noise std on the demonstrations' executed throttle and steering, or comma-separated "
+        "levels for equal blocks of the episodes, e.g. 0.2,0.3 (default: 0)",
+    )
+    _add_rllib_train_options(train)
+    train.set_defaults(func=_lazy("agents.app.train_commands:cli_train"))
+
+
+def _add_hyperparameter_options(train) -> None:
     hyper = train.add_argument_group("hyperparameters (default: the algorithm's, see agents.training.config)")
     hyper.add_argument("--learning-rate", type=POSITIVE, default=None, help="optimiser step size")
     hyper.add_argument("--batch-size", type=COUNT, default=None, help="samples per gradient step")
@@ -245,22 +273,6 @@ def _add_train_parser(sub) -> None:
     hyper.add_argument(
         "--goal-selection-strategy", choices=["future", "final", "episode"], default=None, help="HER goals"
     )
-    train.add_argument(
-        "--bc-episodes",
-        type=NON_NEGATIVE,
-        default=0,
-        help="scripted demonstrations to behaviour-clone before PPO fine-tunes (approach task; "
-        "default: 0, none)",
-    )
-    train.add_argument(
-        "--bc-noise",
-        type=_noise_levels,
-        default=0.0,
-        help="noise std on the demonstrations' executed throttle and steering, or comma-separated "
-        "levels for equal blocks of the episodes, e.g. 0.2,0.3 (default: 0)",
-    )
-    _add_rllib_train_options(train)
-    train.set_defaults(func=_lazy("agents.app.train_commands:cli_train"))
 
 
 def _add_rllib_train_options(train) -> None:
