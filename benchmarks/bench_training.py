@@ -13,7 +13,8 @@ Prints, measured in this run (tests assert none of these):
    and a pooled start restored (medians over ``--resets`` each), the wall time
    of one step (random actions), and the pooled reset's share of an average
    episode's wall time (the RL policy's mean episode length in step 1, else the
-   task's limit);
+   task's limit); one decision beside its raw physics floor (the same world
+   driven by motor commands and ``stepSimulation`` alone, in alternating blocks);
 3. training throughput: ``--train-steps`` steps of ``--algo`` (with HER) on the
    goal task in one worker and in ``--n-envs`` ``SubprocVecEnv`` workers:
    env steps/s and gradient steps/s of the learning loop (its first 301 steps
@@ -87,6 +88,62 @@ def reset_times(resets: int, seed: int = 0) -> dict:
     }
 
 
+def goal_step_against_floor(blocks: int = 6, steps: int = 40, seed: int = 0) -> dict:
+    """The goal task's decision step beside its raw physics floor, in alternating blocks (CPU time).
+
+    Per block: ``steps`` random decisions of the env (one reset after an episode's end, not timed),
+    the time its own ``stepSimulation`` calls take inside them, and the floor: the same number of
+    decisions of the same site's world driven by the motor commands and ``stepSimulation`` alone.
+    Medians over blocks, milliseconds per decision (0.4 s: ``action_repeat`` control steps).
+    """
+    from bench_env import _Clock
+
+    from rescue_env.envs.approach_goal import ApproachGoalEnv
+
+    env = ApproachGoalEnv()
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    clock, wrapped = _Clock(time.process_time), set()
+    env_ms, physics_ms, floor_ms = [], [], []
+    try:
+        for _ in range(blocks):
+            clock.seconds.clear()
+            spent = 0.0
+            for _ in range(steps):
+                mission = env.mission_env
+                if id(mission.sim) not in wrapped:
+                    clock.wrap(mission.sim, "step", "physics")
+                    wrapped.add(id(mission.sim))
+                start = time.process_time()
+                _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+                spent += time.process_time() - start
+                if terminated or truncated:
+                    env.reset(seed=int(rng.integers(1000)))
+            env_ms.append(1e3 * spent / steps)
+            physics_ms.append(1e3 * clock.seconds["physics"] / steps)
+            mission = env.mission_env
+            sim, substeps = mission.sim, mission.substeps_per_control
+            start = time.process_time()
+            for _ in range(steps * env.config.action_repeat):
+                for rover in mission.rovers:
+                    rover.command(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)))
+                for _ in range(substeps):
+                    sim.step_simulation()
+            floor_ms.append(1e3 * (time.process_time() - start) / steps)
+            env.reset(seed=int(rng.integers(1000)))  # the floor loop drove the world: start afresh
+    finally:
+        env.close()
+    step, physics, floor = (float(np.median(x)) for x in (env_ms, physics_ms, floor_ms))
+    return {
+        "decision_ms": round(step, 2),
+        "physics_inside_ms": round(physics, 2),
+        "floor_ms": round(floor, 2),
+        "x_floor": round(step / floor, 2),
+        "blocks": blocks,
+        "steps_per_block": steps,
+    }
+
+
 def reset_share(resets: dict, episode_steps: float) -> float:
     """The pooled reset's share of an episode of ``episode_steps`` steps, reset included."""
     episode_ms = resets["pooled_ms"] + episode_steps * resets["step_ms"]
@@ -151,6 +208,7 @@ def measure(args: argparse.Namespace) -> dict:
     if not args.skip_docking:
         figures["docking"] = docking(args.policy, args.episodes, args.seed, args.workers, args.fidelity)
     figures["resets"] = reset_times(args.resets)
+    figures["floor"] = goal_step_against_floor()
     if "docking" in figures:
         steps = figures["docking"]["rl_mean_episode_steps"]
     else:
@@ -192,6 +250,12 @@ def _print_resets_and_training(figures: dict) -> None:
         f"Goal-task reset: fresh start {r['fresh_ms']:.0f} ms, pooled start {r['pooled_ms']:.1f} ms "
         f"(medians of {r['resets']}); one step {r['step_ms']:.1f} ms; a pooled reset is "
         f"{100 * r['pooled_share_of_episode']:.1f}% of an episode of {r['episode_steps']:.0f} steps"
+    )
+    f = figures["floor"]
+    print(
+        f"Goal-task decision (0.4 s) against its raw-physics floor, CPU time, median of {f['blocks']} "
+        f"blocks: {f['decision_ms']:.1f} ms (physics inside {f['physics_inside_ms']:.1f} ms), floor "
+        f"{f['floor_ms']:.1f} ms: {f['x_floor']:.2f}x the floor"
     )
     t = figures["training"]
     print(
