@@ -34,7 +34,10 @@ def _int_at_least(low: int) -> Callable[[str], int]:
 
 def _float_in(low: float, high: float = math.inf, *, low_open: bool = False) -> Callable[[str], float]:
     """An argparse type: a finite number in ``[low, high]`` (``(low, high]`` with ``low_open``)."""
-    bounds = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+    if math.isinf(high):
+        bounds = f"finite and {'>' if low_open else '>='} {low:g}"
+    else:
+        bounds = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
 
     def parse(text: str) -> float:
         try:
@@ -42,7 +45,7 @@ def _float_in(low: float, high: float = math.inf, *, low_open: bool = False) -> 
         except ValueError:
             value = math.nan
         if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
-            raise argparse.ArgumentTypeError(f"must be a number in {bounds}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be a number {bounds}, got {text!r}")
         return value
 
     return parse
