@@ -13,7 +13,11 @@ due. The rules, in order, for each transmission and each recipient:
    recipient, and is undeliverable if that agent has no position then.
 3. **Loss.** Each (transmission, recipient) pair is dropped with probability
    ``drop_probability`` (one draw per pair, recipients in sorted name order).
-4. **Range.** The link exists if the horizontal (x, y) distance between the
+4. **Blackouts.** A transmission sent inside one of ``blackouts_s``'s
+   ``(start, end)`` windows is lost for every recipient (a radio outage:
+   interference, a dead relay). The loss draw of rule 3 is made all the same,
+   so a blackout changes nothing outside its windows.
+5. **Range.** The link exists if the horizontal (x, y) distance between the
    sender's TRUE position when it sent and the recipient's TRUE position at
    arrival is at most ``range_m``. At the rovers' speeds (0.25 m/s) and
    sub-second latencies the two ends move by centimetres during a
@@ -38,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.validation import checked, non_negative_float, unit_float, validate_fields
+from detector.validation import checked, non_negative_float, tuple_of, unit_float, validate_fields
 
 __all__ = ["ESTIMATE_KEY", "Channel", "ChannelConfig", "ChannelStats", "Message"]
 
@@ -78,15 +82,30 @@ class ChannelConfig:
         latency_jitter_s: width of the uniform extra delay drawn per transmission.
         drop_probability: chance that one (transmission, recipient) pair is lost, in [0, 1).
         range_m: horizontal link range (``math.inf`` for unlimited).
+        blackouts_s: ``(start_s, end_s)`` windows of simulated time in which every transmission
+            sent is lost (rule 4 of the module docstring); none by default.
     """
 
     latency_s: float = checked(0.2, non_negative_float)
     latency_jitter_s: float = checked(0.0, non_negative_float)
     drop_probability: float = checked(0.05, _drop_probability)
     range_m: float = checked(50.0, _range)
+    blackouts_s: tuple[tuple[float, float], ...] = checked(
+        (), tuple_of(tuple_of(non_negative_float, length=2))
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        for k, (start, end) in enumerate(self.blackouts_s):
+            if not (math.isfinite(end) and end > start):
+                raise ValueError(
+                    f"ChannelConfig.blackouts_s[{k}] must be (start_s, end_s) with a finite end_s > start_s, "
+                    f"got {(start, end)!r}"
+                )
+
+    def blacked_out(self, t_s: float) -> bool:
+        """A transmission sent at ``t_s`` falls in a blackout window."""
+        return any(start <= t_s < end for start, end in self.blackouts_s)
 
 
 @dataclass(frozen=True)
@@ -119,6 +138,7 @@ class ChannelStats:
     dropped: int = 0
     out_of_range: int = 0
     undeliverable: int = 0
+    blacked_out: int = 0
 
 
 @dataclass(frozen=True)
@@ -209,7 +229,14 @@ class Channel:
         self._queue: list[tuple[float, int, _Transmission]] = []
         self._sequence = 0
         self._last_t = -math.inf
-        self._stats = {"sent": 0, "delivered": 0, "dropped": 0, "out_of_range": 0, "undeliverable": 0}
+        self._stats = {
+            "sent": 0,
+            "delivered": 0,
+            "dropped": 0,
+            "out_of_range": 0,
+            "undeliverable": 0,
+            "blacked_out": 0,
+        }
 
     @property
     def stats(self) -> ChannelStats:
@@ -289,6 +316,7 @@ class Channel:
         delivered: list[Message] = []
         queue, stats, rng = self._queue, self._stats, self._rng
         p_drop, range_m = self.config.drop_probability, self.config.range_m
+        blacked_out = self.config.blacked_out
         names = sorted(positions)
         while queue and queue[0][0] <= t + _TIME_TOLERANCE_S:
             _, _, tx = heapq.heappop(queue)
@@ -305,6 +333,8 @@ class Channel:
                 (rx, ry, *_), (sx, sy) = positions[recipient], tx.sender_position_m[:2].tolist()
                 if lost:
                     stats["dropped"] += 1
+                elif blacked_out(tx.sent_t_s):
+                    stats["blacked_out"] += 1
                 elif math.hypot(rx - sx, ry - sy) > range_m:
                     stats["out_of_range"] += 1
                 else:

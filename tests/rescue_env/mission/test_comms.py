@@ -39,6 +39,10 @@ def send(ch: Channel, t: float, sender: str = "rover_0", kind: str = "sos", **kw
         ("range_m", 0.0),
         ("range_m", math.nan),
         ("range_m", True),
+        ("blackouts_s", ((5.0, 2.0),)),
+        ("blackouts_s", ((-1.0, 2.0),)),
+        ("blackouts_s", ((1.0, math.inf),)),
+        ("blackouts_s", ((1.0,),)),
     ],
 )
 def test_bad_config_is_rejected_naming_the_field(field, value):
@@ -162,6 +166,16 @@ def test_same_seed_gives_the_same_deliveries():
     a, b, c = (run_traffic(channel(seed=s, **config)) for s in (7, 7, 8))
     assert a == b and a != c
     assert 0 < len(a) < 800
+
+
+def test_a_blackout_loses_what_is_sent_inside_it_and_changes_nothing_outside():
+    config = dict(latency_s=0.1, latency_jitter_s=0.3, drop_probability=0.3)
+    window = (5.0, 15.0)  # sends at t = 0.05 k for k < 400: 0-20 s
+    plain, dark = channel(seed=7, **config), channel(seed=7, blackouts_s=(window,), **config)
+    a, b = run_traffic(plain), run_traffic(dark)
+    assert b == [m for m in a if not window[0] <= m[3] < window[1]]
+    assert dark.stats.blacked_out > 0 and dark.stats.dropped == plain.stats.dropped
+    assert not ChannelConfig(blackouts_s=(window,)).blacked_out(15.0)
 
 
 def test_reset_clears_the_channel_and_a_new_rng_replays():
