@@ -17,11 +17,10 @@ mission logic in :mod:`rescue_env.mission.mission`, the layout in :mod:`rescue_e
 observation in :mod:`rescue_env.mission.observation_builder`, each rover's detector and alarm in
 :mod:`rescue_env.envs.onboard` and the tow lines in :mod:`rescue_env.envs.towing`.
 
-Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default
-(20 physics substeps and 10 sensor/detector ticks per ``step``); the ``fast``
-fidelity preset runs physics at 50 Hz with 10 solver iterations and sphere
-wheels, and sensors/detector at 50 Hz (5 substeps and 5 ticks per ``step``; see
-:mod:`rescue_env.mission.config`).
+Rates: physics 200 Hz, sensors and detector 100 Hz, control 10 Hz by default (20 physics substeps and
+10 sensor/detector ticks per ``step``); the ``fast`` fidelity preset runs physics at 50 Hz with 10 solver
+iterations and sphere wheels, and sensors/detector at 50 Hz (5 substeps and 5 ticks per ``step``; see
+:mod:`rescue_env.mission.config`). ``MissionConfig.faults`` and ``channel.blackouts_s`` inject faults.
 
 ## Agents
 
@@ -121,6 +120,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from detector.criteria import TruthCriterion
 from detector.validation import boolean
 from rescue_env.envs.actions import validate_actions
+from rescue_env.envs.fault_injection import apply_motor_faults
 from rescue_env.envs.numeric_infos import numeric_info
 from rescue_env.envs.onboard import Onboard
 from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
@@ -340,6 +340,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         commands = validate_actions(actions, self.possible_agents, self.agents)
+        apply_motor_faults(self.config.faults, self.possible_agents, self._world.rovers, self._t_s)
         for rover, (throttle, steer, _) in zip(self._world.rovers, commands, strict=True):
             rover.command(throttle, steer)
         self._tow.command([c[2] for c in commands], self.control_period_s)
@@ -474,8 +475,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
     # -- the reference hot path, for tests and benchmarks --------------------------------------------
 
     def use_tick_by_tick(self, enabled: bool = True) -> None:
-        """Run the sensors, detector and alarm once per sensor tick (the reference semantics the
-        windows reproduce, same readings and draws) instead of once per window, from now on."""
+        """Sensors, detector and alarm once per sensor tick (the reference the windows reproduce)."""
         self._tick_by_tick = bool(enabled)
         if self._episode_ready:
             self._use_hot_path(self._tick_by_tick)

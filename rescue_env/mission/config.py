@@ -40,6 +40,7 @@ from detector.validation import (
     validate_fields,
 )
 from rescue_env.mission.comms import ChannelConfig
+from rescue_env.mission.faults import FaultConfig
 from rescue_env.mission.layout import LayoutConfig, agent_names
 from rescue_env.mission.rules import MissionRules, RewardConfig
 from rescue_env.sim.physics_config import PhysicsConfig
@@ -149,6 +150,8 @@ class MissionConfig:
             ``EntrapmentAlarm`` that raises the SOS.
         rules: mission timing and thresholds; rewards: reward weights.
         layout: where lanes, starts and hazards go.
+        faults: injected faults (a failing wheel motor; :mod:`rescue_env.mission.faults`).
+            Radio blackouts are ``channel.blackouts_s``.
         height_patch_size: cells per side of the local height patch (odd).
         height_patch_spacing_m: spacing of the patch's samples.
         docking_sensor_range_m: range of the short-range sensor that sees the
@@ -182,6 +185,7 @@ class MissionConfig:
     rules: MissionRules = _nested(MissionRules)
     rewards: RewardConfig = _nested(RewardConfig)
     layout: LayoutConfig = _nested(LayoutConfig)
+    faults: FaultConfig = _nested(FaultConfig)
     height_patch_size: int = checked(7, _odd_size)
     height_patch_spacing_m: float = checked(0.3, positive_float)
     docking_sensor_range_m: float = checked(3.0, positive_float)
@@ -205,6 +209,10 @@ class MissionConfig:
             raise ValueError(
                 f"{owner}.control_rate_hz={self.control_rate_hz!r} must divide sensor_rate_hz="
                 f"{self.sensor_rate!r} evenly"
+            )
+        if self.faults.motor_rover is not None and self.faults.motor_rover not in self.agents:
+            raise ValueError(
+                f"{owner}.faults.motor_rover must be one of {self.agents}, got {self.faults.motor_rover!r}"
             )
         if self.tow.rescuer_side not in ("front", "rear"):
             raise ValueError(

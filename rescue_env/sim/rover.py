@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from detector.validation import finite_float
+from detector.validation import finite_float, unit_float
 from rescue_env.sim.bullet import POSITION_CONTROL, VELOCITY_CONTROL, Sim
 from rescue_env.sim.kinematics import AckermannGeometry
 from rescue_env.sim.rotations import quat_to_matrix, yaw_quaternion
@@ -156,6 +156,15 @@ class Rover:
                 force=drive.steer_force,
                 maxVelocity=drive.steer_rate,
             )
+
+    def set_wheel_strengths(self, strengths) -> None:
+        """Each wheel motor's fraction of its torque limit (fl, fr, rl, rr), from the next
+        :meth:`command` on: 1 is healthy, 0 a dead motor whose wheel rolls freely."""
+        values = [unit_float(f"wheel strength [{k}]", v) for k, v in enumerate(strengths)]
+        if len(values) != 4:
+            raise ValueError(f"wheel strengths must be 4 numbers (fl, fr, rl, rr), got {strengths!r}")
+        limit = self.config.wheel_torque_limit_nm
+        self._drive.wheel_forces = [limit * v for v in values]
 
     def idle(self) -> None:
         """Switch the drive motors off: the wheels roll freely until the next ``command``.
