@@ -21,7 +21,7 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -n 2 -q -m "not slow"
 
-# RLlib, TorchRL, Tianshou and RL Zoo on the envs, each library in its own venv (.venv-rllib, .venv-ecosystem).
+# RLlib, TorchRL, Tianshou and RL Zoo on the envs, each library in its own venv (.venv-rllib, .venv-torchrl, ...).
 integration:
 	bash scripts/integration.sh
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The ecosystem integration job: each library in a venv of its own, then its tests in tests/integration.
-#   .venv-rllib      Ray RLlib (it pins gymnasium, so it cannot share the main .venv)
-#   .venv-ecosystem  TorchRL, Tianshou and RL Zoo
+#   .venv-rllib, .venv-torchrl, .venv-tianshou, .venv-zoo: one per library, as a user would have it
+#   (RLlib pins gymnasium, so none of them can share the main .venv).
 # CPU torch goes in first, as in scripts/setup.sh. A venv whose stamp is newer than pyproject.toml
 # and this script is reused; pip's cache keeps repeated installs short.
 set -euo pipefail
@@ -21,10 +21,12 @@ venv() {  # venv NAME EXTRAS
 }
 
 start=$(date +%s)
-venv rllib rllib
-venv ecosystem torchrl,tianshou,zoo
+for lib in rllib torchrl tianshou zoo; do
+  venv "$lib" "$lib"
+done
 echo "integration venvs ready in $(( $(date +%s) - start )) s"
 .venv-rllib/bin/python -m pytest -q -p no:cacheprovider tests/integration/test_rllib.py
-.venv-ecosystem/bin/python -m pytest -q -p no:cacheprovider \
-  tests/integration/test_torchrl.py tests/integration/test_tianshou.py tests/integration/test_rl_zoo.py
+.venv-torchrl/bin/python -m pytest -q -p no:cacheprovider tests/integration/test_torchrl.py
+.venv-tianshou/bin/python -m pytest -q -p no:cacheprovider tests/integration/test_tianshou.py
+.venv-zoo/bin/python -m pytest -q -p no:cacheprovider tests/integration/test_rl_zoo.py
 echo "integration job done in $(( $(date +%s) - start )) s"
