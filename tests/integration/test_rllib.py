@@ -1,4 +1,4 @@
-"""Ray RLlib: a multi-agent PPO iteration on the mission, resume, the team acts; single-agent by id."""
+"""Ray RLlib: multi-agent PPO on the mission, resume, the team acts; single-agent by id or by class."""
 
 from __future__ import annotations
 
@@ -48,8 +48,17 @@ def test_multi_agent_iteration_checkpoint_resume_and_team(tmp_path):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ["rescue_env:RoverRescue/Approach-v0", "RoverRescue/Approach-v0"])
+def _approach_class():
+    from rescue_env.envs.approach import ApproachEnv
+
+    return ApproachEnv  # RLlib calls it with its EnvContext as the first argument
+
+
+@pytest.mark.parametrize(
+    "env_id", ["rescue_env:RoverRescue/Approach-v0", "RoverRescue/Approach-v0", "class"], ids=str
+)
 def test_single_agent_approach_by_id(env_id):
+    env_id = _approach_class() if env_id == "class" else env_id
     from ray.rllib.algorithms.ppo import PPOConfig
 
     config = (
