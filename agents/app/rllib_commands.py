@@ -1,13 +1,13 @@
 """``rover-rescue train --engine rllib``: the train command's options for :mod:`agents.training.rllib`.
 
 RLlib is optional (its own venv, the ``rllib`` extra); without it the command
-says so in one line and exits with status 2.
+raises ``ImportError`` with the install line, which :func:`agents.app.cli.main`
+prints as one error line with exit status 2, as for every other user error.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 
 from agents.app.train_options import HYPERPARAMETER_OPTIONS
 
@@ -54,18 +54,13 @@ def cli_train_rllib(args: argparse.Namespace) -> int:
     try:
         import ray  # noqa: F401
     except ImportError:
-        sys.stderr.write(
-            'rover-rescue: error: --engine rllib needs Ray RLlib: pip install -e ".[rllib]" in a venv '
-            "of its own (RLlib pins gymnasium; see the README)\n"
-        )
-        return 2
+        raise ImportError(
+            '--engine rllib needs Ray RLlib: pip install -e ".[rllib]" in a venv of its own '
+            "(RLlib pins gymnasium; see the README)"
+        ) from None
     from agents.training import rllib
 
-    try:
-        config = rllib_config_from_args(args)
-    except (TypeError, ValueError) as error:
-        sys.stderr.write(f"rover-rescue: error: {error}\n")
-        return 2
+    config = rllib_config_from_args(args)
 
     def report(line: dict) -> None:
         print(
@@ -74,11 +69,7 @@ def cli_train_rllib(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    try:
-        summary = rllib.train(config, resume=args.resume is not None, on_iteration=report)
-    except FileNotFoundError as error:
-        sys.stderr.write(f"rover-rescue: error: {error}\n")
-        return 2
+    summary = rllib.train(config, resume=args.resume is not None, on_iteration=report)
     print(
         f"trained multi-agent PPO to {summary['env_steps']} env steps in {summary['wall_time_s']:.0f} s "
         f"({summary['env_steps_per_s']} steps/s while training); outputs in {config.out}"

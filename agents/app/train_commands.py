@@ -46,8 +46,7 @@ def cli_train(args: argparse.Namespace) -> int:
 
         return cli_train_rllib(args)
     if getattr(args, "address", None) is not None:
-        sys.stderr.write("rover-rescue: error: --address is an option of --engine rllib\n")
-        return 2
+        raise ValueError("--address is an option of --engine rllib")
     # Here, not at the top: it loads Stable-Baselines3, which `evaluate --policy scripted` does without.
     from agents.training import resume
     from agents.training import train as training
@@ -158,23 +157,19 @@ def _short_seconds(value: float | None) -> str:
 
 def cli_evaluate(args: argparse.Namespace) -> int:
     """Evaluate with the command's settings; prints the report (``--json``: one JSON line); exit code
-    0, or 2 for options the task does not take."""
+    0. Options the task does not take raise ``ValueError`` (the CLI's one error line, status 2)."""
     task = getattr(args, "task", "goal")
     policies = [p for p in str(args.policy).split(",") if p]
     workers = getattr(args, "workers", 1)
     if task == "mission":
         from agents.training import mission_evaluation
 
-        try:
-            report = mission_evaluation.evaluate_mission(
-                policy=args.policy,
-                episodes=args.episodes,
-                seed=args.seed,
-                fidelity=getattr(args, "fidelity", None) or "default",
-            )
-        except (ImportError, FileNotFoundError, ValueError) as error:
-            sys.stderr.write(f"rover-rescue: error: {error}\n")
-            return 2
+        report = mission_evaluation.evaluate_mission(
+            policy=args.policy,
+            episodes=args.episodes,
+            seed=args.seed,
+            fidelity=getattr(args, "fidelity", None) or "default",
+        )
         text = mission_evaluation.format_mission_report
     elif task == "goal":
         report = goal_evaluation.evaluate_goal(
@@ -187,8 +182,7 @@ def cli_evaluate(args: argparse.Namespace) -> int:
         text = format_goal_report
     else:
         if getattr(args, "fidelity", None) is not None or len(policies) != 1:
-            sys.stderr.write("evaluate --task approach takes one --policy and no --fidelity\n")
-            return 2
+            raise ValueError("evaluate --task approach takes one --policy and no --fidelity")
         report = evaluation.evaluate(
             policy=args.policy, episodes=args.episodes, seed=args.seed, workers=workers
         )

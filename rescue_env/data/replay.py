@@ -305,7 +305,7 @@ def cli_replay(args: argparse.Namespace) -> int:
     try:
         result, figure = replay(args.out, seed=args.seed, source=args.source)
     except TraceSourceUnavailable as error:
-        print(f"rover-rescue detect replay: {error}", file=sys.stderr)
+        print(f"rover-rescue: error: {error}", file=sys.stderr)
         return 2
     print(result.table())
     print(f"figure: {figure}")
