@@ -44,22 +44,34 @@ from agents.training.evaluation import EpisodeResult, summarize
 from agents.training.goal_evaluation import GoalEpisode, run_goal_episode
 from rescue_env.data.atomic import atomic_path
 
+#: ``evaluations.npz`` array -> the evaluation callback's list: SB3's three, then the docking ones.
+EVALUATION_ARRAYS = {
+    "timesteps": "evaluations_timesteps",
+    "results": "evaluations_results",
+    "ep_lengths": "evaluations_length",
+    "successes": "evaluations_successes",
+    "collisions": "evaluations_collisions",
+    "times_to_dock_s": "evaluations_times_to_dock",
+    "wall_time_s": "evaluations_wall_time_s",
+}
+
 
 def save_evaluations(callback: Any, path: Path) -> None:
     """Write ``callback``'s evaluations (SB3's lists, and the docking lists it has) to ``path``."""
-    arrays: dict[str, Any] = {
-        "timesteps": callback.evaluations_timesteps,
-        "results": callback.evaluations_results,
-        "ep_lengths": callback.evaluations_length,
-    }
-    if callback.evaluations_successes:
-        arrays["successes"] = callback.evaluations_successes
-    if getattr(callback, "evaluations_wall_time_s", None):
-        arrays["collisions"] = callback.evaluations_collisions
-        arrays["times_to_dock_s"] = callback.evaluations_times_to_dock
-        arrays["wall_time_s"] = callback.evaluations_wall_time_s
+    arrays = {key: getattr(callback, attribute, None) for key, attribute in EVALUATION_ARRAYS.items()}
+    arrays = {key: values for key, values in arrays.items() if values}  # SB3's callback has fewer
+    for key in ("timesteps", "results", "ep_lengths"):
+        arrays.setdefault(key, [])
     with atomic_path(path) as tmp:
         np.savez(tmp, **arrays)
+
+
+def load_evaluations(callback: Any, path: Path) -> None:
+    """Fill ``callback``'s evaluation lists from ``path`` (written by :func:`save_evaluations`)."""
+    with np.load(path) as data:
+        for key, attribute in EVALUATION_ARRAYS.items():
+            if key in data and hasattr(callback, attribute):
+                setattr(callback, attribute, data[key].tolist())
 
 
 def _time_or_nan(seconds: float | None) -> float:
@@ -342,6 +354,7 @@ __all__ = [
     "goal_model_episodes",
     "make_eval_env",
     "make_goal_eval_env",
+    "load_evaluations",
     "save_atomic",
     "save_evaluations",
     "training_callbacks",

@@ -24,6 +24,7 @@ import pickle
 import random
 import shutil
 import signal
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
+from agents.training.callbacks import load_evaluations, save_atomic
 from agents.training.config import TrainConfig
+from agents.training.run_record import jsonable
 from rescue_env.data.atomic import atomic_path, write_json_atomic
 
 RESUME_DIR = "resume"
@@ -83,37 +86,27 @@ def save_resume_state(
 ) -> Path:
     """Write ``run_dir/resume/`` (see the module docstring); returns the folder."""
     folder = Path(run_dir) / RESUME_DIR
-    with atomic_path(folder / "model.zip") as tmp:
-        model.save(str(tmp), exclude=["replay_buffer"])
+    save_atomic(model, folder / "model.zip")  # SB3 leaves the replay buffer out of it
     if isinstance(model, OffPolicyAlgorithm) and model.replay_buffer is not None:
         with atomic_path(folder / "replay_buffer.pkl") as tmp:
             model.save_replay_buffer(tmp)
     if isinstance(train_env, VecNormalize):
-        with atomic_path(folder / "vecnormalize.pkl") as tmp:
-            train_env.save(str(tmp))
+        save_atomic(train_env, folder / "vecnormalize.pkl")
     # SB3 seeds and draws from the legacy global numpy RNG (set_random_seed), so that is the state.
     numpy_state = np.random.get_state()  # noqa: NPY002
     rng = {"python": random.getstate(), "numpy": numpy_state, "torch": torch.get_rng_state()}
     with atomic_path(folder / "rng.pkl") as tmp:
         tmp.write_bytes(pickle.dumps(rng))
-    from agents.training.run_record import jsonable
-
     state = {
         "schema_version": SCHEMA_VERSION,
         "num_timesteps": int(model.num_timesteps),
         "signal": signal.Signals(signum).name,
-        "config": jsonable(_config_dict(config)),
+        "config": jsonable(asdict(config)),
         "best_score": best_score,
         "wall_time_s": round(float(wall_time_s), 3),
     }
     write_json_atomic(folder / "state.json", state)  # last: its presence marks a complete folder
     return folder
-
-
-def _config_dict(config: TrainConfig) -> dict:
-    from dataclasses import asdict
-
-    return asdict(config)
 
 
 def load_resume_state(run_dir: str | Path) -> dict:
@@ -184,19 +177,7 @@ def restore_evaluations(callback: Any, run_dir: Path, state: dict, n_envs: int) 
     ``callback`` (its evaluations then fall on the same steps as in an uninterrupted run)."""
     path = Path(run_dir) / "eval" / "evaluations.npz"
     if path.is_file():
-        with np.load(path) as data:
-            fields = {
-                "timesteps": "evaluations_timesteps",
-                "results": "evaluations_results",
-                "ep_lengths": "evaluations_length",
-                "successes": "evaluations_successes",
-                "collisions": "evaluations_collisions",
-                "times_to_dock_s": "evaluations_times_to_dock",
-                "wall_time_s": "evaluations_wall_time_s",
-            }
-            for key, attribute in fields.items():
-                if key in data and hasattr(callback, attribute):
-                    setattr(callback, attribute, data[key].tolist())
+        load_evaluations(callback, path)
     best = state["best_score"]
     if best is not None and hasattr(callback, "best_score"):
         callback.best_score = tuple(best)
