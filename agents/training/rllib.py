@@ -103,9 +103,7 @@ class RllibTrainConfig:
     seed: int = checked(0, at_least(0))
     out: str = checked("out/rllib", instance_of(str))
     address: str | None = checked(None, optional(instance_of(str)))
-    env_config: dict = checked(
-        None, _mapping, default_factory=lambda: {"fidelity": "fast", "max_cycles": 600}
-    )
+    env_config: dict = checked(None, _mapping, default_factory=lambda: dict(DEFAULT_ENV_CONFIG))
     train_batch_size: int = checked(2000, positive_int)
     minibatch_size: int = checked(250, positive_int)
     num_epochs: int = checked(5, positive_int)
@@ -207,6 +205,7 @@ def _progress_line(iteration: int, sampled: int, wall_s: float, result: dict) ->
     return {
         "iteration": int(iteration),
         "env_steps": sampled,
+        "iteration_env_steps": steps,
         "iteration_wall_s": round(wall_s, 3),
         "env_steps_per_s": round(steps / wall_s, 1) if wall_s > 0 else None,
         "sample_s": _number(timers.get("env_runner_sampling_timer")),
@@ -225,8 +224,8 @@ def _number(value: Any) -> float | None:
 
 
 def _summary(cfg: RllibTrainConfig, lines: list[dict], wall_s: float, resumed: bool) -> dict:
-    steps = sum(line["iteration_wall_s"] * (line["env_steps_per_s"] or 0.0) for line in lines)
-    learn = sum(line["iteration_wall_s"] for line in lines)
+    steps = sum(line["iteration_env_steps"] for line in lines)
+    training_s = sum(line["iteration_wall_s"] for line in lines)  # Ray's start-up left out
     return {
         "engine": "rllib",
         "algo": "ppo",
@@ -238,7 +237,7 @@ def _summary(cfg: RllibTrainConfig, lines: list[dict], wall_s: float, resumed: b
         "resumed": resumed,
         "iterations_this_run": len(lines),
         "env_steps": lines[-1]["env_steps"] if lines else None,
-        "env_steps_per_s": round(steps / learn, 1) if learn > 0 else None,
+        "env_steps_per_s": round(steps / training_s, 1) if training_s > 0 else None,
         "wall_time_s": round(wall_s, 1),
         "checkpoint": CHECKPOINT,
     }
