@@ -135,6 +135,8 @@ def goal_reward(
 #: Distances (m) out along the docking axis of the pre-dock poses the one-cusp paths of
 #: :func:`docking_path_m` pass (the scripted rescuer's U-turn to its pre-dock pose is one).
 PRE_DOCK_M = np.array([1.0, 1.75, 2.5, 3.5])
+#: The pre-dock poses as (x, y, yaw) offsets along the docking axis.
+_PRE_DOCK_OFFSETS = np.stack([PRE_DOCK_M, np.zeros(len(PRE_DOCK_M)), np.zeros(len(PRE_DOCK_M))], -1)
 
 
 def _centre_pose(goal: np.ndarray, claw_x_m: float) -> np.ndarray:
@@ -173,9 +175,12 @@ def docking_path_m(
     frame = goal[..., 2] + (math.pi if claw_x_m < 0 else 0.0)
     c, s = np.cos(frame), np.sin(frame)
     start = np.stack([c * dx + s * dy, -s * dx + c * dy, dpsi], -1)
-    direct = dubins_length_m(start, turn_radius_m)
     other = np.stack([-start[..., 0], -start[..., 1], dpsi], -1)
-    outs = other[..., None, :] - np.stack([PRE_DOCK_M, 0.0 * PRE_DOCK_M, 0.0 * PRE_DOCK_M], -1)
-    via = np.min(dubins_length_m(outs, turn_radius_m) + PRE_DOCK_M, axis=-1)
+    outs = other[..., None, :] - _PRE_DOCK_OFFSETS
+    # One call for the direct path and the pre-dock ones: the reward runs at every decision, and
+    # the closed forms cost the same for five poses as for one.
+    lengths = dubins_length_m(np.concatenate([start[..., None, :], outs], axis=-2), turn_radius_m)
+    direct = lengths[..., 0]
+    via = np.min(lengths[..., 1:] + PRE_DOCK_M, axis=-1)
     near = np.hypot(dx, dy) + heading_weight_m_per_rad * np.abs(dpsi) + lateral_weight * np.abs(start[..., 1])
     return np.minimum(np.minimum(direct, via), near)
