@@ -503,9 +503,15 @@ def format_summary(name: str, summary: Mapping[str, Any]) -> str:
 
 
 def cli_record(args: argparse.Namespace) -> int:
-    """``rover-rescue record --scenario NAME --seed N [--duration S] --out FILE.npz [--csv FILE]``."""
+    """``rover-rescue record --scenario NAME --seed N [--duration S] --out FILE [--format F] [--csv F]``."""
     log = record(args.scenario, args.seed, args.duration)
-    path = log.save_npz(args.out)
+    fmt = getattr(args, "format", "npz")
+    if fmt == "npz":
+        path = log.save_npz(args.out)
+    else:  # a bag of standard messages, with the detector's outputs (rescue_env.data.bags.writer)
+        from rescue_env.data.bags.detect import save_log_bag
+
+        path = save_log_bag(log, args.out, fmt)
     print(format_summary(args.scenario, log_summary(log)))
     print(f"log: {path}")
     if args.csv:

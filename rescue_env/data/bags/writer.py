@@ -1,0 +1,337 @@
+"""Simulated runs as ROS bags: a :class:`~rescue_env.data.logs.RoverLog` in standard messages.
+
+Formats (:data:`BAG_FORMATS`): ``bag`` (a ROS 1 bag, Noetic types), ``rosbag2``
+(a ROS 2 bag folder, sqlite3 storage, Humble types) and ``mcap`` (one
+``.mcap`` file, ROS 2 CDR, what Foxglove opens directly). Every message is
+stamped, in its header and in the bag, with the log's time ``t`` (the
+simulation clock, from the first sample). The topics, ``R`` the rover's name
+(``rover_0``):
+
+- ``/R/wheel/odom`` (``nav_msgs/msg/Odometry``): the wheel odometry, twist
+  ``v_assumed``/``w_assumed`` in ``R/base_link``, pose dead-reckoned in ``odom``;
+- ``/R/reference/odom`` (``nav_msgs/msg/Odometry``): the velocity reference
+  (tracker or visual odometry), twist ``v_measured``/``w_measured``; its pose
+  is unset (the reference measures velocity only);
+- ``/R/reference/valid`` (``std_msgs/msg/Bool``): the reference's estimate is current;
+- ``/R/ground_truth/odom`` (``nav_msgs/msg/Odometry``): the simulator's true
+  pose (in ``world``) and twist;
+- ``/R/joint_states`` (``sensor_msgs/msg/JointState``): ``wheel_fl..wheel_rr``
+  (angle integrated from the encoder speed, speed) and ``steer_fl``,
+  ``steer_fr`` (angle, rate);
+- ``/tf`` (``tf2_msgs/msg/TFMessage``): ``world`` -> ``R/base_link``, the true pose;
+- ``/R/command`` (``std_msgs/msg/Float64MultiArray``): ``[throttle, steer]`` applied, in [-1, 1];
+- ``/R/truth/entrapped`` (``std_msgs/msg/Bool``): the formal criterion on ground truth (the label);
+- ``/R/detector/posteriors`` (``std_msgs/msg/Float64MultiArray``):
+  ``[P(diverged), P(stopped), P(entrapped)]``;
+- ``/R/detector/status`` (``std_msgs/msg/String``): the most probable status (``moving``...);
+- ``/R/detector/alarm`` (``std_msgs/msg/Bool``): the latched alarm (its rising edge is the SOS);
+- ``/mission/events`` (``std_msgs/msg/String``): ``R: EVENT`` (``sos``, ``released``, ...);
+- ``/rover_rescue/metadata`` (``std_msgs/msg/String``): one JSON message, the
+  log's metadata and the sources ``detect run`` reads by default.
+
+The detector topics are written when detections are given (``record`` gives them).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rescue_env.data.atomic import atomic_path, partial_path
+from rescue_env.data.logs import RoverLog
+
+__all__ = ["BAG_FORMATS", "METADATA_TOPIC", "EVENTS_TOPIC", "bag_sources", "write_log_bag"]
+
+#: ``--format`` values and the suffix each gives (a ROS 2 bag is a folder).
+BAG_FORMATS: Mapping[str, str] = {"bag": ".bag", "rosbag2": "", "mcap": ".mcap"}
+METADATA_TOPIC = "/rover_rescue/metadata"
+EVENTS_TOPIC = "/mission/events"
+BAG_SCHEMA = "rover-rescue bag 1"
+_NS = 1_000_000_000
+_TFMESSAGE_ROS1 = "geometry_msgs/TransformStamped[] transforms\n"
+STATUS_NAMES = ("entrapped", "slipping", "moving", "stopped")  # detector.RoverStatus order
+
+
+def bag_sources(rover: str) -> dict[str, str]:
+    """The SOURCE strings ``detect run`` uses by default on a bag this module wrote."""
+    return {
+        "assumed": f"odom:/{rover}/wheel/odom",
+        "measured": f"odom:/{rover}/reference/odom",
+        "label": f"bool:/{rover}/truth/entrapped",
+    }
+
+
+class _Sink:
+    """One open bag: connections by topic, messages serialised with the format's type store."""
+
+    def __init__(self, path: Path, fmt: str) -> None:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+        self.ros1 = fmt == "bag"
+        if self.ros1:
+            from rosbags.rosbag1 import Writer as Writer1
+
+            self.store = get_typestore(Stores.ROS1_NOETIC)
+            # Noetic's store lacks tf2_msgs; its definition is the one line of tf2_msgs/TFMessage.msg.
+            self.store.register(get_types_from_msg(_TFMESSAGE_ROS1, "tf2_msgs/msg/TFMessage"))
+            self.writer: Any = Writer1(path)
+        else:
+            from rosbags.rosbag2 import StoragePlugin, Writer
+
+            self.store = get_typestore(Stores.ROS2_HUMBLE)
+            plugin = StoragePlugin.MCAP if fmt == "mcap" else StoragePlugin.SQLITE3
+            self.writer = Writer(path, version=9, storage_plugin=plugin)
+        self.types = self.store.types
+        self.connections: dict[str, Any] = {}
+        self.writer.open()
+
+    def add(self, topic: str, msgtype: str) -> None:
+        self.connections[topic] = (self.writer.add_connection(topic, msgtype, typestore=self.store), msgtype)
+
+    def write(self, topic: str, t_ns: int, msg: Any) -> None:
+        connection, msgtype = self.connections[topic]
+        serialize = self.store.serialize_ros1 if self.ros1 else self.store.serialize_cdr
+        self.writer.write(connection, t_ns, serialize(msg, msgtype))
+
+    def close(self) -> None:
+        self.writer.close()
+
+    # -- message builders -------------------------------------------------------------------------
+
+    def header(self, t_ns: int, frame: str) -> Any:
+        stamp = self.types["builtin_interfaces/msg/Time"](sec=t_ns // _NS, nanosec=t_ns % _NS)
+        extra = {"seq": 0} if self.ros1 else {}
+        return self.types["std_msgs/msg/Header"](**extra, stamp=stamp, frame_id=frame)
+
+    def vector(self, v: Sequence[float]) -> Any:
+        return self.types["geometry_msgs/msg/Vector3"](x=v[0], y=v[1], z=v[2])
+
+    def pose(self, p: Sequence[float], yaw: float) -> Any:
+        t = self.types
+        q = t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=np.sin(yaw / 2), w=np.cos(yaw / 2))
+        return t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]), orientation=q
+        )
+
+    def odometry(
+        self, t_ns: int, frame: str, child: str, pose: Any, v: Sequence[float], w: Sequence[float]
+    ) -> Any:
+        t = self.types
+        twist = t["geometry_msgs/msg/Twist"](linear=self.vector(v), angular=self.vector(w))
+        return t["nav_msgs/msg/Odometry"](
+            header=self.header(t_ns, frame),
+            child_frame_id=child,
+            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+            twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+        )
+
+    def transform(self, t_ns: int, parent: str, child: str, p: Sequence[float], yaw: float) -> Any:
+        t = self.types
+        q = t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=np.sin(yaw / 2), w=np.cos(yaw / 2))
+        stamped = t["geometry_msgs/msg/TransformStamped"](
+            header=self.header(t_ns, parent),
+            child_frame_id=child,
+            transform=t["geometry_msgs/msg/Transform"](translation=self.vector(p), rotation=q),
+        )
+        return t["tf2_msgs/msg/TFMessage"](transforms=[stamped])
+
+    def array(self, label: str, values: Sequence[float]) -> Any:
+        t = self.types
+        dim = t["std_msgs/msg/MultiArrayDimension"](label=label, size=len(values), stride=len(values))
+        layout = t["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0)
+        return t["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.asarray(values, dtype=np.float64))
+
+    def flag(self, value: bool) -> Any:
+        return self.types["std_msgs/msg/Bool"](data=bool(value))
+
+    def text(self, value: str) -> Any:
+        return self.types["std_msgs/msg/String"](data=value)
+
+
+def _dead_reckoning(log: RoverLog) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (T, 3) and headings (T,) integrated from the wheel odometry, from the origin."""
+    dt = np.diff(log.t, prepend=log.t[0] - (log.t[1] - log.t[0] if log.n_samples > 1 else 0.0))
+    yaw = np.cumsum(log.w_assumed[:, 2] * dt)
+    c, s = np.cos(yaw), np.sin(yaw)
+    v = log.v_assumed
+    world = np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]])
+    return np.cumsum(world * dt[:, None], axis=0), yaw
+
+
+def _write_topics(
+    sink: _Sink,
+    log: RoverLog,
+    detections: Mapping[str, np.ndarray] | None,
+    events: Sequence[tuple[float, str]],
+) -> None:
+    rover = log.metadata.rover
+    ns, body = f"/{rover}", f"{rover}/base_link"
+    topics = {
+        f"{ns}/wheel/odom": "nav_msgs/msg/Odometry",
+        f"{ns}/reference/odom": "nav_msgs/msg/Odometry",
+        f"{ns}/reference/valid": "std_msgs/msg/Bool",
+        f"{ns}/ground_truth/odom": "nav_msgs/msg/Odometry",
+        f"{ns}/joint_states": "sensor_msgs/msg/JointState",
+        "/tf": "tf2_msgs/msg/TFMessage",
+        f"{ns}/command": "std_msgs/msg/Float64MultiArray",
+        f"{ns}/truth/entrapped": "std_msgs/msg/Bool",
+        EVENTS_TOPIC: "std_msgs/msg/String",
+        METADATA_TOPIC: "std_msgs/msg/String",
+    }
+    if detections is not None:
+        topics[f"{ns}/detector/posteriors"] = "std_msgs/msg/Float64MultiArray"
+        topics[f"{ns}/detector/status"] = "std_msgs/msg/String"
+        topics[f"{ns}/detector/alarm"] = "std_msgs/msg/Bool"
+    for topic, msgtype in topics.items():
+        sink.add(topic, msgtype)
+    stamps = [round(t * _NS) for t in log.t.tolist()]
+    metadata = {
+        "schema": BAG_SCHEMA,
+        "rovers": {rover: {**bag_sources(rover), "rate_hz": log.metadata.sensor_rate_hz}},
+        "log_metadata": log.metadata.to_dict(),
+    }
+    sink.write(METADATA_TOPIC, stamps[0], sink.text(json.dumps(metadata, sort_keys=True)))
+    _write_samples(sink, log, stamps, ns, body)
+    if detections is not None:
+        _write_detections(sink, detections, stamps, ns)
+    for t_s, text in sorted(events):
+        sink.write(EVENTS_TOPIC, round(t_s * _NS), sink.text(text))
+
+
+def _write_samples(sink: _Sink, log: RoverLog, stamps: list[int], ns: str, body: str) -> None:
+    types = sink.types
+    odom_xyz, odom_yaw = _dead_reckoning(log)
+    dt = np.diff(log.t, prepend=log.t[0])
+    wheel_angle = np.cumsum(log.wheel_speed * dt[:, None], axis=0)
+    steer_rate = np.gradient(log.steer_angle, log.t, axis=0) if log.n_samples > 1 else np.zeros((1, 2))
+    names = ["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr", "steer_fl", "steer_fr"]
+    zero_pose = sink.pose((0.0, 0.0, 0.0), 0.0)
+    for k, t_ns in enumerate(stamps):
+        sink.write(
+            f"{ns}/wheel/odom",
+            t_ns,
+            sink.odometry(
+                t_ns, "odom", body, sink.pose(odom_xyz[k], odom_yaw[k]), log.v_assumed[k], log.w_assumed[k]
+            ),
+        )
+        sink.write(
+            f"{ns}/reference/odom",
+            t_ns,
+            sink.odometry(t_ns, "odom", body, zero_pose, log.v_measured[k], log.w_measured[k]),
+        )
+        sink.write(f"{ns}/reference/valid", t_ns, sink.flag(log.measured_valid[k]))
+        true_pose = sink.pose(log.position[k], log.yaw[k])
+        sink.write(
+            f"{ns}/ground_truth/odom",
+            t_ns,
+            sink.odometry(t_ns, "world", body, true_pose, log.v_true[k], log.w_true[k]),
+        )
+        joints = types["sensor_msgs/msg/JointState"](
+            header=sink.header(t_ns, body),
+            name=names,
+            position=np.concatenate([wheel_angle[k], log.steer_angle[k]]),
+            velocity=np.concatenate([log.wheel_speed[k], steer_rate[k]]),
+            effort=np.zeros(0),
+        )
+        sink.write(f"{ns}/joint_states", t_ns, joints)
+        sink.write("/tf", t_ns, sink.transform(t_ns, "world", body, log.position[k], log.yaw[k]))
+        sink.write(f"{ns}/command", t_ns, sink.array("throttle|steer", (log.throttle[k], log.steer[k])))
+        sink.write(f"{ns}/truth/entrapped", t_ns, sink.flag(log.entrapped_truth[k]))
+
+
+def _write_detections(sink: _Sink, detections: Mapping[str, np.ndarray], stamps: list[int], ns: str) -> None:
+    posteriors = np.column_stack([detections[k] for k in ("p_diverged", "p_stationary", "p_entrapped")])
+    status, alarm = detections["status"], detections["alarm"]
+    for k, t_ns in enumerate(stamps):
+        values = posteriors[k]
+        sink.write(
+            f"{ns}/detector/posteriors", t_ns, sink.array("p_diverged|p_stationary|p_entrapped", values)
+        )
+        sink.write(f"{ns}/detector/status", t_ns, sink.text(STATUS_NAMES[int(status[k])]))
+        sink.write(f"{ns}/detector/alarm", t_ns, sink.flag(alarm[k]))
+
+
+def _alarm_events(log: RoverLog, detections: Mapping[str, np.ndarray] | None) -> list[tuple[float, str]]:
+    if detections is None:
+        return []
+    raised = np.asarray(detections["alarm"], dtype=bool)
+    edges = np.diff(np.concatenate([[False], raised]).astype(np.int8))
+    rover = log.metadata.rover
+    return [
+        (float(log.t[k]), f"{rover}: {'sos' if edges[k] > 0 else 'released'}") for k in np.flatnonzero(edges)
+    ]
+
+
+def write_log_bag(
+    log: RoverLog,
+    path: str | Path,
+    fmt: str,
+    *,
+    detections: Mapping[str, np.ndarray] | None = None,
+    events: Sequence[tuple[float, str]] = (),
+) -> Path:
+    """Write ``log`` to ``path`` in format ``fmt`` (:data:`BAG_FORMATS`) atomically; returns the path.
+
+    Args:
+        log: the rover's log.
+        path: the file (``bag``, ``mcap``) or folder (``rosbag2``) to write; an existing one is replaced.
+        fmt: ``bag``, ``rosbag2`` or ``mcap``.
+        detections: the detector's outputs on the log's samples, (T,) each: ``p_diverged``,
+            ``p_stationary``, ``p_entrapped``, ``status`` (:class:`detector.RoverStatus` codes) and
+            ``alarm``; its rising and falling edges are also written as ``sos``/``released`` events.
+        events: extra ``(t_s, text)`` mission events.
+    """
+    if fmt not in BAG_FORMATS:
+        raise ValueError(f"bag format must be one of {', '.join(BAG_FORMATS)}, got {fmt!r}")
+    path = Path(path)
+    all_events = [*events, *_alarm_events(log, detections)]
+    if fmt == "bag":
+        with atomic_path(path) as tmp:
+            _write_to(tmp, fmt, log, detections, all_events)
+        return path
+    # The writer names its storage file after its folder, so it writes a folder of the final name
+    # inside a temporary one, which is moved (or whose .mcap file is moved) into place when complete.
+    scratch = partial_path(path.with_suffix(""))
+    folder = scratch / path.with_suffix("").name
+    scratch.mkdir(parents=True)
+    try:
+        _write_to(folder, fmt, log, detections, all_events)
+        if fmt == "mcap":
+            os.replace(folder / f"{folder.name}.mcap", path)
+        else:
+            _replace_folder(folder, path)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return path
+
+
+def _write_to(
+    target: Path,
+    fmt: str,
+    log: RoverLog,
+    detections: Mapping[str, np.ndarray] | None,
+    events: Sequence[tuple[float, str]],
+) -> None:
+    sink = _Sink(target, fmt)
+    try:
+        _write_topics(sink, log, detections, events)
+    finally:
+        sink.close()
+
+
+def _replace_folder(new: Path, path: Path) -> None:
+    """Move the folder ``new`` to ``path``; an existing ``path`` is moved aside first, then deleted."""
+    if path.exists() and not path.is_dir():
+        raise FileExistsError(17, "exists and is not a folder", str(path))
+    old = partial_path(path) if path.exists() else None
+    if old is not None:
+        os.replace(path, old)
+    os.replace(new, path)
+    if old is not None:
+        shutil.rmtree(old)
