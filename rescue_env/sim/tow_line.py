@@ -119,8 +119,15 @@ class TowConfig:
     retract_rate_mps: float = checked(0.1, positive_float)
     spare_lines: int = checked(1, non_negative_int)
     rescuer_side: str = checked("rear", one_of("front", "rear"))
-    #: Victim tow point: "front", "rear", or "auto" (see ``rescue_env.mission.mission.Mission``).
-    victim_side: str = checked("auto", one_of("front", "rear", "auto"))
+    #: Victim tow point: "rear", "front", or "auto" (``rescue_env.mission.mission.Mission``: the front
+    #: when the rescuer answers from more than ``MissionRules.front_hook_min_ahead_m`` ahead of the
+    #: victim). The rear is the default because it is the way the victim drove in, ground it has just
+    #: crossed, on every hazard: a sand trap's front hook faces its back bank, taller than a wheel
+    #: with a loose-sand outer face no rover climbs, so a rescuer that answers late, from past the
+    #: victim, can neither reach that hook nor pull the victim out through it; from there it drives
+    #: round the trap to the rear. "auto" only saves that drive on hazards the victim can be pulled
+    #: over (a ridge).
+    victim_side: str = checked("rear", one_of("front", "rear", "auto"))
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -154,3 +154,15 @@ def test_retract_rate_is_limited_and_release_drops_line():
 def test_bad_config_rejected(field, value):
     with pytest.raises(ValueError, match=f"TowConfig.{field}"):
         replace(TowConfig(), **{field: value})
+
+
+def test_by_default_the_rescuer_hooks_the_rear_even_when_it_answers_from_past_the_victim():
+    from tests.rescue_env.mission.test_mission import Scripted
+
+    # rover_1 is stuck at x = -3.5 facing +x; rover_0 hears the SOS 3.5 m past it, where "auto"
+    # would pick the front hook (the sand trap's back bank is in front of a trapped victim).
+    for victim_side, expected in ((TowConfig().victim_side, "rear"), ("auto", "front")):
+        s = Scripted(victim_side=victim_side)
+        s.pose[0] = [0.0, -2.5, 0.0]
+        assignments = s.step(rose=(False, True)).assignments  # no latency: heard at once
+        assert assignments == [("rover_0", "rover_1", expected)], victim_side
