@@ -16,8 +16,6 @@ import sys
 import zipfile
 from collections.abc import Callable, Sequence
 
-from agents.app.bag_options import add_detect_run_parser, add_record_format_option
-
 
 def _int_at_least(low: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``low`` (argparse names the option in its error)."""
@@ -129,7 +127,6 @@ def _add_data_parsers(sub) -> None:
         help="trace source: synthetic noise model or a PyBullet recording (default: sim if available)",
     )
     replay.set_defaults(func=_lazy("rescue_env.data.replay:cli_replay"))
-    add_detect_run_parser(detect, _lazy)
 
     fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
     fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
@@ -157,11 +154,8 @@ def _add_data_parsers(sub) -> None:
     record.add_argument(
         "--duration", type=POSITIVE, default=None, help="simulated seconds (default: the scenario's)"
     )
-    record.add_argument(
-        "--out", required=True, help="output file (.npz; with --format: .mcap, .bag or a folder)"
-    )
+    record.add_argument("--out", required=True, help="output .npz file")
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
-    add_record_format_option(record)
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))
 
     _add_demo_parser(sub)
@@ -190,7 +184,21 @@ def _add_demo_parser(sub) -> None:
         default=None,
         help="cap on control steps of 0.1 s (default: the mission's 1800)",
     )
+    _add_set_option(demo)
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
+
+
+def _add_set_option(parser) -> None:
+    """``--set FIELD=VALUE`` (repeatable), read by :func:`agents.app.settings.mission_settings`."""
+    parser.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="set a MissionConfig field, dotted for nested ones (channel.drop_probability=0.6, "
+        "layout.hazard_yaw_jitter_rad=0.6, world.ridge_height_m=0.1, tow.victim_side=rear); repeatable",
+    )
 
 
 def _add_train_parser(sub) -> None:
@@ -337,6 +345,7 @@ def _add_evaluate_parser(sub) -> None:
         default=None,
         help="the goal task's mission preset (default: fast, the task's own)",
     )
+    _add_set_option(evaluate)  # --task mission only: the goal and approach tasks fix their mission
     evaluate.set_defaults(func=_lazy("agents.app.train_commands:cli_evaluate"))
 
 

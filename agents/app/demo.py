@@ -463,6 +463,13 @@ def cli_demo(args) -> int:
         "video": not args.no_video,
         "max_cycles": args.max_cycles,
     }
+    if args.settings:
+        from agents.app.settings import mission_settings
+
+        # Checked before anything is written; the scenario has its own option.
+        settings = mission_settings(args.settings, scenario=args.scenario)
+        settings.pop("scenario")
+        kwargs.update(settings)
     if args.json:
         with stdout_to_stderr():
             summary = run_demo(progress=False, **kwargs)

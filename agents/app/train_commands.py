@@ -161,14 +161,22 @@ def cli_evaluate(args: argparse.Namespace) -> int:
     task = getattr(args, "task", "goal")
     policies = [p for p in str(args.policy).split(",") if p]
     workers = getattr(args, "workers", 1)
+    settings = getattr(args, "settings", [])
+    if settings and task != "mission":
+        raise ValueError(f"--set applies to --task mission; the {task} task fixes its own mission")
     if task == "mission":
+        from agents.app.settings import mission_settings
         from agents.training import mission_evaluation
 
+        fidelity = getattr(args, "fidelity", None) or "default"
+        overrides = mission_settings(settings, fidelity=fidelity)
+        overrides.pop("fidelity")
         report = mission_evaluation.evaluate_mission(
             policy=args.policy,
             episodes=args.episodes,
             seed=args.seed,
-            fidelity=getattr(args, "fidelity", None) or "default",
+            fidelity=fidelity,
+            mission_overrides=overrides,
         )
         text = mission_evaluation.format_mission_report
     elif task == "goal":

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,12 +51,19 @@ def evaluate_mission(
     seed: int,
     scenarios: Sequence[str] = SCENARIOS,
     fidelity: str = "default",
+    mission_overrides: dict[str, Any] | None = None,
 ) -> dict:
-    """Figures per scenario and per episode (``per_episode``) of ``policy``'s team."""
+    """Figures per scenario and per episode (``per_episode``) of ``policy``'s team.
+
+    ``mission_overrides``: further ``MissionConfig`` fields for every episode (e.g. a ``world``).
+    """
     make_team = team_factory(policy)
+    overrides = dict(mission_overrides or {})
+    if "scenario" in overrides or "fidelity" in overrides:
+        raise ValueError("evaluate_mission: give scenarios and fidelity as arguments, not as overrides")
     rows = []
     for scenario in scenarios:
-        env = rescue_env.parallel_env(scenario=scenario, fidelity=fidelity)
+        env = rescue_env.parallel_env(scenario=scenario, fidelity=fidelity, **overrides)
         try:
             team = make_team(env)
             for k in range(episodes):
@@ -80,6 +88,7 @@ def evaluate_mission(
         "episodes": episodes,
         "seed": seed,
         "fidelity": fidelity,
+        "mission_overrides": {k: repr(v) for k, v in overrides.items()},
         "scenarios": per_scenario,
         "per_episode": [{k: v for k, v in r.items() if k != "events"} for r in rows],
     }

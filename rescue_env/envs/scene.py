@@ -9,6 +9,7 @@ import numpy as np
 
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.layout import HazardPlacement, MissionLayout
+from rescue_env.mission.world_config import WorldConfig
 from rescue_env.sim.hazards import HighCenteringRidge, SandTrap
 from rescue_env.sim.height_patch import HeightPatch
 from rescue_env.sim.terrain import TerrainConfig
@@ -21,11 +22,12 @@ HAZARDS = {"high_centered": HighCenteringRidge, "jiggling": SandTrap}
 BEHIND_VICTIM_M = 1.0 + 0.84
 
 
-def make_hazard(placement: HazardPlacement):
-    """The hazard object a layout's placement names (see :mod:`rescue_env.sim.hazards`)."""
+def make_hazard(placement: HazardPlacement, world: WorldConfig | None = None):
+    """The hazard object a layout's placement names, shaped by ``world`` (default: the hazards' own)."""
     if placement.kind not in HAZARDS:
         raise ValueError(f"hazard kind must be one of {tuple(HAZARDS)}, got {placement.kind!r}")
-    return HAZARDS[placement.kind](position_m=placement.position_m, yaw_rad=placement.yaw_rad)
+    world = world if world is not None else WorldConfig()
+    return world.hazard(placement.kind, placement.position_m, placement.yaw_rad)
 
 
 def mission_terrain_config(
@@ -36,8 +38,9 @@ def mission_terrain_config(
     Only un-jittered lane geometry enters (nominal starts, routes), so the same
     ``terrain_seed`` gives the same ground whatever the episode seed.
     """
+    ground = cfg.world.ground()
     if terrain_kind == "flat":
-        return TerrainConfig(kind="flat")
+        return TerrainConfig(kind="flat", friction=ground["friction"])
     lc = cfg.layout
     points = np.concatenate([np.asarray(r) for r in layout.routes])
     lo, hi = points.min(axis=0) - 2.0, points.max(axis=0) + 2.0
@@ -56,12 +59,13 @@ def mission_terrain_config(
         center_m=(float((lo[0] + hi[0]) / 2), float((lo[1] + hi[1]) / 2)),
         keep_clear=tuple(keep),
         clear_segments=tuple(segments),
+        **ground,
     )
 
 
 def mission_scene(cfg: MissionConfig, layout: MissionLayout, terrain_kind: str, terrain_seed: int) -> Scene:
     """The world a mission episode runs in."""
-    hazard = make_hazard(layout.hazard) if layout.hazard is not None else None
+    hazard = make_hazard(layout.hazard, cfg.world) if layout.hazard is not None else None
     return Scene(mission_terrain_config(cfg, layout, terrain_kind, hazard), terrain_seed, hazard)
 
 

@@ -43,6 +43,7 @@ from rescue_env.mission.comms import ChannelConfig
 from rescue_env.mission.faults import FaultConfig
 from rescue_env.mission.layout import LayoutConfig, agent_names
 from rescue_env.mission.rules import MissionRules, RewardConfig
+from rescue_env.mission.world_config import WorldConfig
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.scenario_kinds import (
@@ -152,6 +153,8 @@ class MissionConfig:
         layout: where lanes, starts and hazards go.
         faults: injected faults (a failing wheel motor; :mod:`rescue_env.mission.faults`).
             Radio blackouts are ``channel.blackouts_s``.
+        world: the ground, rocks and hazard shapes a researcher varies
+            (:mod:`rescue_env.mission.world_config`; the defaults change nothing).
         height_patch_size: cells per side of the local height patch (odd).
         height_patch_spacing_m: spacing of the patch's samples.
         docking_sensor_range_m: range of the short-range sensor that sees the
@@ -186,6 +189,7 @@ class MissionConfig:
     rewards: RewardConfig = _nested(RewardConfig)
     layout: LayoutConfig = _nested(LayoutConfig)
     faults: FaultConfig = _nested(FaultConfig)
+    world: WorldConfig = _nested(WorldConfig)
     height_patch_size: int = checked(7, _odd_size)
     height_patch_spacing_m: float = checked(0.3, positive_float)
     docking_sensor_range_m: float = checked(3.0, positive_float)

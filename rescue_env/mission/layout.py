@@ -53,6 +53,9 @@ class LayoutConfig:
         start_lateral_jitter_m, start_heading_jitter_rad: half-widths of the
             uniform jitter on each rover's start y and heading.
         hazard_yaw_jitter_rad: half-width of the uniform jitter on the hazard's yaw.
+        hazard_lateral_offset_m: the hazard's offset from the victim's lane centre line, to its
+            left (positive) or right; at a few tenths of a metre the victim meets it with one side
+            only. Below half ``lane_spacing_m``.
     """
 
     lane_spacing_m: float = checked(5.0, positive_float)
@@ -66,6 +69,7 @@ class LayoutConfig:
     start_lateral_jitter_m: float = checked(0.08, non_negative_float)
     start_heading_jitter_rad: float = checked(0.04, non_negative_float)
     hazard_yaw_jitter_rad: float = checked(0.05, non_negative_float)
+    hazard_lateral_offset_m: float = checked(0.0, finite_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -73,6 +77,11 @@ class LayoutConfig:
             raise ValueError(
                 f"LayoutConfig.loop_width_m ({self.loop_width_m!r}) must be below lane_spacing_m "
                 f"({self.lane_spacing_m!r}) or neighbouring lanes overlap"
+            )
+        if abs(self.hazard_lateral_offset_m) >= self.lane_spacing_m / 2:
+            raise ValueError(
+                f"LayoutConfig.hazard_lateral_offset_m must be within half lane_spacing_m "
+                f"({self.lane_spacing_m / 2!r}) of the lane, got {self.hazard_lateral_offset_m!r}"
             )
         if self.hazard_distance_m + self.hazard_distance_jitter_m >= self.lane_length_m:
             raise ValueError(
@@ -161,10 +170,11 @@ def make_layout(
         chosen = victim if victim is not None else agents[victim_draw]
         i = agents.index(chosen)
         x = config.start_x_m + config.hazard_distance_m + hazard_jitter
-        # The hazard lies on the lane's centre line; the start jitter gives the approach its offset.
-        hazard = HazardPlacement(
-            kind=kind.hazard_kind, position_m=(float(x), float(lanes[i])), yaw_rad=float(hazard_yaw)
-        )
+        # The hazard lies on the lane's centre line (plus the configured offset); the start jitter
+        # gives the approach its offset.
+        y = lanes[i] + config.hazard_lateral_offset_m
+        position = (float(x), float(y))
+        hazard = HazardPlacement(kind=kind.hazard_kind, position_m=position, yaw_rad=float(hazard_yaw))
     return MissionLayout(
         agents=agents,
         start_xy_m=start_xy,

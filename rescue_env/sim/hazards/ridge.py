@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from detector.validation import checked, non_negative_float, positive_float, validate_fields
-from rescue_env.sim.bullet import Sim
 from rescue_env.sim.hazards.shapes import ROCK_RGBA, Chain, chain_height, prism_across, static_hull
 from rescue_env.sim.hazards.site import HazardSite
-from rescue_env.sim.terrain import Obstacle, Terrain, rectangle_footprint
+from rescue_env.sim.terrain_config import Obstacle, rectangle_footprint
+
+if TYPE_CHECKING:  # for annotations only: the shapes load without PyBullet
+    from rescue_env.sim.bullet import Sim
+    from rescue_env.sim.terrain import Terrain
 
 
 @dataclass(frozen=True)

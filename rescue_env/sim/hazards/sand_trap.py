@@ -6,12 +6,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from detector.validation import checked, float_in, non_negative_float, positive_float, validate_fields
-from rescue_env.sim.bullet import Sim
 from rescue_env.sim.hazards.shapes import (
     ROCK_RGBA,
     SAND_RGBA,
@@ -24,7 +23,11 @@ from rescue_env.sim.hazards.shapes import (
     static_hull,
 )
 from rescue_env.sim.hazards.site import HazardSite
-from rescue_env.sim.terrain import Obstacle, Terrain, TerrainConfig, rectangle_footprint
+from rescue_env.sim.terrain_config import Obstacle, TerrainConfig, rectangle_footprint
+
+if TYPE_CHECKING:  # for annotations only: the shapes load without PyBullet
+    from rescue_env.sim.bullet import Sim
+    from rescue_env.sim.terrain import Terrain
 
 #: Slope of the sand walls' outer faces: loose sand's angle of repose.
 SAND_REPOSE_DEG = 30.0

@@ -12,10 +12,13 @@ a physics call.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rescue_env.sim.bullet import Sim
+if TYPE_CHECKING:  # for annotations only: the shapes load without PyBullet
+    from rescue_env.sim.bullet import Sim
+
 
 #: How far below the ground each hazard solid reaches (rocky ground varies by a
 #: few centimetres over a hazard's footprint before levelling).

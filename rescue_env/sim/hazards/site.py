@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from detector.validation import checked, finite_float, tuple_of
-from rescue_env.sim.terrain import Terrain
+
+if TYPE_CHECKING:  # for annotations only: the shapes load without PyBullet
+    from rescue_env.sim.terrain import Terrain
 
 
 @dataclass(frozen=True)
