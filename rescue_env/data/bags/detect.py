@@ -152,7 +152,7 @@ def _finite_or_none(value: Any) -> Any:
     return value
 
 
-def _alarms(t_s: np.ndarray, alarm: np.ndarray) -> list[dict[str, float | None]]:
+def _alarms(t_s: np.ndarray, elapsed_s: np.ndarray, alarm: np.ndarray) -> list[dict[str, float | None]]:
     edges = np.diff(np.concatenate([[False], alarm, [False]]).astype(np.int8))
     rises, falls = np.flatnonzero(edges > 0), np.flatnonzero(edges < 0)
     out = []
@@ -160,7 +160,7 @@ def _alarms(t_s: np.ndarray, alarm: np.ndarray) -> list[dict[str, float | None]]
         out.append(
             {
                 "raised_t": float(t_s[rise]),
-                "raised_elapsed_s": float(t_s[rise] - t_s[0]),
+                "raised_elapsed_s": float(elapsed_s[rise]),
                 "released_t": float(t_s[fall]) if fall < t_s.size else None,
             }
         )
@@ -171,7 +171,7 @@ def _evaluation(inp: DetectorInput, det: Detections, config: DetectConfig) -> di
     if inp.label is None:
         return None
     report = evaluate_traces(
-        [inp.t_s],
+        [inp.elapsed_s],
         [det.p_entrapped],
         [det.moving],
         [inp.label],
@@ -187,7 +187,7 @@ def write_detections_csv(path: Path, inp: DetectorInput, det: Detections) -> Pat
     """``detections.csv`` (columns in the module docstring); floats with 17 significant digits."""
     header = ["t", "elapsed_s", "p_diverged", "p_stationary", "p_entrapped", "q", "speed_mps", "status"]
     header += ["alarm", "sos", "in_gap"] + (["label"] if inp.label is not None else [])
-    elapsed = inp.t_s - inp.t_s[0]
+    elapsed = inp.elapsed_s
     floats = np.column_stack(
         [inp.t_s, elapsed, det.p_diverged, det.p_stationary, det.p_entrapped, det.q, det.speed_mps]
     )
@@ -214,11 +214,11 @@ def _figure(
     from rescue_env.data.plots import plot_detector_trace
 
     rises = np.flatnonzero(det.sos)
-    markers = {"SOS": float(inp.t_s[rises[0]])} if rises.size else {}
+    markers = {"SOS": float(inp.elapsed_s[rises[0]])} if rises.size else {}
     truth = inp.label == 1 if inp.label is not None else np.zeros(inp.t_s.size, dtype=bool)
     label = f"HMM, {config.model} model" if config.recursion == "hmm" else f"paper rule, {config.model} model"
     figure = plot_detector_trace(
-        inp.t_s,
+        inp.elapsed_s,  # an epoch clock would make an unreadable axis
         q=det.q,
         speed_mps=det.speed_mps,
         series={
@@ -290,7 +290,7 @@ def detect_run(
             "release_hold_s": config.release_hold_s,
         },
         "entrapped_fraction": float(np.mean(det.p_entrapped > config.threshold)),
-        "alarms": _alarms(inp.t_s, det.alarm),
+        "alarms": _alarms(inp.t_s, inp.elapsed_s, det.alarm),
         "evaluation": _evaluation(inp, det, config),
         "figure_note": figure_note,
         "files": files,

@@ -42,7 +42,8 @@ class DetectorInput:
     """The detector's input: (T,) times, (T, 3) twists, labels and what produced them.
 
     Attributes:
-        t_s: grid times on the log's clock (s).
+        t_s: grid times on the log's clock (s; an epoch clock's are good to about 0.2 us).
+        elapsed_s: grid times since the first, exact to the nanosecond (what durations use).
         v_assumed, w_assumed, v_measured, w_measured: body-frame twists (m/s, rad/s).
         label: (T,) int8 1 entrapped, 0 not, -1 undefined, or None without a label.
         in_gap: (T,) samples where some source was held across a gap.
@@ -51,6 +52,7 @@ class DetectorInput:
     """
 
     t_s: np.ndarray = field(repr=False)
+    elapsed_s: np.ndarray = field(repr=False)
     v_assumed: np.ndarray = field(repr=False)
     w_assumed: np.ndarray = field(repr=False)
     v_measured: np.ndarray = field(repr=False)
@@ -95,13 +97,13 @@ def _frame(spec: SourceSpec) -> str:
 
 
 def _label(
-    label: str | None, label_stream: AlignedStream | None, t_s: np.ndarray
+    label: str | None, label_stream: AlignedStream | None, elapsed_s: np.ndarray
 ) -> tuple[np.ndarray | None, str | None]:
     if label_stream is not None:
         return (label_stream.values[:, 0] > 0.5).astype(np.int8), label or label_stream.stream.name
     if label is not None and label.startswith("ranges:"):
-        elapsed = t_s - t_s[0]
-        out = np.zeros(t_s.size, dtype=np.int8)
+        elapsed = elapsed_s
+        out = np.zeros(elapsed_s.size, dtype=np.int8)
         for start, end in parse_ranges(label.removeprefix("ranges:")):
             out[(elapsed >= start) & (elapsed < end)] = 1
         return out, label
@@ -144,8 +146,9 @@ def assemble(
             "frame": _frame(source.spec),
         }
     t_s = grid_ns / _NS
+    elapsed_s = (grid_ns - grid_ns[0]) / _NS
     aligned_label = by_stream[id(label_stream)] if label_stream is not None else None
-    labels, label_text = _label(label, aligned_label, t_s)
+    labels, label_text = _label(label, aligned_label, elapsed_s)
     report = {
         **report,
         "sources": roles,
@@ -157,6 +160,7 @@ def assemble(
     }
     return DetectorInput(
         t_s=t_s,
+        elapsed_s=elapsed_s,
         v_assumed=twists["assumed"][:, :3],
         w_assumed=twists["assumed"][:, 3:],
         v_measured=twists["measured"][:, :3],

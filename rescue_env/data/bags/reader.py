@@ -163,7 +163,7 @@ class _Collector:
             row, col = (int(i) for i in np.argwhere(bad)[0])
             names = COLUMNS[spec.kind] + ("qx", "qy", "qz", "qw")
             raise ValueError(
-                f"{self.where}: {names[col]} is {values[row, col]!r} in message {row} "
+                f"{self.where}: {names[col]} is {float(values[row, col])!r} in message {row} "
                 f"(stamp {t[row] / _NS:.9f} s): values must be finite"
             )
         return Stream(
@@ -173,6 +173,7 @@ class _Collector:
             clock=clock,
             interpolation="hold" if spec.kind == "bool" else "linear",
             quaternion_column=spec.quaternion_column,
+            hold_gaps=spec.kind not in ("pose", "tf"),
         )
 
 
@@ -183,6 +184,10 @@ class BagFile:
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(2, "No such file or folder", str(self.path))
+        if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
+            raise ValueError(
+                f"{self.path}: not a readable ROS bag or MCAP file (a folder without metadata.yaml)"
+            )
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
 
@@ -231,7 +236,8 @@ class BagFile:
             )
         return msgtype
 
-    def _messages(self, topics: Sequence[str]) -> Iterator[tuple[str, int, Any]]:
+    def messages(self, topics: Sequence[str]) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, bag time in ns, decoded message)`` of ``topics``, in bag time order."""
         connections = [c for c in self._reader.connections if c.topic in topics]
         try:
             for connection, bag_ns, raw in self._reader.messages(connections=connections):
@@ -255,7 +261,7 @@ class BagFile:
             collector = _Collector(spec, msgtype, f"{self.path}: topic {spec.topic} ({option} {spec.text})")
             collectors.setdefault(spec.topic, []).append(collector)
             ordered.append(collector)
-        for topic, bag_ns, msg in self._messages(list(collectors)):
+        for topic, bag_ns, msg in self.messages(list(collectors)):
             for collector in collectors[topic]:
                 collector.add(bag_ns, msg)
         return [collector.stream() for collector in ordered]
@@ -265,4 +271,4 @@ class BagFile:
         kind = self.topics().get(topic, ("", 0))[0]
         if kind != "std_msgs/msg/String":
             return []
-        return [str(msg.data) for _, _, msg in self._messages([topic])]
+        return [str(msg.data) for _, _, msg in self.messages([topic])]

@@ -14,8 +14,9 @@ stream on one uniform grid:
   linearly (``interpolation="linear"``) or held (``"hold"``, for flags);
 - inside a *gap* (consecutive samples farther apart than ``max_gap_s``) the
   last value before the gap is held, as an on-board detector would keep its
-  last message, and the grid samples are flagged so the outputs say which
-  samples rest on stale data.
+  last message (a pose is interpolated through the gap instead:
+  ``hold_gaps=False``), and the grid samples are flagged so the outputs say
+  which samples rest on stale data.
 """
 
 from __future__ import annotations
@@ -51,6 +52,9 @@ class Stream:
     interpolation: Interpolation = "linear"
     #: First of four columns holding an orientation quaternion (x, y, z, w), or None.
     quaternion_column: int | None = None
+    #: Hold the last value across a gap (velocities, flags); a pose is interpolated through it
+    #: instead, as a held position would read as a stop and then a jump.
+    hold_gaps: bool = True
     out_of_order: int = 0
     duplicates: int = 0
 
@@ -94,6 +98,7 @@ def clean_stream(stream: Stream) -> Stream:
         clock=stream.clock,
         interpolation=stream.interpolation,
         quaternion_column=q,
+        hold_gaps=stream.hold_gaps,
         out_of_order=out_of_order,
         duplicates=int(t.size - np.count_nonzero(keep)),
     )
@@ -195,7 +200,8 @@ def _on_grid(stream: Stream, grid_ns: np.ndarray, max_gap_ns: int) -> AlignedStr
     gap_after = np.concatenate([steps > max_gap_ns, [False]])  # a gap follows sample i
     exact = t[before] == grid_ns
     in_gap = gap_after[before] & ~exact
-    values[in_gap] = stream.values[before[in_gap]]
+    if stream.hold_gaps:
+        values[in_gap] = stream.values[before[in_gap]]
     gaps = steps[steps > max_gap_ns] / 1e9
     return AlignedStream(
         stream,

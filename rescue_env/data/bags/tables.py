@@ -136,8 +136,8 @@ class _Table:
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise ValueError(
-                f"{self.path}: column {header!r} ({where}) is {values[bad[0]]!r} in data row {bad[0] + 1}: "
-                "values must be finite"
+                f"{self.path}: column {header!r} ({where}) is {float(values[bad[0]])!r} "
+                f"in data row {bad[0] + 1}: values must be finite"
             )
         return values
 
@@ -174,7 +174,7 @@ class _Columns:
         if dimension != CANONICAL[name]:
             raise ValueError(
                 f"{self.table.path}: column {column!r} is in {unit} ({dimension}), "
-                f"but {name} is a {CANONICAL[name]}"
+                f"but {name} takes {CANONICAL[name]} units"
             )
         return self.table.column(column, name) * factor
 
@@ -231,7 +231,12 @@ def csv_sources(
         spec = SourceSpec.parse(text or "twist", f"--{role}", topic_required=False)
         values = _role_values(columns, spec, role, n)
         stream = Stream(
-            f"csv:{spec.text}:{role}", t_ns, values, clock="csv t", quaternion_column=spec.quaternion_column
+            f"csv:{spec.text}:{role}",
+            t_ns,
+            values,
+            clock="csv t",
+            quaternion_column=spec.quaternion_column,
+            hold_gaps=spec.kind != "pose",
         )
         sources.append(RoleSource(role, spec, stream, message_type="CSV columns"))
     label_stream = None

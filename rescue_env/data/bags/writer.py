@@ -37,7 +37,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,15 @@ import numpy as np
 from rescue_env.data.atomic import atomic_path, partial_path
 from rescue_env.data.logs import RoverLog
 
-__all__ = ["BAG_FORMATS", "METADATA_TOPIC", "EVENTS_TOPIC", "bag_sources", "write_log_bag"]
+__all__ = [
+    "BAG_FORMATS",
+    "EVENTS_TOPIC",
+    "METADATA_TOPIC",
+    "BagSink",
+    "bag_sources",
+    "open_bag",
+    "write_log_bag",
+]
 
 #: ``--format`` values and the suffix each gives (a ROS 2 bag is a folder).
 BAG_FORMATS: Mapping[str, str] = {"bag": ".bag", "rosbag2": "", "mcap": ".mcap"}
@@ -67,8 +76,13 @@ def bag_sources(rover: str) -> dict[str, str]:
     }
 
 
-class _Sink:
-    """One open bag: connections by topic, messages serialised with the format's type store."""
+class BagSink:
+    """One open bag of format ``fmt`` at ``path`` (which must not exist): connections by topic,
+    messages built with the format's types and serialised with its type store.
+
+    :func:`write_log_bag` writes through it; tools and tests can write any bag with it
+    (``add`` a topic, ``write`` messages made by the builders, ``close``).
+    """
 
     def __init__(self, path: Path, fmt: str) -> None:
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -165,7 +179,7 @@ def _dead_reckoning(log: RoverLog) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _write_topics(
-    sink: _Sink,
+    sink: BagSink,
     log: RoverLog,
     detections: Mapping[str, np.ndarray] | None,
     events: Sequence[tuple[float, str]],
@@ -204,7 +218,7 @@ def _write_topics(
         sink.write(EVENTS_TOPIC, round(t_s * _NS), sink.text(text))
 
 
-def _write_samples(sink: _Sink, log: RoverLog, stamps: list[int], ns: str, body: str) -> None:
+def _write_samples(sink: BagSink, log: RoverLog, stamps: list[int], ns: str, body: str) -> None:
     types = sink.types
     odom_xyz, odom_yaw = _dead_reckoning(log)
     dt = np.diff(log.t, prepend=log.t[0])
@@ -245,7 +259,9 @@ def _write_samples(sink: _Sink, log: RoverLog, stamps: list[int], ns: str, body:
         sink.write(f"{ns}/truth/entrapped", t_ns, sink.flag(log.entrapped_truth[k]))
 
 
-def _write_detections(sink: _Sink, detections: Mapping[str, np.ndarray], stamps: list[int], ns: str) -> None:
+def _write_detections(
+    sink: BagSink, detections: Mapping[str, np.ndarray], stamps: list[int], ns: str
+) -> None:
     posteriors = np.column_stack([detections[k] for k in ("p_diverged", "p_stationary", "p_entrapped")])
     status, alarm = detections["status"], detections["alarm"]
     for k, t_ns in enumerate(stamps):
@@ -268,6 +284,43 @@ def _alarm_events(log: RoverLog, detections: Mapping[str, np.ndarray] | None) ->
     ]
 
 
+@contextmanager
+def open_bag(path: str | Path, fmt: str) -> Iterator[BagSink]:
+    """A :class:`BagSink` whose bag replaces ``path`` when the block ends without an error.
+
+    Nothing is left under ``path`` by a failed write (:mod:`rescue_env.data.atomic`):
+    the bag is written under a temporary name beside it and moved into place.
+    """
+    if fmt not in BAG_FORMATS:
+        raise ValueError(f"bag format must be one of {', '.join(BAG_FORMATS)}, got {fmt!r}")
+    path = Path(path)
+    if fmt == "bag":
+        with atomic_path(path) as tmp:
+            sink = BagSink(tmp, fmt)
+            try:
+                yield sink
+            finally:
+                sink.close()
+        return
+    # The writer names its storage file after its folder, so it writes a folder of the final name
+    # inside a temporary one, which is moved (or whose .mcap file is moved) into place when complete.
+    scratch = partial_path(path.with_suffix(""))
+    folder = scratch / path.with_suffix("").name
+    scratch.mkdir(parents=True)
+    try:
+        sink = BagSink(folder, fmt)
+        try:
+            yield sink
+        finally:
+            sink.close()
+        if fmt == "mcap":
+            os.replace(folder / f"{folder.name}.mcap", path)
+        else:
+            _replace_folder(folder, path)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
 def write_log_bag(
     log: RoverLog,
     path: str | Path,
@@ -287,42 +340,9 @@ def write_log_bag(
             ``alarm``; its rising and falling edges are also written as ``sos``/``released`` events.
         events: extra ``(t_s, text)`` mission events.
     """
-    if fmt not in BAG_FORMATS:
-        raise ValueError(f"bag format must be one of {', '.join(BAG_FORMATS)}, got {fmt!r}")
-    path = Path(path)
-    all_events = [*events, *_alarm_events(log, detections)]
-    if fmt == "bag":
-        with atomic_path(path) as tmp:
-            _write_to(tmp, fmt, log, detections, all_events)
-        return path
-    # The writer names its storage file after its folder, so it writes a folder of the final name
-    # inside a temporary one, which is moved (or whose .mcap file is moved) into place when complete.
-    scratch = partial_path(path.with_suffix(""))
-    folder = scratch / path.with_suffix("").name
-    scratch.mkdir(parents=True)
-    try:
-        _write_to(folder, fmt, log, detections, all_events)
-        if fmt == "mcap":
-            os.replace(folder / f"{folder.name}.mcap", path)
-        else:
-            _replace_folder(folder, path)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
-    return path
-
-
-def _write_to(
-    target: Path,
-    fmt: str,
-    log: RoverLog,
-    detections: Mapping[str, np.ndarray] | None,
-    events: Sequence[tuple[float, str]],
-) -> None:
-    sink = _Sink(target, fmt)
-    try:
-        _write_topics(sink, log, detections, events)
-    finally:
-        sink.close()
+    with open_bag(path, fmt) as sink:
+        _write_topics(sink, log, detections, [*events, *_alarm_events(log, detections)])
+    return Path(path)
 
 
 def _replace_folder(new: Path, path: Path) -> None:
