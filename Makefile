@@ -3,7 +3,7 @@ VENV := .venv
 STAMP := $(VENV)/.rover-rescue-installed
 PY := $(VENV)/bin/python
 
-.PHONY: setup demo test test-fast integration lint typecheck bench
+.PHONY: setup demo test test-fast integration lint typecheck bench docs
 
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh
@@ -35,3 +35,7 @@ typecheck: $(STAMP)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
+
+# The API reference and tutorials as a static site in site/ (`mkdocs serve` to browse it live).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict
