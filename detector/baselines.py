@@ -23,11 +23,13 @@ from detector.protocol import RoverSelection
 from detector.validation import (
     check_batch_shape,
     finite_array,
+    missing_samples,
     non_negative_float,
     open_unit_float,
     positive_float,
     positive_int,
     twist_arrays,
+    without_missing,
 )
 
 #: Speed above which a baseline considers the rover seen moving: the criterion's eps0.
@@ -205,7 +207,9 @@ class AuthorsClampedDetector(_Batched):
     samples held so far), and the result is fed to a
     :class:`NaiveBayesEntrapmentDetector` with ``recursion="paper"``.
     Estimates are that detector's :class:`StatusEstimate` (of the smoothed
-    velocities).
+    velocities). A missing sample (``valid`` False) enters the window as a
+    repeat of the rover's newest one, and the recursion holds the rover's
+    posteriors through it (see :class:`NaiveBayesEntrapmentDetector`).
     """
 
     default_threshold = 0.5
@@ -248,10 +252,26 @@ class AuthorsClampedDetector(_Batched):
             self.detector.reset()
 
     def update(
-        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+        self,
+        v_assumed: object,
+        w_assumed: object,
+        v_measured: object,
+        w_measured: object,
+        valid: object = None,
     ) -> StatusEstimate:
-        arrays = self._inputs((v_assumed, w_assumed, v_measured, w_measured))
-        self._buffer.push(np.stack(arrays, axis=-2))
+        values: tuple[object, ...] | list[np.ndarray] = (v_assumed, w_assumed, v_measured, w_measured)
+        missing = None
+        if valid is not None:
+            twists = twist_arrays(TWIST_NAMES, values)
+            missing = missing_samples("valid", valid, twists[0].shape[:-1])
+            if missing is not None:
+                values = without_missing(twists, missing)
+        arrays = self._inputs(tuple(values))
+        sample = np.stack(arrays, axis=-2)
+        if missing is not None:
+            # A missing sample repeats the rover's newest one: the smoothing holds too.
+            sample = np.where(missing[..., None, None], self._buffer.data[self._buffer.head], sample)
+        self._buffer.push(sample)
         ages = self._buffer.ages()
         weights = self._weights[ages]  # per slot
         # Slots a rover has not filled yet get no weight.
@@ -260,4 +280,5 @@ class AuthorsClampedDetector(_Batched):
         data = self._buffer.data.reshape(self.window, -1, 12)
         smoothed = np.einsum("kn,knj->nj", w, data) / w.sum(axis=0)[:, None]
         smoothed = smoothed.reshape(*arrays[0].shape[:-1], 4, 3)
-        return self.detector.update(*(smoothed[..., i, :] for i in range(4)))
+        va, wa, vm, wm = (smoothed[..., i, :] for i in range(4))
+        return self.detector.update(va, wa, vm, wm, valid=None if missing is None else ~missing)

@@ -18,6 +18,14 @@ measurement, from ``Q``) and movement ``M`` (from the measured speed
     The transitions bound how far a posterior can saturate, so it reacts to an
     entrapment after hours of driving and falls again once the rover is freed.
 
+Missing samples. ``update`` and ``update_window`` take an optional ``valid``
+mask (a velocity reference in an outage has no sample): a missing sample is
+skipped, its values (NaN or a held reading) never read. The rover's posteriors
+hold their last values through it (no correction and no transition), and the
+estimate's ``q`` and ``speed_mps`` are NaN there, so no run of missing samples
+can raise an alarm. Without a mask, or with every sample present, the results
+are those of the plain update, bit for bit.
+
 Each update costs one pass of a few fused array operations over the batch;
 a few rovers (up to 4, and 64 rover-samples) take a pure-float path instead
 (same math, no array overhead). ``update_window`` folds in several consecutive samples per rover in
@@ -38,11 +46,13 @@ from detector.model import SIM_MODEL, EntrapmentModel, get_model
 from detector.protocol import RoverSelection
 from detector.validation import (
     check_batch_shape,
+    missing_samples,
     non_negative_float,
     open_unit_float,
     positive_float,
     report_non_finite,
     twist_arrays,
+    without_missing,
 )
 
 TWIST_NAMES = ("v_assumed", "w_assumed", "v_measured", "w_measured")
@@ -250,7 +260,12 @@ class NaiveBayesEntrapmentDetector:
     # -- update --------------------------------------------------------------
 
     def update(
-        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+        self,
+        v_assumed: object,
+        w_assumed: object,
+        v_measured: object,
+        w_measured: object,
+        valid: object = None,
     ) -> StatusEstimate:
         """Fold in one sample per rover.
 
@@ -258,17 +273,26 @@ class NaiveBayesEntrapmentDetector:
             v_assumed, w_assumed: (..., 3) linear (m/s) and angular (rad/s)
                 velocity from wheel odometry, body frame.
             v_measured, w_measured: (..., 3) the same from an independent sensor.
+            valid: None (every sample present) or a (...) bool mask; a rover
+                whose sample is missing (False) holds its posteriors, and its
+                ``q`` and ``speed_mps`` are NaN (its values are not read).
 
         Raises:
-            ValueError: non-finite values, mismatched shapes, or a batch shape
-                different from the current state's. The state is then unchanged.
+            ValueError: non-finite values of a present sample, mismatched shapes,
+                a bad mask, or a batch shape different from the current state's.
+                The state is then unchanged.
         """
         arrays = twist_arrays(TWIST_NAMES, (v_assumed, w_assumed, v_measured, w_measured))
         batch = arrays[0].shape[:-1]
-        return self._fold(arrays, 1, batch, batch)
+        return self._fold(arrays, 1, batch, batch, valid)
 
     def update_window(
-        self, v_assumed: object, w_assumed: object, v_measured: object, w_measured: object
+        self,
+        v_assumed: object,
+        w_assumed: object,
+        v_measured: object,
+        w_measured: object,
+        valid: object = None,
     ) -> StatusEstimate:
         """Fold in ``T`` consecutive samples per rover at once, as ``T`` calls of :meth:`update` would.
 
@@ -283,6 +307,7 @@ class NaiveBayesEntrapmentDetector:
             v_assumed, w_assumed, v_measured, w_measured: (T, ..., 3) arrays,
                 sample ``k`` of the window at index ``k``; the middle axes are
                 the batch of rovers, as in :meth:`update`.
+            valid: None or a (T, ...) bool mask of the samples present, as in :meth:`update`.
 
         Returns:
             A :class:`StatusEstimate` whose arrays have the leading time axis
@@ -298,26 +323,38 @@ class NaiveBayesEntrapmentDetector:
                 f"{TWIST_NAMES[0]} must have shape (T, ..., 3) with T >= 1 samples, got shape {shape}"
             )
         steps, batch = shape[0], shape[1:-1]
-        return self._fold(arrays, steps, batch, (steps, *batch))
+        return self._fold(arrays, steps, batch, (steps, *batch), valid)
 
     def _fold(
-        self, arrays: list[np.ndarray], steps: int, batch: tuple[int, ...], shape: tuple[int, ...]
+        self,
+        arrays: list[np.ndarray],
+        steps: int,
+        batch: tuple[int, ...],
+        shape: tuple[int, ...],
+        valid: object,
     ) -> StatusEstimate:
         """:meth:`_estimate` for a batch of rovers, which the first update fixes and later ones must keep."""
+        missing = missing_samples("valid", valid, shape)
+        if missing is not None:
+            arrays = without_missing(arrays, missing)
         first = self._batch_shape is None
         if first:
             self._allocate(batch)
         else:
             check_batch_shape(self._batch_shape, batch, type(self).__name__)
         try:
-            return self._estimate(arrays, steps, shape)
+            return self._estimate(arrays, steps, shape, None if missing is None else missing.reshape(-1))
         except ValueError:
             if first:  # a rejected first update must not fix the batch shape either
                 self.reset()
             raise
 
-    def _estimate(self, arrays: list[np.ndarray], steps: int, shape: tuple[int, ...]) -> StatusEstimate:
+    def _estimate(
+        self, arrays: list[np.ndarray], steps: int, shape: tuple[int, ...], missing: np.ndarray | None
+    ) -> StatusEstimate:
         """Fold in ``steps`` samples of every rover; the estimate's arrays get ``shape``.
+
+        ``missing`` is None or a (steps * n,) bool array (steps slowest) of the samples to skip.
 
         A few rovers and samples go through Python floats, where numpy's fixed
         cost per call would dominate; more through arrays. Both do the same
@@ -325,9 +362,9 @@ class NaiveBayesEntrapmentDetector:
         ``exp``. Either raises before touching the state.
         """
         if self._n <= _FLOAT_PATH_MAX_ROVERS and steps * self._n <= _FLOAT_PATH_MAX_SAMPLES:
-            q, s, pd, pm, pe = self._floats(arrays, steps)
+            q, s, pd, pm, pe = self._floats(arrays, steps, missing)
         else:
-            q, s, pd, pm, pe = self._arrays(arrays, steps)
+            q, s, pd, pm, pe = self._arrays(arrays, steps, missing)
         return StatusEstimate(
             q=q.reshape(shape),
             speed_mps=s.reshape(shape),
@@ -336,7 +373,9 @@ class NaiveBayesEntrapmentDetector:
             p_entrapped=pe.reshape(shape),
         )
 
-    def _arrays(self, arrays: list[np.ndarray], steps: int) -> tuple[np.ndarray, ...]:
+    def _arrays(
+        self, arrays: list[np.ndarray], steps: int, missing: np.ndarray | None
+    ) -> tuple[np.ndarray, ...]:
         """``(q, speed, p_diverged, p_stationary, p_entrapped)``, read-only, (steps, n) or (steps * n,)."""
         n = self._n
         m = steps * n
@@ -350,17 +389,24 @@ class NaiveBayesEntrapmentDetector:
         if steps > 1:
             ratio = np.ascontiguousarray(ratio)
         posterior = np.empty((steps, 2, n))  # fresh: returned, and its last step kept as the state
+        held = None if missing is None else missing.reshape(steps, 1, n)
         p = self._p
         for k in range(steps):
             self._correct(ratio[k], p, self._work2, posterior[k])
+            if held is not None:
+                np.copyto(posterior[k], p, where=held[k])  # a missing sample changes nothing
             p = posterior[k]
         self._p = _readonly(posterior[-1])
+        if missing is not None:
+            f[:, missing] = np.nan
         p_entrapped = np.multiply(posterior[:, 0], posterior[:, 1])
         for array in (f, posterior, p_entrapped):
             _readonly(array)
         return f[0], f[1], posterior[:, 0], posterior[:, 1], p_entrapped
 
-    def _floats(self, arrays: list[np.ndarray], steps: int) -> tuple[np.ndarray, ...]:
+    def _floats(
+        self, arrays: list[np.ndarray], steps: int, missing: np.ndarray | None
+    ) -> tuple[np.ndarray, ...]:
         """The same as :meth:`_arrays` on Python floats, sample by sample (rovers fastest)."""
         n = self._n
         m = steps * n
@@ -377,9 +423,15 @@ class NaiveBayesEntrapmentDetector:
         out: list[float] = []
         rovers = range(n)
         samples = zip(va, wa, vm, wm, strict=True)
+        skips = None if missing is None else iter(missing.tolist())
+        nan = math.nan
         for _ in range(steps):
             # The next n samples, one per rover (zip stops at the rovers without drawing another).
             for i, sample in zip(rovers, samples, strict=False):
+                if skips is not None and next(skips):
+                    pd, pm = p_d[i], p_m[i]
+                    out += (nan, nan, pd, pm, pd * pm)
+                    continue
                 (a0, a1, a2), (b0, b1, b2), (m0, m1, m2), (n0, n1, n2) = sample
                 dx, dy, dz = a0 - m0, a1 - m1, a2 - m2
                 ev2 = dx * dx + dy * dy + dz * dz

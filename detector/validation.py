@@ -243,6 +243,33 @@ def finite_array(name: str, value: object, *, ndim: int | None = None) -> np.nda
     return array
 
 
+def missing_samples(name: str, valid: object, shape: tuple[int, ...]) -> np.ndarray | None:
+    """The missing samples of a validity mask: ``~valid`` as a bool array of ``shape``, or None if none is.
+
+    ``valid`` is None (every sample present) or a boolean array of exactly ``shape`` (True: the
+    sample is there).
+    """
+    if valid is None:
+        return None
+    mask = np.asarray(valid)
+    if mask.dtype != bool or mask.shape != shape:
+        raise ValueError(
+            f"{name} must be None or a boolean array of shape {shape}, got {mask.dtype} of shape {mask.shape}"
+        )
+    if mask.all():
+        return None
+    return ~mask
+
+
+def without_missing(arrays: Sequence[np.ndarray], missing: np.ndarray) -> list[np.ndarray]:
+    """(..., 3) arrays with the samples ``missing`` marks (an array of their leading shape) set to 0.
+
+    What a missing sample holds (NaN, a held value) must not reach a check or a sum.
+    """
+    rows = missing[..., None]
+    return [np.where(rows, 0.0, array) for array in arrays]
+
+
 def twist_arrays(names: Sequence[str], values: Sequence[object]) -> list[np.ndarray]:
     """Convert velocity arguments to float arrays of one shape ``(..., 3)``.
 

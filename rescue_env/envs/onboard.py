@@ -69,15 +69,23 @@ class Onboard:
     def update(self, enc: EncoderReading, ref: VelocityMeasurement) -> tuple[StatusEstimate, AlarmTrace]:
         """The estimates (T, N) over one window of ticks and the alarm's trace.
 
+        Ticks at which a rover's reference has no sample (``ref.valid`` False: a
+        dropout or an injected outage) are skipped by its detector, which holds
+        its estimate through them, so a reference that fails cannot raise an SOS.
         Detectors without a window method (e.g. the authors' node baseline) are
         stepped tick by tick.
         """
         detector, alarm = self.detector, self.alarm
         twists = (enc.v_body_mps, enc.w_body_radps, ref.v_body_mps, ref.w_body_radps)
+        valid = ref.valid
+        present = None if valid.all() else valid
         if hasattr(detector, "update_window"):
-            window = detector.update_window(*twists)
+            window = detector.update_window(*twists, valid=present)
             return window, alarm.update_window(window)
-        estimates = [detector.update(*(x[k] for x in twists)) for k in range(twists[0].shape[0])]
+        estimates = [
+            detector.update(*(x[k] for x in twists), valid=None if present is None else present[k])
+            for k in range(twists[0].shape[0])
+        ]
         window = StatusEstimate(
             **{
                 f.name: np.stack([getattr(e, f.name) for e in estimates])

@@ -32,8 +32,8 @@ class TickByTickDetector:
     def __init__(self, detector):
         self.detector = detector
 
-    def update(self, *twists):
-        return self.detector.update(*twists)
+    def update(self, *twists, valid=None):
+        return self.detector.update(*twists, valid=valid)
 
 
 class TickByTickAlarm:
