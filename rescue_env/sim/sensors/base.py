@@ -66,6 +66,8 @@ class ClockedSensor(Generic[ConfigT, ReadingT]):
         else:
             probability, mean_duration_s = (getattr(config, name) for name in self.outage_fields)
         self._outages = Outages(probability, mean_duration_s, rate_hz, self._n)
+        # Scheduled outages (an injected fault): per rover, [start, end) windows of sample time.
+        self._scheduled: tuple[tuple[tuple[float, float], ...], ...] = ()
         # What a held reading's ``fresh`` is: a subclass with per-rover flags replaces it.
         self._stale: Any = False
         self._last_t = -math.inf
@@ -124,9 +126,52 @@ class ClockedSensor(Generic[ConfigT, ReadingT]):
             self._last = self._last._replace(fresh=self._stale)  # type: ignore[attr-defined]
         return self._last
 
-    def _step_outages(self) -> np.ndarray | None:
-        """This sample's (N,) up mask, or None when outages are disabled (then nothing is drawn)."""
-        return self._outages.step(self._rngs) if self._outages.enabled else None
+    def schedule_outages(self, windows_s: Sequence[Sequence[tuple[float, float]]]) -> None:
+        """Make rover ``i``'s samples taken inside ``windows_s[i]``'s ``[start, end)`` windows missing.
+
+        A scheduled outage is handled as one of the sensor's own dropouts (the
+        reading is invalid and holds the last estimate), on top of the random
+        outage process, which draws its numbers all the same, so nothing
+        changes outside the windows. An empty window list per rover (or
+        ``windows_s=()``) clears the schedule. It survives :meth:`reset`.
+        """
+        if len(windows_s) not in (0, self._n):
+            raise ValueError(
+                f"{self._owner}.schedule_outages: windows_s must have one entry per rover ({self._n}), "
+                f"got {len(windows_s)}"
+            )
+        windows = tuple(tuple((float(a), float(b)) for a, b in rover) for rover in windows_s)
+        for i, rover in enumerate(windows):
+            for a, b in rover:
+                if not (0.0 <= a < b < math.inf):
+                    raise ValueError(
+                        f"{self._owner}.schedule_outages: windows_s[{i}] must hold (start_s, end_s) with "
+                        f"0 <= start_s < end_s < inf, got {(a, b)!r}"
+                    )
+        self._scheduled = windows if any(windows) else ()
+
+    def _scheduled_out(self, t_s: float) -> np.ndarray | None:
+        """(N,) rovers in a scheduled outage at ``t_s``, or None when none is."""
+        if not self._scheduled:
+            return None
+        out = np.array([any(a <= t_s < b for a, b in rover) for rover in self._scheduled])
+        return out if out.any() else None
+
+    def _schedule_touches(self, times: Sequence[float]) -> bool:
+        """Whether any of these sample times falls in a scheduled outage."""
+        return bool(self._scheduled) and any(self._scheduled_out(t) is not None for t in times)
+
+    def _step_outages(self, t_s: float | None = None) -> np.ndarray | None:
+        """The (N,) up mask of the sample at ``t_s``, or None when every rover is up for certain.
+
+        The random process is stepped (and draws) only when enabled; a scheduled outage takes its
+        rovers down on top of it (a sensor that passes no time has none).
+        """
+        up = self._outages.step(self._rngs) if self._outages.enabled else None
+        scheduled = None if t_s is None else self._scheduled_out(t_s)
+        if scheduled is None:
+            return up
+        return ~scheduled if up is None else up & ~scheduled
 
     def _measure_ticks(self, times: Sequence[float], x: np.ndarray) -> ReadingT:
         """``measure`` at each tick of a loaded (T, N, width) window, stacked: the general window path."""

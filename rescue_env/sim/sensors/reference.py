@@ -78,6 +78,16 @@ class PerRoverVelocitySensor:
                 None if rngs is None else [rngs[i] for i in index],
             )
 
+    def schedule_outages(self, windows_s: Sequence[Sequence[tuple[float, float]]]) -> None:
+        """Scheduled outages per rover (see ``PoseReference.schedule_outages``), handed to each member."""
+        if len(windows_s) not in (0, self._n):
+            raise ValueError(
+                f"PerRoverVelocitySensor.schedule_outages: windows_s must have one entry per rover "
+                f"({self._n}), got {len(windows_s)}"
+            )
+        for sensor, index in self._members:
+            sensor.schedule_outages([windows_s[i] for i in index] if windows_s else ())  # type: ignore[attr-defined]
+
     def measure(self, t_s: float, position: np.ndarray, quaternion: np.ndarray) -> VelocityMeasurement:
         n = self._n
         x = self._inputs.load(position, quaternion)

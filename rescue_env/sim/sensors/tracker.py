@@ -88,7 +88,7 @@ class Tracker(PoseReference[TrackerConfig]):
 
     def _sample(self, t: float, x: np.ndarray) -> VelocityMeasurement:
         self._last_t = t
-        up = self._step_outages()
+        up = self._step_outages(t)
         p, q, matrices = self._sample_pose(x)
         pose = pose_xyyaw(p, matrices)
         if not self._initialised:
@@ -158,6 +158,7 @@ class Tracker(PoseReference[TrackerConfig]):
         if (
             not self._initialised
             or self._outages.enabled
+            or self._schedule_touches(times)
             or not isinstance(self._sample_t, float)
             or not self._clock.all_due(times)
         ):

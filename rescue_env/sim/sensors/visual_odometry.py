@@ -81,7 +81,7 @@ class VisualOdometry(PoseReference[VisualOdometryConfig]):
         self._squared_norms(q)
         q = q.copy()
         p = x[:, :3].copy()
-        up = self._step_outages()
+        up = self._step_outages(t)
         noise = self._noise
         draw_normals(self._rngs, noise)
         dt = (t - self._frame_t)[:, None]
