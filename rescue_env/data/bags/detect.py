@@ -9,8 +9,10 @@ output folder, each file atomically:
   ``elapsed_s``, ``p_diverged``, ``p_stationary``, ``p_entrapped``, ``q``,
   ``speed_mps``, ``status`` (``entrapped``, ``slipping``, ``moving``,
   ``stopped``), ``alarm`` (0/1, latched), ``sos`` (1 at the alarm's rising
-  edge), ``in_gap`` (1 where a source was held across a gap) and, with a label,
-  ``label`` (1, 0, -1 undefined);
+  edge), ``in_gap`` (1 where a source was held across a gap), ``valid`` (0 where
+  the detector skipped the sample, holding its posteriors: a gap, or a
+  reference the log marks stale; ``q`` and ``speed_mps`` are then ``nan``) and,
+  with a label, ``label`` (1, 0, -1 undefined);
 - ``summary.json``: the input (format, sources, frames, clocks, each stream's
   rate, gaps, out-of-order and duplicate stamps), the detector's settings,
   the alarms, and with a label :func:`detector.evaluate_traces`' metrics;
@@ -30,7 +32,7 @@ import numpy as np
 from detector import EntrapmentAlarm, NaiveBayesEntrapmentDetector, evaluate_traces
 from rescue_env.data.atomic import atomic_path, write_json_atomic
 from rescue_env.data.bags.inputs import DetectorInput, input_from_log, load_input
-from rescue_env.data.bags.writer import write_log_bag
+from rescue_env.data.bags.writer import STATUS_NAMES, write_log_bag
 from rescue_env.data.logs import RoverLog
 
 __all__ = [
@@ -43,7 +45,6 @@ __all__ = [
     "run_detector_on",
 ]
 
-STATUS_NAMES = ("entrapped", "slipping", "moving", "stopped")  # detector.RoverStatus order
 #: Samples per detector window: bounds the memory of a vectorised window on long logs.
 WINDOW_SAMPLES = 65_536
 
@@ -108,8 +109,13 @@ def run_detector_on(
     w_measured: np.ndarray,
     interval_s: float,
     config: DetectConfig | None = None,
+    valid: np.ndarray | None = None,
 ) -> Detections:
-    """Stream (T, 3) body-frame twists sampled every ``interval_s`` through the detector and the alarm."""
+    """Stream (T, 3) body-frame twists sampled every ``interval_s`` through the detector and the alarm.
+
+    ``valid`` (T,) marks the samples to fold in (None: all); at the others the detector holds its
+    posteriors and reports NaN ``q`` and ``speed_mps``.
+    """
     config = config or DetectConfig()
     detector = NaiveBayesEntrapmentDetector(
         config.model, recursion=config.recursion, update_interval_s=interval_s
@@ -119,8 +125,9 @@ def run_detector_on(
     parts: dict[str, list[np.ndarray]] = {key: [] for key in (*keys, "alarm")}
     for start in range(0, v_assumed.shape[0], WINDOW_SAMPLES):
         window = slice(start, start + WINDOW_SAMPLES)
+        present = None if valid is None else valid[window]
         estimate = detector.update_window(
-            v_assumed[window], w_assumed[window], v_measured[window], w_measured[window]
+            v_assumed[window], w_assumed[window], v_measured[window], w_measured[window], valid=present
         )
         for key in keys:
             parts[key].append(np.asarray(getattr(estimate, key)))
@@ -132,7 +139,7 @@ def log_detections(log: RoverLog, config: DetectConfig | None = None) -> Detecti
     """The detector over a project log, exactly as ``detect run`` runs it on the log's file."""
     inp = input_from_log(log)
     return run_detector_on(
-        inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config
+        inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config, inp.valid
     )
 
 
@@ -186,12 +193,12 @@ def _evaluation(inp: DetectorInput, det: Detections, config: DetectConfig) -> di
 def write_detections_csv(path: Path, inp: DetectorInput, det: Detections) -> Path:
     """``detections.csv`` (columns in the module docstring); floats with 17 significant digits."""
     header = ["t", "elapsed_s", "p_diverged", "p_stationary", "p_entrapped", "q", "speed_mps", "status"]
-    header += ["alarm", "sos", "in_gap"] + (["label"] if inp.label is not None else [])
+    header += ["alarm", "sos", "in_gap", "valid"] + (["label"] if inp.label is not None else [])
     elapsed = inp.elapsed_s
     floats = np.column_stack(
         [inp.t_s, elapsed, det.p_diverged, det.p_stationary, det.p_entrapped, det.q, det.speed_mps]
     )
-    flags = [det.alarm.astype(int), det.sos.astype(int), inp.in_gap.astype(int)]
+    flags = [det.alarm.astype(int), det.sos.astype(int), inp.in_gap.astype(int), inp.valid.astype(int)]
     if inp.label is not None:
         flags.append(inp.label.astype(int))
     flag_rows = np.column_stack(flags).tolist()
@@ -267,7 +274,7 @@ def detect_run(
         max_gap_s=max_gap_s,
     )
     det = run_detector_on(
-        inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config
+        inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config, inp.valid
     )
     out = Path(out)
     files = {"detections": str(write_detections_csv(out / "detections.csv", inp, det))}

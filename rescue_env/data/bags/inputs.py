@@ -47,6 +47,8 @@ class DetectorInput:
         v_assumed, w_assumed, v_measured, w_measured: body-frame twists (m/s, rad/s).
         label: (T,) int8 1 entrapped, 0 not, -1 undefined, or None without a label.
         in_gap: (T,) samples where some source was held across a gap.
+        valid: (T,) samples the detector folds in: not in a gap, and the reference current where
+            the log says (a project log's ``measured_valid``); the others it skips, holding its posteriors.
         interval_s: the grid interval, the detector's update interval.
         report: JSON-ready description (format, sources, frames, clocks, stream figures).
     """
@@ -59,6 +61,7 @@ class DetectorInput:
     w_measured: np.ndarray = field(repr=False)
     label: np.ndarray | None = field(repr=False)
     in_gap: np.ndarray = field(repr=False)
+    valid: np.ndarray = field(repr=False)
     interval_s: float
     report: dict[str, Any] = field(repr=False)
 
@@ -122,8 +125,7 @@ def assemble(
     streams: list[Stream] = []
     for source in sources:
         streams.append(source.stream)
-        if source.orientation is not None:
-            streams.append(source.orientation)
+        streams += [s for s in (source.orientation, source.valid) if s is not None]
     if label_stream is not None:
         streams.append(label_stream)
     config = AlignmentConfig(rate_hz=rate_hz, max_gap_s=max_gap_s)
@@ -132,6 +134,7 @@ def assemble(
     by_stream = dict(zip((id(s) for s in streams), aligned, strict=True))
     twists, roles = {}, {}
     in_gap = np.zeros(grid_ns.size, dtype=bool)
+    current = np.ones(grid_ns.size, dtype=bool)
     for source in sources:
         values = by_stream[id(source.stream)]
         orientation = None
@@ -140,6 +143,8 @@ def assemble(
             orientation, in_gap = turned.values[:, 3:7], in_gap | turned.in_gap
         twists[source.role] = to_body_twist(source.spec, values.values, dt, orientation)
         in_gap |= values.in_gap
+        if source.valid is not None:
+            current &= by_stream[id(source.valid)].values[:, 0] > 0.5
         roles[source.role] = {
             "source": source.spec.text,
             "message_type": source.message_type,
@@ -157,6 +162,7 @@ def assemble(
         "max_gap_s": max_gap_s,
         "streams": [a.report() for a in aligned],
         "grid_samples_in_gaps": int(np.count_nonzero(in_gap)),
+        "samples_skipped": int(np.count_nonzero(in_gap | ~current)),
     }
     return DetectorInput(
         t_s=t_s,
@@ -167,6 +173,7 @@ def assemble(
         w_measured=twists["measured"][:, 3:],
         label=labels,
         in_gap=in_gap,
+        valid=~in_gap & current,
         interval_s=dt,
         report=report,
     )
@@ -180,7 +187,11 @@ def log_sources(log: RoverLog) -> tuple[list[RoleSource], Stream, dict[str, Any]
         spec = SourceSpec.parse("twist", f"the log's {role} twist", topic_required=False)
         values = np.hstack([log[f"v_{role}"], log[f"w_{role}"]])
         stream = Stream(f"npz:v_{role}/w_{role}", t_ns, values, clock="log t")
-        sources.append(RoleSource(role, spec, stream, message_type="RoverLog arrays"))
+        valid = None
+        if role == "measured":
+            flags = log.measured_valid.astype(float)
+            valid = Stream("npz:measured_valid", t_ns, flags, clock="log t", interpolation="hold")
+        sources.append(RoleSource(role, spec, stream, message_type="RoverLog arrays", valid=valid))
     label = Stream(
         "npz:entrapped_truth", t_ns, log.entrapped_truth.astype(float), clock="log t", interpolation="hold"
     )
@@ -209,7 +220,11 @@ def _project_defaults(path: Path, strings: list[str]) -> dict[str, Any]:
             continue
         if isinstance(data, dict) and data.get("schema") == BAG_SCHEMA and data.get("rovers"):
             rover, defaults = next(iter(data["rovers"].items()))
-            return {**defaults, "rover": rover, "log_metadata": data.get("log_metadata")}
+            return {
+                **defaults,
+                "rover": rover,
+                "log_metadata": data.get("log_metadata") or data.get("mission"),
+            }
     return {}
 
 
@@ -243,6 +258,9 @@ def _bag_sources(
                     )
                 )
                 roles.append(f"{role} orientation")
+        if measured is None and "valid" in defaults:  # the project's reference says when it is current
+            wanted.append((SourceSpec.parse(defaults["valid"], "measured valid"), "measured valid"))
+            roles.append("measured valid")
         label = label if label is not None else defaults.get("label")
         if label is not None and label.startswith("bool:"):
             wanted.append((SourceSpec.parse(label, "--label"), "--label"))
@@ -256,7 +274,14 @@ def _bag_sources(
         report["rover"] = defaults["rover"]
         report["metadata"] = defaults["log_metadata"]
     sources = [
-        RoleSource(role, spec, streams[role], streams.get(f"{role} orientation"), types[spec.topic or ""][0])
+        RoleSource(
+            role,
+            spec,
+            streams[role],
+            streams.get(f"{role} orientation"),
+            types[spec.topic or ""][0],
+            streams.get(f"{role} valid"),
+        )
         for role, (spec, _) in zip(roles, wanted, strict=False)
         if role in ("assumed", "measured")
     ]

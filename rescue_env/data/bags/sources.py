@@ -259,11 +259,13 @@ def to_body_twist(
 
 @dataclass(frozen=True)
 class RoleSource:
-    """One velocity's source (``role`` ``assumed`` or ``measured``), its stream, and the orientation
-    stream that rotates a world-frame twist (None otherwise)."""
+    """One velocity's source (``role`` ``assumed`` or ``measured``), its stream, the orientation
+    stream that rotates a world-frame twist (None otherwise), and a flag stream saying when the
+    velocity is current (a reference's own validity; None: always)."""
 
     role: str
     spec: SourceSpec
     stream: Stream
     orientation: Stream | None = None
     message_type: str = ""
+    valid: Stream | None = None

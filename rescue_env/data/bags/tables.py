@@ -18,7 +18,9 @@ Sources are ``KIND[,KEY=VALUE...]`` (:mod:`.sources`) over these columns:
 - ``joints``: ``wheel_speed_{fl,fr,rl,rr}`` and, if present, ``steer_angle_{fl,fr}``.
 - ``pose``: ``position_{x,y[,z]}`` and ``orientation_{x,y,z,w}`` or ``yaw``.
 
-The label is the ``entrapped_truth`` column when there is one (0/1).
+The label is the ``entrapped_truth`` column when there is one (0/1); a
+``measured_valid`` column (0/1) marks the samples where the measured velocity
+is current (the detector skips the others).
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ _SI = {"time": "s", "length": "m", "angle": "rad", "speed": "m/s", "angular spee
 
 
 def _canonical() -> dict[str, str]:
-    names = {"t": "time", "yaw": "angle", "entrapped_truth": "number"}
+    names = {"t": "time", "yaw": "angle", "entrapped_truth": "number", "measured_valid": "number"}
     for role in ("assumed", "measured"):
         for axis in "xyz":
             names[f"v_{role}_{axis}"] = "speed"
@@ -238,7 +240,11 @@ def csv_sources(
             quaternion_column=spec.quaternion_column,
             hold_gaps=spec.kind != "pose",
         )
-        sources.append(RoleSource(role, spec, stream, message_type="CSV columns"))
+        valid = None
+        if role == "measured" and columns.has("measured_valid"):  # the project's CSV has it
+            flags = columns.get("measured_valid")
+            valid = Stream("csv:measured_valid", t_ns, flags, clock="csv t", interpolation="hold")
+        sources.append(RoleSource(role, spec, stream, message_type="CSV columns", valid=valid))
     label_stream = None
     if label is not None and label != "none" and not label.startswith("ranges:"):
         raise ValueError(

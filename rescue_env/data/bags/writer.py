@@ -34,10 +34,11 @@ The detector topics are written when detections are given (``record`` gives them
 
 from __future__ import annotations
 
+import heapq
 import json
 import os
 import shutil
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,7 @@ def bag_sources(rover: str) -> dict[str, str]:
         "assumed": f"odom:/{rover}/wheel/odom",
         "measured": f"odom:/{rover}/reference/odom",
         "label": f"bool:/{rover}/truth/entrapped",
+        "valid": f"bool:/{rover}/reference/valid",
     }
 
 
@@ -211,14 +213,31 @@ def _write_topics(
         "log_metadata": log.metadata.to_dict(),
     }
     sink.write(METADATA_TOPIC, stamps[0], sink.text(json.dumps(metadata, sort_keys=True)))
-    _write_samples(sink, log, stamps, ns, body)
+    streams = [_sample_messages(sink, log, stamps, ns, body)]
     if detections is not None:
-        _write_detections(sink, detections, stamps, ns)
-    for t_s, text in sorted(events):
-        sink.write(EVENTS_TOPIC, round(t_s * _NS), sink.text(text))
+        streams.append(_detection_messages(sink, detections, stamps, ns))
+    streams.append((round(t_s * _NS), EVENTS_TOPIC, sink.text(text)) for t_s, text in sorted(events))
+    write_in_time_order(sink, streams)
 
 
-def _write_samples(sink: BagSink, log: RoverLog, stamps: list[int], ns: str, body: str) -> None:
+#: One message to write: (stamp in ns, topic, message).
+Message = tuple[int, str, Any]
+
+
+def write_in_time_order(sink: BagSink, streams: Sequence[Iterable[Message]]) -> None:
+    """Write the messages of ``streams`` (each in time order) merged in time order.
+
+    Readers and players replay a bag in the order of its time index; writing
+    in that order keeps every chunk's time range tight and playback faithful,
+    without holding a long log's messages in memory.
+    """
+    for t_ns, topic, msg in heapq.merge(*streams, key=lambda message: message[0]):
+        sink.write(topic, t_ns, msg)
+
+
+def _sample_messages(
+    sink: BagSink, log: RoverLog, stamps: list[int], ns: str, body: str
+) -> Iterator[Message]:
     types = sink.types
     odom_xyz, odom_yaw = _dead_reckoning(log)
     dt = np.diff(log.t, prepend=log.t[0])
@@ -226,51 +245,44 @@ def _write_samples(sink: BagSink, log: RoverLog, stamps: list[int], ns: str, bod
     steer_rate = np.gradient(log.steer_angle, log.t, axis=0) if log.n_samples > 1 else np.zeros((1, 2))
     names = ["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr", "steer_fl", "steer_fr"]
     zero_pose = sink.pose((0.0, 0.0, 0.0), 0.0)
-    for k, t_ns in enumerate(stamps):
-        sink.write(
+    for k, t in enumerate(stamps):
+        odom_pose = sink.pose(odom_xyz[k], odom_yaw[k])
+        yield (
+            t,
             f"{ns}/wheel/odom",
-            t_ns,
-            sink.odometry(
-                t_ns, "odom", body, sink.pose(odom_xyz[k], odom_yaw[k]), log.v_assumed[k], log.w_assumed[k]
-            ),
+            sink.odometry(t, "odom", body, odom_pose, log.v_assumed[k], log.w_assumed[k]),
         )
-        sink.write(
-            f"{ns}/reference/odom",
-            t_ns,
-            sink.odometry(t_ns, "odom", body, zero_pose, log.v_measured[k], log.w_measured[k]),
-        )
-        sink.write(f"{ns}/reference/valid", t_ns, sink.flag(log.measured_valid[k]))
+        reference = sink.odometry(t, "odom", body, zero_pose, log.v_measured[k], log.w_measured[k])
+        yield t, f"{ns}/reference/odom", reference
+        yield t, f"{ns}/reference/valid", sink.flag(log.measured_valid[k])
         true_pose = sink.pose(log.position[k], log.yaw[k])
-        sink.write(
+        yield (
+            t,
             f"{ns}/ground_truth/odom",
-            t_ns,
-            sink.odometry(t_ns, "world", body, true_pose, log.v_true[k], log.w_true[k]),
+            sink.odometry(t, "world", body, true_pose, log.v_true[k], log.w_true[k]),
         )
         joints = types["sensor_msgs/msg/JointState"](
-            header=sink.header(t_ns, body),
+            header=sink.header(t, body),
             name=names,
             position=np.concatenate([wheel_angle[k], log.steer_angle[k]]),
             velocity=np.concatenate([log.wheel_speed[k], steer_rate[k]]),
             effort=np.zeros(0),
         )
-        sink.write(f"{ns}/joint_states", t_ns, joints)
-        sink.write("/tf", t_ns, sink.transform(t_ns, "world", body, log.position[k], log.yaw[k]))
-        sink.write(f"{ns}/command", t_ns, sink.array("throttle|steer", (log.throttle[k], log.steer[k])))
-        sink.write(f"{ns}/truth/entrapped", t_ns, sink.flag(log.entrapped_truth[k]))
+        yield t, f"{ns}/joint_states", joints
+        yield t, "/tf", sink.transform(t, "world", body, log.position[k], log.yaw[k])
+        yield t, f"{ns}/command", sink.array("throttle|steer", (log.throttle[k], log.steer[k]))
+        yield t, f"{ns}/truth/entrapped", sink.flag(log.entrapped_truth[k])
 
 
-def _write_detections(
+def _detection_messages(
     sink: BagSink, detections: Mapping[str, np.ndarray], stamps: list[int], ns: str
-) -> None:
+) -> Iterator[Message]:
     posteriors = np.column_stack([detections[k] for k in ("p_diverged", "p_stationary", "p_entrapped")])
     status, alarm = detections["status"], detections["alarm"]
-    for k, t_ns in enumerate(stamps):
-        values = posteriors[k]
-        sink.write(
-            f"{ns}/detector/posteriors", t_ns, sink.array("p_diverged|p_stationary|p_entrapped", values)
-        )
-        sink.write(f"{ns}/detector/status", t_ns, sink.text(STATUS_NAMES[int(status[k])]))
-        sink.write(f"{ns}/detector/alarm", t_ns, sink.flag(alarm[k]))
+    for k, t in enumerate(stamps):
+        yield t, f"{ns}/detector/posteriors", sink.array("p_diverged|p_stationary|p_entrapped", posteriors[k])
+        yield t, f"{ns}/detector/status", sink.text(STATUS_NAMES[int(status[k])])
+        yield t, f"{ns}/detector/alarm", sink.flag(alarm[k])
 
 
 def _alarm_events(log: RoverLog, detections: Mapping[str, np.ndarray] | None) -> list[tuple[float, str]]:

@@ -80,3 +80,36 @@ def test_the_detector_settings_are_checked_and_used():
     spinning = np.tile([0.3, 0.0, 0.0], (300, 1))
     det = run_detector_on(spinning, still, still, still, 0.01, DetectConfig(hold_s=0.2))
     assert det.alarm[-1] and det.p_entrapped[-1] > 0.9 and det.status[-1] == 0  # entrapped
+
+
+def test_samples_in_a_gap_are_skipped_and_the_posteriors_held(tmp_path, rover_bag):
+    _, inp, det = detect_run(
+        rover_bag, tmp_path, assumed="odom:/wheel/odom", measured="pose:/mocap/pose", figure=False
+    )
+    gap = np.flatnonzero(inp.in_gap)
+    assert gap.size == 60 and not inp.valid[gap].any() and inp.valid[~inp.in_gap].all()
+    held = det.p_entrapped[gap[0] - 1 : gap[-1] + 1]
+    assert (held == held[0]).all() and np.isnan(det.q[gap]).all()
+    rows = (tmp_path / "detections.csv").read_text().splitlines()
+    valid_column = rows[0].split(",").index("valid")
+    assert sum(row.split(",")[valid_column] == "0" for row in rows[1:]) == 60
+
+
+def test_a_stale_reference_is_skipped_alike_from_npz_csv_and_bag(tmp_path, synthetic_log):
+    import dataclasses
+
+    from rescue_env.data.bags.detect import save_log_bag
+
+    stale = np.ones(synthetic_log.n_samples, dtype=bool)
+    stale[700:760] = False
+    log = dataclasses.replace(synthetic_log, measured_valid=stale)
+    paths = [
+        log.save_npz(tmp_path / "log.npz"),
+        log.to_csv(tmp_path / "log.csv"),
+        save_log_bag(log, tmp_path / "log.mcap", "mcap"),
+    ]
+    runs = [detect_run(path, tmp_path / path.suffix[1:], figure=False) for path in paths]
+    for summary, inp, det in runs:
+        np.testing.assert_array_equal(inp.valid, stale)
+        assert summary["samples_skipped"] == 60
+        np.testing.assert_allclose(det.p_entrapped, runs[0][2].p_entrapped, rtol=1e-12, atol=1e-15)

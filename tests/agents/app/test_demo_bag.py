@@ -1,0 +1,69 @@
+"""The mission as a bag: every rover's track, the true poses, the events, read back by ``detect run``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.app.demo_bag import bag_format, write_demo_bag
+from agents.scripted.episode import EpisodeRecord
+from rescue_env.data.bags.detect import detect_run
+from rescue_env.data.bags.reader import BagFile
+
+
+def _record(steps: int = 200) -> EpisodeRecord:
+    """Two rovers at 10 Hz: rover_1 drives, then sticks at 10 s, its wheels turning; rover_0 is done early."""
+    record = EpisodeRecord(agents=("rover_0", "rover_1"), seed=0, scenario="high_centered", victim="rover_1")
+    for k in range(steps):
+        t = 0.1 * (k + 1)
+        stuck = t >= 10.0
+        record.t_s.append(t)
+        x = 0.3 * min(t, 10.0)
+        record.true_pose.append(np.array([[0.0, 1.0, 0.0], [x, 0.0, 0.0]]))
+        est = np.array([[0.0, 1.0, 0.0], [x, 0.0, 0.0]])
+        if k >= 150:
+            est[0] = np.nan  # rover_0 no longer observed
+        record.est_pose.append(est)
+        record.odom_twist.append(np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]))
+        record.meas_twist.append(np.array([[0.0, 0.0, 0.0], [0.0 if stuck else 0.3, 0.0, 0.0]]))
+        p = 0.9 if t >= 11.0 else 0.01
+        record.p.append(np.array([[0.01, 0.99, 0.01], [p, p, p * p]]))
+        record.alarm.append(np.array([False, t >= 11.5]))
+        record.truth.append(np.array([False, stuck]))
+        record.phase.append(("exploring", "stuck" if stuck else "exploring"))
+    record.events.append({"t": 10.0, "agent": "rover_1", "event": "entrapped", "source": "env"})
+    record.events.append({"t": 11.5, "agent": "rover_1", "event": "sos_sent", "source": "team"})
+    return record
+
+
+def test_bag_format_follows_the_name():
+    assert [bag_format(p) for p in ("a.mcap", "a.bag", "a", "out/run_ros2")] == [
+        "mcap",
+        "bag",
+        "rosbag2",
+        "rosbag2",
+    ]
+
+
+@pytest.mark.parametrize("name", ["mission.mcap", "mission.bag", "mission"])
+def test_the_mission_bag_holds_every_rover_and_reads_back(tmp_path, name):
+    path = write_demo_bag(_record(), tmp_path / name, 10.0, {"scenario": "high_centered", "seed": 0})
+    with BagFile(path) as bag:
+        topics = bag.topics()
+        events = bag.strings("/mission/events")
+        phases = bag.strings("/rover_1/mission/phase")
+    assert topics["/rover_1/wheel/odom"] == ("nav_msgs/msg/Odometry", 200)
+    assert topics["/rover_0/wheel/odom"][1] == 150  # steps without an observation are left out
+    assert topics["/tf"] == ("tf2_msgs/msg/TFMessage", 200)
+    assert events == ["rover_1: entrapped", "rover_1: sos_sent"] and phases == ["exploring", "stuck"]
+    summary, inp, det = detect_run(path, tmp_path / "out", figure=False)
+    assert summary["rover"] == "rover_0" and summary["rate_hz"] == 10.0
+    victim = detect_run(
+        path,
+        tmp_path / "victim",
+        assumed="odom:/rover_1/wheel/odom",
+        measured="tf:/tf,child=rover_1/base_link",
+        label="bool:/rover_1/truth/entrapped",
+        figure=False,
+    )[0]
+    assert victim["evaluation"]["n_detected"] == 1 and victim["metadata"]["scenario"] == "high_centered"
