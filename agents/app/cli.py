@@ -177,6 +177,21 @@ def _add_demo_parser(sub) -> None:
         "--out", default=None, help="output folder (default: out/demo/SCENARIO-seedSEED, one per run)"
     )
     demo.add_argument("--no-video", action="store_true", help="skip the video")
+    from agents.app.video_config import parse_fps, parse_resolution  # standard library only: cheap
+
+    demo.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        default="1280x720",
+        metavar="WxH",
+        help="video frame size in pixels, even numbers from 640x360 to 3840x2160",
+    )
+    demo.add_argument(
+        "--fps",
+        type=parse_fps,
+        default="20",
+        help="video frames per second (one frame per 0.1 s control step: 20 fps plays at 2x real time)",
+    )
     demo.add_argument("--json", action="store_true", help="print summary.json to stdout and nothing else")
     demo.add_argument(
         "--max-cycles",

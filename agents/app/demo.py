@@ -5,9 +5,11 @@ One mission of :mod:`rescue_env.envs.mission_env` with its default configuration
 hazard) is run by :class:`agents.scripted.behaviours.team.ScriptedTeam` under a progress
 bar. Written to ``--out`` (default ``out/demo/SCENARIO-seedSEED``):
 
-* ``rescue.mp4`` (``rescue.gif`` if no ffmpeg): the env's ``rgb_array``
-  overview camera with the phase and P(entrapped) of each rover overlaid,
-  every ``FRAME_EVERY``-th control step at 320 x 240, played at three times real time;
+* ``rescue.mp4`` (1280 x 720 at 20 fps by default: ``--resolution``, ``--fps``) and
+  ``rescue_preview.gif`` (480 px wide, 4 fps; the video itself if imageio-ffmpeg is
+  missing): a frame per control step, composed by :mod:`agents.app.video` of a 3-D
+  view that frames the rescue (rovers painted by role, named), a top-down map, a strip
+  chart of P(entrapped) and tow tension, and the status of each rover;
 * ``detector.png``: the victim's detector trace in the paper's style
   (:func:`rescue_env.data.plots.plot_detector_trace`: Q, |v_m|, P(D), P(M) and
   P(entrapped) against time, the ground-truth entrapment shaded, the alarm,
@@ -38,17 +40,11 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import numpy as np
+from agents.app.demo_figures import write_detector_figure, write_trajectory_figure
+from agents.app.video import VideoRecorder
+from agents.app.video_config import VideoConfig
+from rescue_env.data.atomic import write_json_atomic
 
-from rescue_env.data.atomic import atomic_path, partial_path, write_json_atomic
-
-#: Render every this many control steps (10 Hz control: 3.3 frames per simulated second). A frame
-#: of the rocky scene costs about 3 control steps of physics (TinyRenderer's cost follows the terrain's
-#: triangles), so this keeps the video to about half the demo's run time.
-FRAME_EVERY = 3
-#: Video frame rate: three times real time.
-VIDEO_FPS = 10
-VIDEO_SIZE_PX = (320, 240)
 #: The zoomed detector figure spans the entrapment onset minus this to the alarm plus ZOOM_AFTER_S.
 ZOOM_BEFORE_S = 8.0
 ZOOM_AFTER_S = 4.0
@@ -112,39 +108,6 @@ def stdout_to_stderr() -> Iterator[None]:
         os.close(saved)
 
 
-class _VideoWriter:
-    """Streams frames to an MP4 (H.264 via imageio-ffmpeg), or to a GIF without ffmpeg."""
-
-    def __init__(self, out_dir: Path) -> None:
-        import imageio.v2 as imageio
-
-        try:
-            import imageio_ffmpeg  # noqa: F401
-
-            self.path = out_dir / "rescue.mp4"
-            self._partial = partial_path(self.path)
-            self._writer = imageio.get_writer(
-                self._partial, fps=VIDEO_FPS, codec="libx264", quality=6, macro_block_size=16
-            )
-        except ImportError:
-            self.path = out_dir / "rescue.gif"
-            self._partial = partial_path(self.path)
-            self._writer = imageio.get_writer(self._partial, mode="I", duration=1.0 / VIDEO_FPS, loop=0)
-        self.frames = 0
-
-    def add(self, frame: np.ndarray) -> None:
-        self._writer.append_data(frame)
-        self.frames += 1
-
-    def close(self, keep: bool = True) -> None:
-        """Finish the file and move it into place (``keep=False``: drop it, e.g. after an error)."""
-        self._writer.close()
-        if keep:
-            os.replace(self._partial, self.path)
-        else:
-            self._partial.unlink(missing_ok=True)
-
-
 def run_demo(
     seed: int = 0,
     scenario: str = "high_centered",
@@ -153,17 +116,18 @@ def run_demo(
     video: bool = True,
     max_cycles: int | None = None,
     progress: bool = True,
+    video_config: VideoConfig | None = None,
     **config,
 ) -> dict:
     """Run the demo mission and write its outputs; returns the summary (also in ``summary.json``).
 
+    ``video_config`` sets the video's size and rate (default :class:`VideoConfig`: 1280 x 720, 20 fps).
     ``config`` overrides :class:`rescue_env.mission.config.MissionConfig` fields (e.g.
     ``fidelity="fast"`` in tests).
     """
     import rescue_env
     from agents.scripted.behaviours.team import ScriptedTeam
     from agents.scripted.episode import summarize
-    from rescue_env.sim.render import RenderConfig
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
@@ -174,12 +138,10 @@ def run_demo(
     factory = rescuer_factory(rescuer)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    render = RenderConfig(width_px=VIDEO_SIZE_PX[0], height_px=VIDEO_SIZE_PX[1])
-    env = rescue_env.parallel_env(
-        render_mode="rgb_array" if video else None, render_config=render, scenario=scenario, **config
-    )
+    # The video composes its own frames (agents.app.video): the env's render() is not used.
+    env = rescue_env.parallel_env(render_mode=None, scenario=scenario, **config)
     team = ScriptedTeam.for_env(env, rescuer_factory=factory)
-    writer = _VideoWriter(out_dir) if video else None
+    writer = VideoRecorder(out_dir, video_config) if video else None
     start = time.perf_counter()
     finished = False
     try:
@@ -198,6 +160,9 @@ def run_demo(
     summary["outputs"] = {
         "video": writer.path.name if writer is not None else None,
         "video_frames": writer.frames if writer is not None else 0,
+        "video_preview": writer.preview_path.name if writer is not None and writer.preview_path else None,
+        "video_size_px": [writer.config.width_px, writer.config.height_px] if writer is not None else None,
+        "video_fps": writer.config.fps if writer is not None else None,
         **_write_figures(record, out_dir, cfg, summary, known_map, layout),
     }
     write_json_atomic(out_dir / "summary.json", summary)
@@ -205,15 +170,15 @@ def run_demo(
     return summary
 
 
-def _run_mission(env, team, seed: int, writer: _VideoWriter | None, progress: bool):
-    """The episode, with a video frame every ``FRAME_EVERY`` steps and a progress bar of the phases."""
+def _run_mission(env, team, seed: int, writer: VideoRecorder | None, progress: bool):
+    """The episode, with a video frame every control step and a progress bar of the phases."""
     from agents.scripted.episode import run_episode
 
     bar = _progress_bar(env.config.max_cycles, progress)
 
     def on_step(env_, step: int) -> None:
-        if writer is not None and step % FRAME_EVERY == 0:
-            writer.add(env_.render())
+        if writer is not None:
+            writer.add(env_)
         if step:
             bar.update(1)
             phases = env_.mission.phase
@@ -288,122 +253,6 @@ def detector_description(cfg) -> dict:
     }
 
 
-def _event_time(summary: dict, agent: str | None, event: str) -> float | None:
-    for e in summary["events"]:
-        if e["event"] == event and (agent is None or e["agent"] == agent):
-            return e["t"]
-    return None
-
-
-def write_detector_figure(
-    record, path: Path, cfg, summary: dict, window_s: tuple[float, float] | None = None
-) -> Path:
-    """The victim's detector trace (the first rover if there is no victim) in the paper's style.
-
-    ``window_s`` limits it to a time span (e.g. around the alarm)."""
-    from detector.features import divergence_features
-    from detector.model import get_model
-    from rescue_env.data.plots import plot_detector_trace
-
-    agent = summary["victim"] or record.agents[0]
-    i = record.agents.index(agent)
-    t = np.asarray(record.t_s)
-    odom = record.series("odom_twist")[:, i]
-    meas = record.series("meas_twist")[:, i]
-    p = record.series("p")[:, i]
-    live = np.isfinite(odom).all(axis=1)  # a finished agent has no observation on the last step
-    if window_s is not None:
-        live &= (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
-    t, odom, meas, p = t[live], odom[live], meas[live], p[live]
-    truth = record.series("truth")[live, i]
-    zeros = np.zeros(len(t))
-    v_a = np.stack([odom[:, 0], odom[:, 1], zeros], axis=1)
-    v_m = np.stack([meas[:, 0], meas[:, 1], zeros], axis=1)
-    w_a = np.stack([zeros, zeros, odom[:, 2]], axis=1)
-    w_m = np.stack([zeros, zeros, meas[:, 2]], axis=1)
-    model = cfg.detector_model if cfg.detector != "authors" else "authors"
-    q, speed = divergence_features(v_a, w_a, v_m, w_m, get_model(model).weight)
-    markers = {}
-    for label, event in (("SOS", "sos_sent"), ("latched", "latched"), ("freed", "freed")):
-        when = _event_time(summary, agent, event)
-        if when is not None and (window_s is None or window_s[0] <= when <= window_s[1]):
-            markers[label] = when
-    delay = summary["detection_delay_s"]
-    notes = [f"detector {cfg.detector}, alarm at P > {cfg.alarm_threshold:g} for {cfg.alarm_hold_s:g} s"]
-    if delay is not None:
-        notes.append(f"detection delay {delay:.1f} s")
-    return plot_detector_trace(
-        t,
-        q=q,
-        speed_mps=speed,
-        series={f"{agent} onboard": {"p_diverged": p[:, 0], "p_stationary": p[:, 1], "p_entrapped": p[:, 2]}},
-        entrapped_truth=truth,
-        path=path,
-        title=f"{agent}'s onboard detector ({record.scenario}{', around the alarm' if window_s else ''}), "
-        f"at the {1.0 / (t[1] - t[0]) if len(t) > 1 else 0:g} Hz control rate",
-        threshold=cfg.alarm_threshold,
-        markers=markers,
-        notes=notes,
-    )
-
-
-def write_trajectory_figure(record, path: Path, known_map: dict, layout, summary: dict) -> Path:
-    """Top-down true trajectories, routes, the hazard footprint and the tow events."""
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
-
-    fig = Figure(figsize=(8, 7), layout="constrained")
-    ax = fig.subplots()
-    kinds = set()
-    for obstacle in known_map["obstacles"]:
-        if obstacle.blocking and len(obstacle.footprint_m) >= 3:
-            label = None if obstacle.kind in kinds else f"{obstacle.kind} (footprint)"
-            kinds.add(obstacle.kind)
-            ax.add_patch(
-                Polygon(obstacle.footprint_m, closed=True, color="tab:brown", alpha=0.45, lw=0, label=label)
-            )
-    poses = record.series("true_pose")
-    t = np.asarray(record.t_s)
-    colours = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:red")
-    for i, agent in enumerate(record.agents):
-        colour = colours[i % len(colours)]
-        route = np.asarray(layout.routes[i])
-        loop = np.vstack([route, route[:1]])
-        ax.plot(loop[:, 0], loop[:, 1], ls=":", lw=0.8, color=colour, alpha=0.6)
-        ax.plot(poses[:, i, 0], poses[:, i, 1], lw=1.6, color=colour, label=agent)
-        ax.plot(*poses[0, i, :2], "o", color=colour, ms=5)
-        marked = (
-            ("entrapped", "sos_sent", "freed", "done")
-            if agent == summary["victim"]
-            else ("sos_received", "done")
-        )
-        labelled = 0
-        for e in summary["events"]:
-            if e["agent"] != agent or e["event"] not in marked:
-                continue
-            k = min(int(np.searchsorted(t, e["t"])), len(t) - 1)
-            ax.plot(*poses[k, i, :2], "x" if e["event"] != "done" else "s", color=colour, ms=7)
-            # Events of one rover often happen in one place: stack their labels.
-            offset = (4, 4 + 9 * labelled)
-            ax.annotate(e["event"], poses[k, i, :2], fontsize=7, xytext=offset, textcoords="offset points")
-            labelled += 1
-    if record.tow_segments:
-        # The line at the latch and at its last tensioned moment.
-        for _, a, b in (record.tow_segments[0], record.tow_segments[-1]):
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="gold", lw=3, solid_capstyle="round")
-        ax.plot([], [], color="gold", lw=3, label="tow line (latch, release)")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    outcome = "success" if summary["success"] else f"failure: {summary['failure_reason']}"
-    ax.set_title(f"{record.scenario}, seed {record.seed}: {outcome}", fontsize=10)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    return path
-
-
 def format_timeline(summary: dict) -> str:
     """The mission's events, one line each, with the detection delay on the alarm line."""
     lines = ["timeline (simulated time):"]
@@ -426,6 +275,7 @@ def format_summary(summary: dict, out_dir: Path) -> str:
     outputs = summary["outputs"]
     files = [
         outputs["video"],
+        outputs.get("video_preview"),
         outputs["detector_figure"],
         outputs["detector_alarm_figure"],
         outputs["trajectory_figure"],
@@ -462,6 +312,7 @@ def cli_demo(args) -> int:
         "out": out_dir,
         "video": not args.no_video,
         "max_cycles": args.max_cycles,
+        "video_config": VideoConfig(width_px=args.resolution[0], height_px=args.resolution[1], fps=args.fps),
     }
     if args.settings:
         from agents.app.settings import mission_settings

@@ -38,8 +38,14 @@ def plot_detector_trace(
     threshold: float | None = 0.5,
     markers: Mapping[str, float] | None = None,
     notes: Sequence[str] = (),
+    alarm: np.ndarray | None = None,
+    stuck_spans_s: Sequence[tuple[float, float]] = (),
+    truth_label: str = "entrapped (ground truth)",
+    stuck_label: str = "stuck (ground truth)",
 ) -> Path:
     """Q, |v_m|, P(diverged), P(stopped) and P(entrapped) over time, truth shaded.
+
+    One legend below the panels names every line, band and marker.
 
     Args:
         t_s: (N,) sample times.
@@ -49,8 +55,14 @@ def plot_detector_trace(
         entrapped_truth: (N,) ground-truth label; entrapped spans are shaded.
         path: PNG file to write (parent folders are created).
         threshold: drawn as a dashed line on the P(entrapped) panel.
-        markers: vertical lines to label, e.g. ``{"SOS (HMM)": 6.8}`` (s).
+        markers: vertical lines, each in its own style and named in the legend with its time,
+            e.g. ``{"SOS (HMM)": 6.8}`` (s).
         notes: lines of text printed in the last panel (e.g. the literal rule's saturation).
+        alarm: (N,) the alarm's raised state (latched: it holds until its release rule), drawn
+            as a 0/1 step on the P(entrapped) panel.
+        stuck_spans_s: (start, end) times of a second, longer truth (e.g. a mission's stuck phase,
+            onset to freed), hatched on every panel.
+        truth_label, stuck_label: the legend's names of the two shadings (say which truth they are).
 
     Returns:
         The path written.
@@ -61,15 +73,12 @@ def plot_detector_trace(
     _check_trace(t_s, q, speed_mps, series, entrapped_truth)
     fig = Figure(figsize=(10, 10), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
-    axes[0].plot(t_s, q, color="tab:blue", lw=0.8)
-    axes[0].set_ylabel("Q")
-    axes[1].plot(t_s, speed_mps, color="tab:blue", lw=0.8)
-    axes[1].set_ylabel("|v_m| (m/s)")
+    _plot_features(axes[:2], t_s, q, speed_mps)
     _plot_series(axes[2:], t_s, series)
-    if threshold is not None:
-        axes[4].axhline(threshold, color="grey", ls="--", lw=0.8, label=f"threshold {threshold:g}")
-    _mark_truth_and_events(axes, _truth_spans(t_s, entrapped_truth), markers or {})
-    axes[4].legend(loc="upper left", fontsize=8, ncol=2)
+    _plot_alarm(axes[4], t_s, threshold, alarm)
+    labels = (truth_label, stuck_label)
+    _mark_truth_and_events(axes, _truth_spans(t_s, entrapped_truth), markers or {}, stuck_spans_s, labels)
+    _figure_legend(fig, axes)
     if notes:
         axes[4].text(
             0.99,
@@ -88,6 +97,30 @@ def plot_detector_trace(
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     return path
+
+
+def _plot_features(axes, t_s: np.ndarray, q: np.ndarray, speed_mps: np.ndarray) -> None:
+    axes[0].plot(t_s, q, color="tab:blue", lw=0.8, label="Q, velocity divergence")
+    axes[0].set_ylabel("Q (dimensionless)")
+    axes[1].plot(t_s, speed_mps, color="tab:cyan", lw=0.8, label="|v_m|, measured speed")
+    axes[1].set_ylabel("|v_m| (m/s)")
+
+
+def _plot_alarm(ax, t_s: np.ndarray, threshold: float | None, alarm: np.ndarray | None) -> None:
+    """The threshold (dashed) and the alarm's raised state (a 0/1 step) on the P(entrapped) panel."""
+    if threshold is not None:
+        ax.axhline(threshold, color="grey", ls="--", lw=0.8, label=f"alarm threshold {threshold:g}")
+    if alarm is not None:
+        if np.shape(alarm) != t_s.shape:
+            raise ValueError(f"alarm must have shape {t_s.shape} like t_s, got {np.shape(alarm)}")
+        ax.plot(
+            t_s,
+            np.asarray(alarm, dtype=float),
+            color="tab:red",
+            lw=1.4,
+            drawstyle="steps-post",
+            label="alarm (latched; 1 = raised)",
+        )
 
 
 def _check_trace(t_s, q, speed_mps, series, entrapped_truth) -> None:
@@ -110,25 +143,59 @@ def _plot_series(axes, t_s: np.ndarray, series: Mapping[str, Mapping[str, np.nda
             # Thinner, differently dashed lines on top so that coinciding curves stay visible.
             width = max(2.6 - 0.5 * i, 0.8)
             ax.plot(t_s, rows[key], lw=width, ls=styles[i % len(styles)], label=label, drawstyle="steps-post")
-        ax.set_ylabel(ylabel)
+        ax.set_ylabel(f"{ylabel}\n(probability)")
         ax.set_ylim(-0.05, 1.05)
 
 
-def _mark_truth_and_events(axes, spans: list[tuple[float, float]], markers: Mapping[str, float]) -> None:
-    """Entrapped spans shaded on every panel, events as labelled vertical lines."""
+#: Marker line styles, in order: distinct colours and dashes so that close events stay apart.
+_MARKER_STYLES = (
+    ("black", ":"),
+    ("tab:purple", "--"),
+    ("tab:green", "-."),
+    ("tab:olive", (0, (5, 1, 1, 1))),
+    ("tab:brown", (0, (1, 1))),
+)
+
+
+def _mark_truth_and_events(
+    axes,
+    spans: list[tuple[float, float]],
+    markers: Mapping[str, float],
+    stuck_spans_s: Sequence[tuple[float, float]] = (),
+    labels: tuple[str, str] = ("entrapped (ground truth)", "stuck (ground truth)"),
+) -> None:
+    """Truth spans shaded (and the longer stuck spans hatched) on every panel, events as vertical lines.
+
+    The events are named in the legend, not by text on the plot: events a second apart
+    (latched, freed) would print over each other.
+    """
     for ax in axes:
+        for start, end in stuck_spans_s:
+            ax.axvspan(start, end, facecolor="none", edgecolor="0.78", hatch="//", lw=0)
         for start, end in spans:
-            ax.axvspan(start, end, color="tab:red", alpha=0.12, lw=0)
+            ax.axvspan(start, end, color="tab:red", alpha=0.18, lw=0)
         ax.grid(alpha=0.3)
-    for name, time in markers.items():
+    for k, (name, time) in enumerate(markers.items()):
+        colour, style = _MARKER_STYLES[k % len(_MARKER_STYLES)]
         for ax in axes:
-            ax.axvline(time, color="black", lw=0.8, ls=":")
-        axes[0].annotate(
-            name, (time, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", fontsize=8
-        )
+            ax.axvline(time, color=colour, lw=1.0, ls=style)
+        axes[0].plot([], [], color=colour, lw=1.0, ls=style, label=f"{name} (t = {time:.1f} s)")
     if spans:
-        axes[0].plot([], [], color="tab:red", alpha=0.3, lw=6, label="entrapped (ground truth)")
-        axes[0].legend(loc="upper left", fontsize=8)
+        axes[0].fill_between([], [], color="tab:red", alpha=0.3, lw=0, label=labels[0])
+    if stuck_spans_s:
+        axes[0].fill_between([], [], facecolor="none", edgecolor="0.78", hatch="//", lw=0, label=labels[1])
+
+
+def _figure_legend(fig, axes) -> None:
+    """One legend below the panels with every labelled line and band of every panel."""
+    handles, names = [], []
+    for ax in axes:
+        for handle, name in zip(*ax.get_legend_handles_labels(), strict=True):
+            if name not in names:
+                handles.append(handle)
+                names.append(name)
+    if handles:
+        fig.legend(handles, names, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
 
 
 def _time_axes(axes, t_s: np.ndarray) -> None:

@@ -381,9 +381,14 @@ class Sim:
         """
         self.client.changeDynamics(body_id, link_index, **params)
 
-    def set_colour(self, body_id: int, link_index: int, rgba: Rgba) -> None:
-        """Colour of one link's visual (-1: the base)."""
-        self.client.changeVisualShape(body_id, link_index, rgbaColor=rgba)
+    def set_colour(self, body_id: int, link_index: int, rgba: Rgba, shape_index: int = -1) -> None:
+        """Colour of one link's visuals (-1: the base); ``shape_index`` picks one of them (-1: all).
+
+        A link with several visual shapes (the rover's base: belly, then deck) can be
+        recoloured in part. The renderer honours ``shape_index``, but PyBullet 3.2.7's
+        ``getVisualShapeData`` then reports the new colour for every shape of the link.
+        """
+        self.client.changeVisualShape(body_id, link_index, shapeIndex=shape_index, rgbaColor=rgba)
 
     # -- placing bodies -----------------------------------------------------------------------------
 

@@ -28,7 +28,9 @@ def test_demo_with_tiny_settings_writes_every_output(tmp_path, capsys):
     assert summary["scenario"]["kind"] == "jiggling" and summary["scenario"]["seed"] == 1
     assert summary["detector"]["name"] and summary["rescuer_policy"] == "scripted"
     video = tmp_path / summary["outputs"]["video"]
-    assert video.stat().st_size > 1000 and summary["outputs"]["video_frames"] == 11  # steps 0, 3, ..., 30
+    assert video.stat().st_size > 1000 and summary["outputs"]["video_frames"] == 31  # steps 0, 1, ..., 30
+    assert summary["outputs"]["video_size_px"] == [1280, 720] and summary["outputs"]["video_fps"] == 20.0
+    assert (tmp_path / summary["outputs"]["video_preview"]).read_bytes()[:6] == b"GIF89a"
     for name in ("detector.png", "trajectories.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert summary["outputs"]["detector_alarm_figure"] is None  # no alarm in 3 s
