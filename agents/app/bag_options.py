@@ -107,6 +107,17 @@ def add_record_format_option(record) -> None:
     )
 
 
+def add_demo_bag_option(demo) -> None:
+    """``demo --bag FILE``."""
+    demo.add_argument(
+        "--bag",
+        default=None,
+        metavar="FILE",
+        help="also write the mission as a ROS bag: FILE.mcap (MCAP), FILE.bag (ROS 1) or a folder (ROS 2); "
+        "every rover's odometry, detector and phase, the true poses on /tf, the mission's events",
+    )
+
+
 def _number(text: str, low_open: bool) -> float:
     try:
         value = float(text)

@@ -16,6 +16,8 @@ import sys
 import zipfile
 from collections.abc import Callable, Sequence
 
+from agents.app.bag_options import add_demo_bag_option, add_detect_run_parser, add_record_format_option
+
 
 def _int_at_least(low: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``low`` (argparse names the option in its error)."""
@@ -127,6 +129,7 @@ def _add_data_parsers(sub) -> None:
         help="trace source: synthetic noise model or a PyBullet recording (default: sim if available)",
     )
     replay.set_defaults(func=_lazy("rescue_env.data.replay:cli_replay"))
+    add_detect_run_parser(detect, _lazy)
 
     fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
     fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
@@ -154,8 +157,11 @@ def _add_data_parsers(sub) -> None:
     record.add_argument(
         "--duration", type=POSITIVE, default=None, help="simulated seconds (default: the scenario's)"
     )
-    record.add_argument("--out", required=True, help="output .npz file")
+    record.add_argument(
+        "--out", required=True, help="output file (.npz; with --format: .mcap, .bag or a folder)"
+    )
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
+    add_record_format_option(record)
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))
 
     _add_demo_parser(sub)
@@ -200,6 +206,7 @@ def _add_demo_parser(sub) -> None:
         help="cap on control steps of 0.1 s (default: the mission's 1800)",
     )
     _add_set_option(demo)
+    add_demo_bag_option(demo)
     demo.set_defaults(func=_lazy("agents.app.demo:cli_demo"))
 
 

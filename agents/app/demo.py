@@ -117,11 +117,13 @@ def run_demo(
     max_cycles: int | None = None,
     progress: bool = True,
     video_config: VideoConfig | None = None,
+    bag: str | Path | None = None,
     **config,
 ) -> dict:
     """Run the demo mission and write its outputs; returns the summary (also in ``summary.json``).
 
     ``video_config`` sets the video's size and rate (default :class:`VideoConfig`: 1280 x 720, 20 fps).
+    ``bag`` also writes the mission as a ROS bag there (:mod:`agents.app.demo_bag`).
     ``config`` overrides :class:`rescue_env.mission.config.MissionConfig` fields (e.g.
     ``fidelity="fast"`` in tests).
     """
@@ -165,6 +167,10 @@ def run_demo(
         "video_fps": writer.config.fps if writer is not None else None,
         **_write_figures(record, out_dir, cfg, summary, known_map, layout),
     }
+    if bag is not None:
+        from agents.app.demo_bag import write_demo_bag
+
+        summary["outputs"]["bag"] = str(write_demo_bag(record, bag, cfg.control_rate_hz, summary["scenario"]))
     write_json_atomic(out_dir / "summary.json", summary)
     summary["_wall_s"] = wall_s  # for the printed summary only, never in the file
     return summary
@@ -313,6 +319,7 @@ def cli_demo(args) -> int:
         "video": not args.no_video,
         "max_cycles": args.max_cycles,
         "video_config": VideoConfig(width_px=args.resolution[0], height_px=args.resolution[1], fps=args.fps),
+        "bag": args.bag,
     }
     if args.settings:
         from agents.app.settings import mission_settings

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from agents.app.cli import main
 from agents.app.demo_bag import bag_format, write_demo_bag
 from agents.scripted.episode import EpisodeRecord
 from rescue_env.data.bags.detect import detect_run
@@ -67,3 +70,18 @@ def test_the_mission_bag_holds_every_rover_and_reads_back(tmp_path, name):
         figure=False,
     )[0]
     assert victim["evaluation"]["n_detected"] == 1 and victim["metadata"]["scenario"] == "high_centered"
+
+
+def test_demo_bag_writes_the_mission_and_detect_run_reads_it(tmp_path, capsys):
+    bag = tmp_path / "mission.mcap"
+    argv = ["demo", "--no-video", "--max-cycles", "30", "--out", str(tmp_path / "demo"), "--bag", str(bag)]
+    assert main(argv) == 1  # 3 s of mission: nothing was rescued
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert summary["outputs"]["bag"] == str(bag)
+    with BagFile(bag) as bag_file:
+        topics = bag_file.topics()
+    for rover in ("rover_0", "rover_1"):
+        assert topics[f"/{rover}/detector/posteriors"][1] == 31  # steps 0, 1, ..., 30
+    capsys.readouterr()
+    assert main(["detect", "run", "--input", str(bag), "--out", str(tmp_path / "out"), "--no-figure"]) == 0
+    assert "at 10 Hz" in capsys.readouterr().out
