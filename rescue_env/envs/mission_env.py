@@ -120,7 +120,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from detector.criteria import TruthCriterion
 from detector.validation import boolean
 from rescue_env.envs.actions import validate_actions
-from rescue_env.envs.fault_injection import apply_motor_faults
+from rescue_env.envs.fault_injection import apply_faults, episode_reference
 from rescue_env.envs.numeric_infos import numeric_info
 from rescue_env.envs.onboard import Onboard
 from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
@@ -145,7 +145,7 @@ from rescue_env.sim.render import MissionRenderer, RenderConfig
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import criterion_for
 from rescue_env.sim.scenario_kinds import mission_terrain_kind
-from rescue_env.sim.sensors import Encoders, make_velocity_reference
+from rescue_env.sim.sensors import Encoders
 from rescue_env.sim.world import RoverStates, World, display_available, flipped
 
 ENV_ID = "RoverRescue/Mission-v0"
@@ -299,7 +299,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
             cfg.tracker_config if r == "tracker" else cfg.visual_odometry
             for r in cfg.reference_sensors_per_rover
         ]
-        reference = make_velocity_reference(refs, np.random.default_rng(reference_seq))
+        reference = episode_reference(cfg.faults, self.possible_agents, refs, reference_seq)
         self._onboard = Onboard.for_config(cfg)
         self._docking_rng = np.random.default_rng(docking_seq)
         channel = Channel(cfg.channel, np.random.default_rng(channel_seq))
@@ -340,7 +340,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         commands = validate_actions(actions, self.possible_agents, self.agents)
-        apply_motor_faults(self.config.faults, self.possible_agents, self._world.rovers, self._t_s)
+        apply_faults(self.config.faults, self.possible_agents, self._world.rovers, self._tow.lines, self._t_s)
         for rover, (throttle, steer, _) in zip(self._world.rovers, commands, strict=True):
             rover.command(throttle, steer)
         self._tow.command([c[2] for c in commands], self.control_period_s)

@@ -151,8 +151,13 @@ class MissionConfig:
             ``EntrapmentAlarm`` that raises the SOS.
         rules: mission timing and thresholds; rewards: reward weights.
         layout: where lanes, starts and hazards go.
-        faults: injected faults (a failing wheel motor; :mod:`rescue_env.mission.faults`).
-            Radio blackouts are ``channel.blackouts_s``.
+        faults: injected faults (:mod:`rescue_env.mission.faults`, which says
+            what each does and how the mission copes): a wheel motor that
+            fails or weakens, velocity-reference outages (missing samples the
+            detector skips, so no false SOS) and noise bursts, a tow claw that
+            slips off above a tension (the rescuer re-latches; too many slips
+            fail the rescue with ``claw_slipped``). Radio blackouts are
+            ``channel.blackouts_s`` (the SOS is re-sent until answered).
         world: the ground, rocks and hazard shapes a researcher varies
             (:mod:`rescue_env.mission.world_config`; the defaults change nothing).
         height_patch_size: cells per side of the local height patch (odd).
@@ -214,10 +219,9 @@ class MissionConfig:
                 f"{owner}.control_rate_hz={self.control_rate_hz!r} must divide sensor_rate_hz="
                 f"{self.sensor_rate!r} evenly"
             )
-        if self.faults.motor_rover is not None and self.faults.motor_rover not in self.agents:
-            raise ValueError(
-                f"{owner}.faults.motor_rover must be one of {self.agents}, got {self.faults.motor_rover!r}"
-            )
+        for field, rover in self.faults.rovers.items():
+            if rover not in self.agents:
+                raise ValueError(f"{owner}.faults.{field} must be one of {self.agents}, got {rover!r}")
         if self.tow.rescuer_side not in ("front", "rear"):
             raise ValueError(
                 f"{owner}.tow.rescuer_side must be 'front' or 'rear', got {self.tow.rescuer_side!r}"

@@ -24,7 +24,8 @@ A control step runs these stages, in this order:
    rover rocks).
 4. **rescues**, each in turn: its tow line (latch -> ``docked``, tension above
    ``tow_tension_threshold_n`` -> ``towing``, unlatched -> ``approaching``, the
-   last line broken before the victim was freed -> failure); the freed test
+   last line broken or the claw slipped off ``max_claw_slips`` times before the
+   victim was freed -> failure); the freed test
    (``freed_hold_s`` of free motion without the criterion, see
    :func:`~rescue_env.mission.rules.moving_freely`; self-rescue counts too);
    once freed, the release (the rescuer opens the claw; after
@@ -75,7 +76,7 @@ _ON_DUTY = (Phase.APPROACHING, Phase.DOCKED, Phase.TOWING, Phase.FREED)
 #: The victim is off the hazard.
 _OUT = (Phase.FREED, Phase.RESUMED)
 #: Tow line events the victim sees too.
-_SHARED_LINE_EVENTS = (Event.LATCHED, Event.RELEASED, Event.LINE_BROKEN)
+_SHARED_LINE_EVENTS = (Event.LATCHED, Event.RELEASED, Event.LINE_BROKEN, Event.CLAW_SLIPPED)
 
 
 @dataclass
@@ -91,6 +92,7 @@ class Rescue:
         freed_t_s, released_t_s: when it passed the freed test, when the line opened.
         progress_at_release: per rover of the pair, its route progress (m) at the release.
         last_sos_t_s: when the victim last sent its SOS.
+        claw_slips: how often the rescuer's claw slipped off the victim's hook.
     """
 
     victim: int
@@ -103,6 +105,7 @@ class Rescue:
     progress_at_release: dict[int, float] = field(default_factory=dict)
     last_sos_t_s: float = -math.inf
     towing: bool = False
+    claw_slips: int = 0
 
     @property
     def pair(self) -> list[int]:
@@ -357,6 +360,12 @@ class Mission:
             self._fail(
                 f"line_broken: the last tow line of {self.agents[r]} broke "
                 f"while {self.agents[v]} was still entrapped"
+            )
+        rescue.claw_slips += status.events.count(Event.CLAW_SLIPPED)
+        if rescue.claw_slips >= self.rules.max_claw_slips and self.phase[v] not in _OUT:
+            self._fail(
+                f"claw_slipped: the claw of {self.agents[r]} slipped off {self.agents[v]} "
+                f"{rescue.claw_slips} times while {self.agents[v]} was still entrapped"
             )
         if Event.LATCHED in status.events and self.phase[v] in _AT_THE_VICTIM:
             out.rewards[r] += rw.dock_bonus

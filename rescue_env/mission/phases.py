@@ -20,7 +20,8 @@ answered one. Phases, per rover:
 ``freed``       the victim passed the freed test; the line is still attached
 ``resumed``     the line is released; both are back on their routes
 ``done``        both made enough route progress after the release: success
-``failed``      unrecoverable failure (a flip, the last line broke)
+``failed``      unrecoverable failure (a flip, the last line broke, the claw
+                kept slipping off)
 ==============  ==============================================================
 """
 
@@ -64,8 +65,8 @@ class Role(StrEnum):
 class Event(StrEnum):
     """What happened to a rover during one control step (see :class:`rescue_env.mission.mission.Mission`).
 
-    ``latched``, ``latch_missed``, ``released`` and ``line_broken`` come from
-    the rescuer's tow line; the mission adds the rest.
+    ``latched``, ``latch_missed``, ``released``, ``line_broken`` and
+    ``claw_slipped`` come from the rescuer's tow line; the mission adds the rest.
     """
 
     ENTRAPPED = "entrapped"
@@ -82,6 +83,7 @@ class Event(StrEnum):
     FLIPPED = "flipped"
     DONE = "done"
     FAILED = "failed"
+    CLAW_SLIPPED = "claw_slipped"
 
 
 class MessageKind(StrEnum):

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector.validation import checked, non_negative_float, positive_float, validate_fields
+from detector.validation import checked, non_negative_float, positive_float, positive_int, validate_fields
 
 __all__ = ["MissionRules", "RewardConfig", "moving_freely"]
 
@@ -48,6 +48,9 @@ class MissionRules:
             undetected ``entrapped`` rover counts as exploring again.
         front_hook_min_ahead_m: with ``victim_side="auto"``, hook the victim's
             front only when the rescuer is this far ahead of it.
+        max_claw_slips: a rescue fails once the rescuer's claw slipped off the
+            victim's hook this many times (a claw that cannot hold the pull
+            the victim needs would otherwise re-latch until the time limit).
     """
 
     sos_repeat_s: float = checked(2.0, positive_float)
@@ -63,6 +66,7 @@ class MissionRules:
     dock_gap_m: float = checked(0.12, non_negative_float)
     entrapped_clear_s: float = checked(1.0, positive_float)
     front_hook_min_ahead_m: float = checked(1.0, non_negative_float)
+    max_claw_slips: int = checked(3, positive_int)
 
     def __post_init__(self) -> None:
         validate_fields(self)

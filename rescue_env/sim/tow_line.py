@@ -22,7 +22,11 @@ Bounds that keep the line physical:
 * retracting shortens the line at ``retract_rate_mps`` at most;
 * a tension above ``breaking_force_n`` breaks the line. The rescuer carries
   ``spare_lines`` replacements: after a break the claw is open again and a new
-  latch is possible until the spares run out (:attr:`TowLine.exhausted`).
+  latch is possible until the spares run out (:attr:`TowLine.exhausted`);
+* a claw whose grip is limited (:attr:`TowLine.grip_limit_n`, set by an
+  injected fault) slips off the hook at a tension above that limit: the claw
+  opens (event ``claw_slipped``) and the line, whole, stops pulling. Of the
+  two limits the lower gives first.
 
 The tow command (third action component, in [-1, 1]) is read in three bands,
 see :func:`tow_band`: below -1/3 release (open the claw, drop the line),
@@ -164,12 +168,19 @@ class TowLine:
     Call :meth:`command` once per control step with the band of the tow action
     and the current capture geometry, and :meth:`tension` once per physics
     substep with the distance and separation rate of the tow points. Events
-    (``latched``, ``released``, ``line_broken``, ``latch_missed``) accumulate
-    until :meth:`drain_events`.
+    (``latched``, ``released``, ``line_broken``, ``latch_missed``,
+    ``claw_slipped``) accumulate until :meth:`drain_events`.
+
+    Attributes:
+        grip_limit_n: the tension (N) above which the latched claw slips off
+            the hook, or None (the claw holds whatever the line carries). Not
+            touched by :meth:`reset`: it belongs to the hardware's condition,
+            which whoever injects the fault sets.
     """
 
     def __init__(self, config: TowConfig) -> None:
         self.config = config
+        self.grip_limit_n: float | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -257,9 +268,15 @@ class TowLine:
             self.winch = WinchState.EXTENDING
             tension = max(0.0, cfg.stiffness_n_per_m * (distance_m - self.length_m) + damping)
         self.peak_tension_n = max(self.peak_tension_n, tension)
-        if tension > cfg.breaking_force_n:
+        grip = self.grip_limit_n
+        if tension > cfg.breaking_force_n and (grip is None or grip >= cfg.breaking_force_n):
             self.lines_left -= 1
             self._events.append("line_broken")
+            self._open()
+            return 0.0
+        if grip is not None and tension > grip:
+            # The claw loses the hook: the line stays whole (no spare used) and the claw is open.
+            self._events.append("claw_slipped")
             self._open()
             return 0.0
         self.tension_n = tension

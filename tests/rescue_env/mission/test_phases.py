@@ -64,6 +64,7 @@ def test_the_derived_tuples_are_the_plain_names_in_observation_order():
         "flipped",
         "done",
         "failed",
+        "claw_slipped",
     )
     for names in (PHASES, ROLES, EVENTS, RESCUE_PHASES):
         assert all(type(name) is str for name in names)

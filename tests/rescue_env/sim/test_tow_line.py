@@ -166,3 +166,36 @@ def test_by_default_the_rescuer_hooks_the_rear_even_when_it_answers_from_past_th
         s.pose[0] = [0.0, -2.5, 0.0]
         assignments = s.step(rose=(False, True)).assignments  # no latency: heard at once
         assert assignments == [("rover_0", "rover_1", expected)], victim_side
+
+
+def test_a_limited_grip_slips_off_above_its_limit_and_keeps_the_line():
+    line = latched_line()
+    line.drain_events()
+    line.grip_limit_n = 10.0
+    # 800 N/m * 0.01 m = 8 N: held.
+    assert line.tension(0.21, 0.0, DT_PHYSICS) == pytest.approx(8.0)
+    assert line.latched and line.drain_events() == []
+    # 800 N/m * 0.02 m = 16 N > 10 N: the claw loses the hook, no force this substep, no spare used.
+    assert line.tension(0.22, 0.0, DT_PHYSICS) == 0.0
+    assert line.drain_events() == ["claw_slipped"]
+    assert line.claw is ClawState.OPEN and not line.exhausted
+    assert line.lines_left == line.config.spare_lines + 1
+    # The claw can latch again; a reset (a new rescue) keeps the grip, which is the hardware's state.
+    line = latched_line()
+    line.grip_limit_n = 10.0
+    line.reset()
+    assert line.grip_limit_n == 10.0
+
+
+def test_of_a_weak_grip_and_a_weak_line_the_weaker_gives_first():
+    config = TowConfig(breaking_force_n=12.0, winch_force_limit_n=100.0)
+    line = latched_line(config)
+    line.drain_events()
+    line.grip_limit_n = 20.0  # the line (12 N) is weaker
+    line.tension(0.23, 0.0, DT_PHYSICS)  # 24 N
+    assert line.drain_events() == ["line_broken"]
+    line = latched_line(config)
+    line.drain_events()
+    line.grip_limit_n = 11.0  # the grip is weaker
+    line.tension(0.23, 0.0, DT_PHYSICS)
+    assert line.drain_events() == ["claw_slipped"] and line.lines_left == config.spare_lines + 1
