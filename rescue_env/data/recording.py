@@ -51,6 +51,7 @@ from detector.validation import (
     positive_float,
     validate_fields,
 )
+from rescue_env.data.bags.writer import check_output_name
 from rescue_env.data.logs import LogMetadata, RoverLog
 from rescue_env.data.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
 from rescue_env.sim.bullet import Sim
@@ -504,8 +505,9 @@ def format_summary(name: str, summary: Mapping[str, Any]) -> str:
 
 def cli_record(args: argparse.Namespace) -> int:
     """``rover-rescue record --scenario NAME --seed N [--duration S] --out FILE [--format F] [--csv F]``."""
-    log = record(args.scenario, args.seed, args.duration)
     fmt = getattr(args, "format", "npz")
+    check_output_name(args.out, fmt)  # before the physics runs
+    log = record(args.scenario, args.seed, args.duration)
     if fmt == "npz":
         path = log.save_npz(args.out)
     else:  # a bag of standard messages, with the detector's outputs (rescue_env.data.bags.writer)

@@ -25,7 +25,7 @@ import argparse
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -61,7 +61,7 @@ class DetectConfig:
     """
 
     model: str = "sim"
-    recursion: str = "hmm"
+    recursion: Literal["hmm", "paper"] = "hmm"
     threshold: float = 0.5
     hold_s: float = 0.5
     release_hold_s: float = 0.5
@@ -277,7 +277,7 @@ def detect_run(
         inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config, inp.valid
     )
     out = Path(out)
-    files = {"detections": str(write_detections_csv(out / "detections.csv", inp, det))}
+    files: dict[str, str | None] = {"detections": str(write_detections_csv(out / "detections.csv", inp, det))}
     figure_path, figure_note = (
         _figure(out / "detections.png", inp, det, config) if figure else (None, "not asked for")
     )

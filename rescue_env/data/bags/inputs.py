@@ -325,8 +325,12 @@ def load_input(
         sources, label_stream, report = log_sources(log)
         own_rate = log.metadata.sensor_rate_hz
         report["format"] = "rover-rescue npz"
+        if label is not None and label != "none" and not label.startswith("ranges:"):
+            raise ValueError(
+                f"--label {label!r}: an npz log's label is its entrapped_truth, ranges:A-B or none"
+            )
         if label is not None:
-            label_stream = None if label == "none" or label.startswith("ranges:") else label_stream
+            label_stream = None
     elif path.suffix == ".csv":
         from rescue_env.data.bags.tables import csv_sources
 

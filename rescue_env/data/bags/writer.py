@@ -303,9 +303,8 @@ def open_bag(path: str | Path, fmt: str) -> Iterator[BagSink]:
     Nothing is left under ``path`` by a failed write (:mod:`rescue_env.data.atomic`):
     the bag is written under a temporary name beside it and moved into place.
     """
-    if fmt not in BAG_FORMATS:
-        raise ValueError(f"bag format must be one of {', '.join(BAG_FORMATS)}, got {fmt!r}")
     path = Path(path)
+    check_output_name(path, fmt)
     if fmt == "bag":
         with atomic_path(path) as tmp:
             sink = BagSink(tmp, fmt)
@@ -331,6 +330,25 @@ def open_bag(path: str | Path, fmt: str) -> Iterator[BagSink]:
             _replace_folder(folder, path)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+def check_output_name(path: str | Path, fmt: str) -> None:
+    """Refuse a name that says another format: tools open files by their names.
+
+    ``fmt`` is one of :data:`BAG_FORMATS` or ``npz`` (any name but a bag's).
+    """
+    path = Path(path)
+    if fmt == "npz":
+        if path.suffix in (".mcap", ".bag", ".db3"):
+            raise ValueError(f"--out {path}: names a bag, but --format is npz (give --format mcap or bag)")
+        return
+    if fmt not in BAG_FORMATS:
+        raise ValueError(f"bag format must be one of {', '.join(BAG_FORMATS)}, got {fmt!r}")
+    suffix = BAG_FORMATS[fmt]
+    if suffix and path.suffix != suffix:
+        raise ValueError(f"{path}: a {fmt} file is named *{suffix}")
+    if not suffix and path.suffix in (".bag", ".mcap", ".db3", ".npz", ".csv"):
+        raise ValueError(f"{path}: a rosbag2 bag is a folder; name it without the {path.suffix} suffix")
 
 
 def write_log_bag(

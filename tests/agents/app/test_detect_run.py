@@ -7,7 +7,7 @@ import json
 import pytest
 
 from agents.app.cli import main
-from tests.rescue_env.data.bags.bag_factory import write_rover_bag, write_rover_csv
+from tests.rescue_env.data.bags.bag_factory import synthetic_rover_log, write_rover_bag, write_rover_csv
 
 
 def _one_line_error(capsys, *fragments: str) -> str:
@@ -107,3 +107,38 @@ def test_file_mistakes_are_one_line_naming_the_file(tmp_path, capsys):
     argv += ["--column", "yaw=heading"] + [f"--column=wheel_speed_{w}={w}" for w in ("fl", "fr", "rl", "rr")]
     assert main(argv) == 2
     _one_line_error(capsys, "column 'x' (position_x) is inf in data row 1", "finite")
+
+
+@pytest.mark.parametrize(
+    "out, fmt, fragment",
+    [
+        ("run.mcap", "npz", "names a bag, but --format is npz"),
+        ("run.npz", "mcap", "a mcap file is named *.mcap"),
+        ("run.mcap", "bag", "a bag file is named *.bag"),
+        ("run.bag", "rosbag2", "a rosbag2 bag is a folder"),
+    ],
+)
+def test_record_refuses_a_name_of_another_format(tmp_path, capsys, out, fmt, fragment):
+    argv = [
+        "record",
+        "--scenario",
+        "flat",
+        "--duration",
+        "0.5",
+        "--out",
+        str(tmp_path / out),
+        "--format",
+        fmt,
+    ]
+    assert main(argv) == 2
+    _one_line_error(capsys, fragment)
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_npz_log_takes_its_own_label_only(tmp_path, capsys):
+    npz = synthetic_rover_log().save_npz(tmp_path / "log.npz")
+    argv = ["detect", "run", "--input", str(npz), "--out", str(tmp_path / "out"), "--label", "bool:/x"]
+    assert main(argv) == 2
+    _one_line_error(capsys, "an npz log's label is its entrapped_truth")
+    assert main([*argv[:-1], "ranges:1-2", "--no-figure"]) == 0
+    assert "label ranges:1-2" in capsys.readouterr().out

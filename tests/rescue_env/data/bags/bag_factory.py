@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from detector import paper_like_trace
 from rescue_env.data.bags.writer import BagSink, open_bag
+from rescue_env.data.logs import LogMetadata, RoverLog
 from rescue_env.sim.rover_config import RoverConfig
 
 DURATION_S = 12.0
@@ -150,3 +152,30 @@ def write_rover_csv(path: Path, *, units: bool = True) -> Path:
         )
     path.write_text("\n".join(rows) + "\n")
     return path
+
+
+def synthetic_rover_log():
+    """A project log of the paper-like synthetic trace (no physics): driving, then entrapped."""
+    trace = paper_like_trace(np.random.default_rng(0))
+    n = trace["t"].size
+    keys = ("v_assumed", "w_assumed", "v_measured", "w_measured", "v_true", "w_true", "entrapped_truth")
+    metadata = LogMetadata(
+        scenario="synthetic",
+        seed=0,
+        physics_rate_hz=200.0,
+        sensor_rate_hz=100.0,
+        control_rate_hz=10.0,
+        criterion={"eps0_mps": 0.04},
+    )
+    return RoverLog(
+        t=trace["t"] + 0.01,
+        **{k: trace[k] for k in keys},
+        wheel_speed=np.zeros((n, 4)),
+        steer_angle=np.zeros((n, 2)),
+        throttle=np.zeros(n),
+        steer=np.zeros(n),
+        measured_valid=np.ones(n, dtype=bool),
+        position=np.zeros((n, 3)),
+        yaw=np.zeros(n),
+        metadata=metadata,
+    )

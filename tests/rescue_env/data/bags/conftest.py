@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.rescue_env.data.bags.bag_factory import write_rover_bag
+from tests.rescue_env.data.bags.bag_factory import synthetic_rover_log, write_rover_bag
 
 #: --format name -> the file or folder name it writes.
 FORMATS = {"bag": "rover.bag", "rosbag2": "rover_ros2", "mcap": "rover.mcap"}
@@ -20,31 +20,4 @@ def rover_bag(request, tmp_path_factory):
 @pytest.fixture(scope="session")
 def synthetic_log():
     """A project log of the paper-like synthetic trace (no physics): driving, then entrapped."""
-    import numpy as np
-
-    from detector import paper_like_trace
-    from rescue_env.data.logs import LogMetadata, RoverLog
-
-    trace = paper_like_trace(np.random.default_rng(0))
-    n = trace["t"].size
-    keys = ("v_assumed", "w_assumed", "v_measured", "w_measured", "v_true", "w_true", "entrapped_truth")
-    metadata = LogMetadata(
-        scenario="synthetic",
-        seed=0,
-        physics_rate_hz=200.0,
-        sensor_rate_hz=100.0,
-        control_rate_hz=10.0,
-        criterion={"eps0_mps": 0.04},
-    )
-    return RoverLog(
-        t=trace["t"] + 0.01,
-        **{k: trace[k] for k in keys},
-        wheel_speed=np.zeros((n, 4)),
-        steer_angle=np.zeros((n, 2)),
-        throttle=np.zeros(n),
-        steer=np.zeros(n),
-        measured_valid=np.ones(n, dtype=bool),
-        position=np.zeros((n, 3)),
-        yaw=np.zeros(n),
-        metadata=metadata,
-    )
+    return synthetic_rover_log()
