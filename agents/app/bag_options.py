@@ -64,6 +64,11 @@ def add_detect_run_parser(detect, lazy: Callable[[str], Callable[[argparse.Names
         "sample) or none (default: the log's own, a CSV's entrapped_truth column)",
     )
     run.add_argument(
+        "--rover",
+        default=None,
+        help="the rover of a bag rover-rescue wrote (default: the mission's victim, else the first)",
+    )
+    run.add_argument(
         "--column",
         action="append",
         default=[],

@@ -241,6 +241,7 @@ def _figure(
         threshold=config.threshold,
         markers=markers,
         notes=[] if inp.label is not None else ["no ground-truth label in this log"],
+        alarm=det.alarm,
     )
     return figure, None
 
@@ -257,6 +258,7 @@ def detect_run(
     max_gap_s: float = 0.25,
     config: DetectConfig | None = None,
     figure: bool = True,
+    rover: str | None = None,
 ) -> tuple[dict[str, Any], DetectorInput, Detections]:
     """Run the detector on a log and write the outputs to ``out``; returns ``(summary, input, detections)``.
 
@@ -272,6 +274,7 @@ def detect_run(
         columns=columns,
         rate_hz=rate_hz,
         max_gap_s=max_gap_s,
+        rover=rover,
     )
     det = run_detector_on(
         inp.v_assumed, inp.w_assumed, inp.v_measured, inp.w_measured, inp.interval_s, config, inp.valid
@@ -355,6 +358,7 @@ def cli_detect_run(args: argparse.Namespace) -> int:
         max_gap_s=args.max_gap,
         config=config,
         figure=not args.no_figure,
+        rover=args.rover,
     )
     print(format_summary(summary))
     return 0

@@ -209,8 +209,9 @@ def input_from_log(log: RoverLog, max_gap_s: float = 0.25) -> DetectorInput:
     return assemble(sources, label, None, log.metadata.sensor_rate_hz, max_gap_s, report)
 
 
-def _project_defaults(path: Path, strings: list[str]) -> dict[str, Any]:
-    """The default sources and rate a rover-rescue bag's metadata message names (empty if none)."""
+def _project_defaults(path: Path, strings: list[str], rover: str | None) -> dict[str, Any]:
+    """The default sources and rate of ``rover`` in a rover-rescue bag's metadata message (empty if
+    the bag has none). ``rover`` None picks the mission's victim, else the first rover."""
     from rescue_env.data.bags.writer import BAG_SCHEMA
 
     for text in strings:
@@ -218,24 +219,30 @@ def _project_defaults(path: Path, strings: list[str]) -> dict[str, Any]:
             data = json.loads(text)
         except json.JSONDecodeError:
             continue
-        if isinstance(data, dict) and data.get("schema") == BAG_SCHEMA and data.get("rovers"):
-            rover, defaults = next(iter(data["rovers"].items()))
-            return {
-                **defaults,
-                "rover": rover,
-                "log_metadata": data.get("log_metadata") or data.get("mission"),
-            }
+        if not (isinstance(data, dict) and data.get("schema") == BAG_SCHEMA and data.get("rovers")):
+            continue
+        rovers, described = data["rovers"], data.get("log_metadata") or data.get("mission") or {}
+        if rover is None:
+            victim = described.get("victim") if isinstance(described, dict) else None
+            rover = victim if victim in rovers else next(iter(rovers))
+        if rover not in rovers:
+            raise ValueError(f"{path}: no rover {rover!r} (rovers: {', '.join(rovers)})")
+        return {**rovers[rover], "rover": rover, "log_metadata": described}
+    if rover is not None:
+        raise ValueError(
+            f"{path}: --rover picks a rover of a bag rover-rescue wrote; this one names its topics"
+        )
     return {}
 
 
 def _bag_sources(
-    path: Path, assumed: str | None, measured: str | None, label: str | None
+    path: Path, assumed: str | None, measured: str | None, label: str | None, rover: str | None
 ) -> tuple[list[RoleSource], Stream | None, str | None, float | None, dict[str, Any]]:
     from rescue_env.data.bags.reader import BagFile
     from rescue_env.data.bags.writer import METADATA_TOPIC
 
     with BagFile(path) as bag:
-        defaults = _project_defaults(path, bag.strings(METADATA_TOPIC))
+        defaults = _project_defaults(path, bag.strings(METADATA_TOPIC), rover)
         wanted: list[tuple[SourceSpec, str]] = []
         roles = []
         for role, given in (("assumed", assumed), ("measured", measured)):
@@ -297,6 +304,7 @@ def load_input(
     columns: Sequence[str] = (),
     rate_hz: float | None = None,
     max_gap_s: float = 0.25,
+    rover: str | None = None,
 ) -> DetectorInput:
     """Read any supported log (see the module docstring) into a :class:`DetectorInput`.
 
@@ -307,6 +315,7 @@ def load_input(
         columns: ``NAME=COLUMN[:UNIT]`` maps for a CSV (:mod:`.tables`).
         rate_hz: the detector's rate (default the log's sensor rate, else 100 Hz).
         max_gap_s: longer intervals between samples are gaps (values held, samples flagged).
+        rover: which rover of a bag rover-rescue wrote (default the mission's victim, else the first).
 
     Raises:
         ValueError: the file's format is unknown, or anything the readers reject (named).
@@ -318,6 +327,10 @@ def load_input(
     from rescue_env.data.bags.reader import is_bag_path
 
     label_stream: Stream | None
+    if rover is not None and not is_bag_path(path):
+        raise ValueError(
+            f"{path}: --rover picks a rover of a bag rover-rescue wrote, not of a {path.suffix} log"
+        )
     if path.suffix == ".npz":
         if assumed or measured or columns:
             raise ValueError(f"{path}: a rover-rescue .npz log takes no --assumed, --measured or --column")
@@ -342,7 +355,7 @@ def load_input(
             raise ValueError(
                 f"{path}: --column is for CSV files; a bag's sources are topics (--assumed, --measured)"
             )
-        sources, label_stream, label, own_rate, report = _bag_sources(path, assumed, measured, label)
+        sources, label_stream, label, own_rate, report = _bag_sources(path, assumed, measured, label, rover)
         report["format"] = (
             "ROS 2 bag folder"
             if path.is_dir()

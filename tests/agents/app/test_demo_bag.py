@@ -60,7 +60,7 @@ def test_the_mission_bag_holds_every_rover_and_reads_back(tmp_path, name):
     assert topics["/tf"] == ("tf2_msgs/msg/TFMessage", 200)
     assert events == ["rover_1: entrapped", "rover_1: sos_sent"] and phases == ["exploring", "stuck"]
     summary, inp, det = detect_run(path, tmp_path / "out", figure=False)
-    assert summary["rover"] == "rover_0" and summary["rate_hz"] == 10.0
+    assert summary["rover"] == "rover_0" and summary["rate_hz"] == 10.0  # no victim named: the first
     victim = detect_run(
         path,
         tmp_path / "victim",
@@ -85,3 +85,17 @@ def test_demo_bag_writes_the_mission_and_detect_run_reads_it(tmp_path, capsys):
     capsys.readouterr()
     assert main(["detect", "run", "--input", str(bag), "--out", str(tmp_path / "out"), "--no-figure"]) == 0
     assert "at 10 Hz" in capsys.readouterr().out
+
+
+def test_detect_run_picks_the_victim_of_a_mission_bag_or_the_rover_asked_for(tmp_path):
+    description = {"scenario": "high_centered", "victim": "rover_1"}
+    path = write_demo_bag(_record(), tmp_path / "mission.mcap", 10.0, description)
+    summary = detect_run(path, tmp_path / "victim", figure=False)[0]
+    assert (
+        summary["rover"] == "rover_1"
+        and summary["sources"]["assumed"]["source"] == "odom:/rover_1/wheel/odom"
+    )
+    assert summary["evaluation"]["n_events"] == 1
+    assert detect_run(path, tmp_path / "other", rover="rover_0", figure=False)[0]["rover"] == "rover_0"
+    with pytest.raises(ValueError, match=r"no rover 'rover_9' \(rovers: rover_0, rover_1\)"):
+        detect_run(path, tmp_path / "x", rover="rover_9", figure=False)
