@@ -87,7 +87,7 @@ def add_detect_run_parser(detect, lazy: Callable[[str], Callable[[argparse.Names
         "--max-gap",
         type=_positive,
         default=0.25,
-        help="seconds between samples beyond which a source has a gap (held, flagged in_gap)",
+        help="seconds between samples beyond which a source has a gap: the detector skips it, flagged in_gap",
     )
     run.add_argument(
         "--model", choices=["sim", "paper", "authors"], default="sim", help="the detector's model"
