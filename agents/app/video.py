@@ -47,6 +47,7 @@ from agents.app.video_panels import (
     Snapshot,
     StatusPanel,
     StripChart,
+    fitting_font,
     font,
     phase_text,
     place_labels,
@@ -79,8 +80,8 @@ EVENT_LABELS = {
     "done": "{agent} done",
     "failed": "{agent} failed",
 }
-#: Palette size of the GIF preview: 64 colours keep the panels' flat colours and the 3-D view legible
-#: at 480 px (2.0 MB for the default demo, against 2.4 MB with 128).
+#: Palette of the GIF preview: 64 colours by octree keep the role colours true and the text legible at
+#: 480 px (1.1 MB for the default demo; median cut, Pillow's default, turned the blues and yellows grey).
 GIF_COLOURS = 64
 #: Label height above a rover's centre (m).
 LABEL_HEIGHT_M = 0.45
@@ -324,12 +325,9 @@ class FrameComposer:
             parts = ["every rover's route done" if done else "the rovers explore their routes"]
         band = int(38 * self.scale)
         draw.rectangle([0, 0, width_px, band], fill=(0, 0, 0))
-        draw.text(
-            (int(12 * self.scale), int(7 * self.scale)),
-            "   |   ".join(parts),
-            fill=(255, 255, 255),
-            font=font(int(21 * self.scale), bold=True),
-        )
+        text = "   |   ".join(parts)
+        face = fitting_font(text, width_px - int(24 * self.scale), int(21 * self.scale), bold=True)
+        draw.text((int(12 * self.scale), int(7 * self.scale)), text, fill=(255, 255, 255), font=face)
 
 
 class VideoRecorder:
@@ -401,7 +399,9 @@ class VideoRecorder:
         if self._gif_frames:
             small = small.quantize(palette=self._gif_frames[0], dither=Image.Dither.NONE)
         else:
-            small = small.quantize(colors=GIF_COLOURS, dither=Image.Dither.NONE)
+            small = small.quantize(
+                colors=GIF_COLOURS, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+            )
         self._gif_frames.append(small)
 
     def close(self, keep: bool = True) -> None:

@@ -47,7 +47,7 @@ PHASE_TEXT = {
 }
 #: What a phase means for a victim (the rescue pair share their phase).
 VICTIM_PHASE_TEXT = {
-    "approaching": "stuck, waiting for the rescuer",
+    "approaching": "stuck, rescuer on its way",
     "docked": "stuck, rescuer latching",
     "towing": "being towed",
 }
@@ -92,6 +92,16 @@ def font(
         if path.exists():
             return ImageFont.truetype(str(path), size_px)
     return ImageFont.load_default(size=size_px)
+
+
+@lru_cache(maxsize=1024)
+def fitting_font(text: str, width_px: int, size_px: int, bold: bool = False):
+    """The largest font of at most ``size_px`` (down to 2/3 of it) that fits ``text`` in ``width_px``."""
+    for size in range(size_px, max(8, size_px * 2 // 3) - 1, -1):
+        face = font(size, bold=bold)
+        if face.getlength(text) <= width_px:
+            return face
+    return font(max(8, size_px * 2 // 3), bold=bold)
 
 
 @lru_cache(maxsize=4096)
@@ -424,7 +434,7 @@ class StripChart:
         for x in range(self._left, self._right, 10):  # dashed threshold
             draw.line([(x, y), (min(x + 5, self._right), y)], fill=ALARM_RGB, width=1)
         draw.text(
-            (self._right - int(120 * self.scale), y - int(16 * self.scale)),
+            (self._right - int(120 * self.scale), y + 2),  # below the line: the alarm bar is above it
             f"alarm threshold {self.threshold:g}",
             fill=ALARM_RGB,
             font=small,
