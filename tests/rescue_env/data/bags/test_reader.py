@@ -127,3 +127,23 @@ def test_a_missing_file_and_an_unknown_format_are_errors(tmp_path):
     other.write_text("x")
     with pytest.raises(ValueError, match="unknown log format '.txt'"):
         load_input(other)
+
+
+def test_a_ros2_folder_with_mcap_storage_reads_like_the_others(tmp_path):
+    from rescue_env.data.bags.writer import BagSink
+
+    folder = tmp_path / "ros2_mcap"
+    sink = BagSink(folder, "mcap")  # a ROS 2 bag folder: metadata.yaml beside ros2_mcap.mcap
+    sink.add("/odom", "nav_msgs/msg/Odometry")
+    for k in range(300):
+        t = 10**9 + k * 10**7
+        sink.write(
+            "/odom",
+            t,
+            sink.odometry(t, "odom", "base_link", sink.pose((0, 0, 0), 0.0), (0.2, 0, 0), (0, 0, 0)),
+        )
+    sink.close()
+    assert sorted(p.name for p in folder.iterdir()) == ["metadata.yaml", "ros2_mcap.mcap"]
+    inp = load_input(folder, assumed="odom:/odom", measured="odom:/odom")
+    assert inp.report["format"] == "ROS 2 bag folder" and inp.t_s.size == 300
+    np.testing.assert_array_equal(inp.v_measured[:, 0], 0.2)
