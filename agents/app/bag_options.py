@@ -75,7 +75,7 @@ def add_detect_run_parser(detect, lazy: Callable[[str], Callable[[argparse.Names
         metavar="NAME=COL[:UNIT]",
         help="CSV: read NAME (t, v_assumed_x, wheel_speed_fl, position_x, yaw, entrapped_truth, ...) "
         "from column COL, in UNIT (s ms us ns, m cm mm, rad deg, m/s cm/s mm/s km/h, rad/s deg/s rpm); "
-        "repeatable",
+        "repeatable (default: none, the canonical names)",
     )
     run.add_argument(
         "--rate-hz",
@@ -107,8 +107,8 @@ def add_record_format_option(record) -> None:
         choices=["npz", "mcap", "rosbag2", "bag"],
         default="npz",
         help="npz: the project's log; mcap: one .mcap file (Foxglove); rosbag2: a ROS 2 bag folder "
-        "(sqlite3); bag: a ROS 1 bag. Bags hold standard messages (topics: rover-rescue detect run --help "
-        "and rescue_env.data.bags.writer) with the detector's posteriors and alarm",
+        "(sqlite3); bag: a ROS 1 bag. Bags hold standard messages (topics: the README's Your own logs, "
+        "rescue_env.data.bags.writer) with the detector's posteriors and alarm",
     )
 
 
