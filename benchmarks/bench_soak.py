@@ -4,12 +4,17 @@ For each fidelity, ``--steps`` control steps (default 200,000) in episodes of
 random length: each episode resets with a random seed and random reset options
 (scenario, victim, start), then drives with uniform random actions, random
 actions biased forward, or the scripted team, until it ends or a random step
-limit. Printed per fidelity: steps run, episodes, exceptions (must be 0),
+limit. Faults on and off: a share (``--fault-share``, default half) of the
+episodes run under a random fault schedule (:func:`random_faults`: radio
+blackouts, velocity-reference outages and noise bursts, a failing or weak wheel
+motor, a slipping tow claw, each drawn with probability one half), the others
+without. Printed per fidelity: steps run, episodes, exceptions (must be 0),
 non-finite observations or rewards (must be 0), the process's RSS after a
 warm-up and at the end (growth must stay <= 20 MB), and the median step time of
 the first and the last tenth of the steps (drift must stay <= 10%).
 
-    python benchmarks/bench_soak.py [--steps 200000] [--fidelity fast|default|both] [--seed 0] [--json]
+    python benchmarks/bench_soak.py [--steps 200000] [--fidelity fast|default|both] [--seed 0]
+        [--fault-share 0.5] [--json]
 
 The run is seeded: the same seed gives the same episodes.
 """
@@ -27,6 +32,8 @@ import psutil
 
 import rescue_env
 from agents.scripted.behaviours.team import ScriptedTeam
+from rescue_env.mission.comms import ChannelConfig
+from rescue_env.mission.faults import WHEELS, FaultConfig
 
 SCENARIOS = ("flat", "rocky", "high_centered", "jiggling")
 HAZARD_SCENARIOS = ("high_centered", "jiggling")
@@ -37,13 +44,47 @@ TARGET_DRIFT = 0.10
 WARM_UP_STEPS = 2_000
 
 
-def soak(fidelity: str, steps: int, seed: int) -> dict:
+def _windows(rng: np.random.Generator, longest_s: float) -> tuple[tuple[float, float], ...]:
+    """One or two windows starting in the first minute, each up to ``longest_s`` long."""
+    starts = np.sort(rng.uniform(0.0, 60.0, int(rng.integers(1, 3))))
+    return tuple((float(a), float(a + rng.uniform(0.5, longest_s))) for a in starts)
+
+
+def random_faults(rng: np.random.Generator, agents: list[str]) -> tuple[FaultConfig, ChannelConfig]:
+    """A random fault schedule: each kind of fault present with probability one half."""
+    fields: dict = {}
+    if rng.random() < 0.5:
+        fields.update(
+            motor_rover=str(rng.choice(agents)),
+            motor_wheel=str(rng.choice(WHEELS)),
+            motor_start_s=float(rng.uniform(0.0, 30.0)),
+            motor_strength=float(rng.uniform(0.0, 1.0)),
+        )
+    if rng.random() < 0.5:
+        fields.update(reference_outage_rover=str(rng.choice(agents)), reference_outage_s=_windows(rng, 20.0))
+    if rng.random() < 0.5:
+        fields.update(
+            reference_noise_burst_rover=str(rng.choice(agents)),
+            reference_noise_burst_s=_windows(rng, 15.0),
+            reference_noise_burst_std_mps=float(rng.uniform(0.01, 0.3)),
+        )
+    if rng.random() < 0.5:
+        fields.update(
+            tow_slip_start_s=float(rng.uniform(0.0, 60.0)),
+            tow_slip_force_limit_n=float(rng.uniform(5.0, 40.0)),
+        )
+    blackouts = _windows(rng, 15.0) if rng.random() < 0.5 else ()
+    return FaultConfig(**fields), ChannelConfig(blackouts_s=blackouts)
+
+
+def soak(fidelity: str, steps: int, seed: int, fault_share: float = 0.5) -> dict:
     rng = np.random.default_rng(seed)
     env = rescue_env.parallel_env(fidelity=fidelity)
+    clear = env.config
     process = psutil.Process()
     times: list[float] = []
     exceptions: list[str] = []
-    non_finite = episodes = done = 0
+    non_finite = episodes = faulty = done = 0
     rss_warm = None
     while done < steps:
         scenario = str(rng.choice(SCENARIOS))
@@ -54,8 +95,17 @@ def soak(fidelity: str, steps: int, seed: int) -> dict:
             options["victim"] = str(rng.choice(env.possible_agents))
         policy = str(rng.choice(POLICIES))
         limit = int(rng.integers(50, 1500))
+        with_faults = bool(rng.random() < fault_share)
         try:
+            # Faults and the channel are read at each reset and step, so the next episode runs under
+            # this schedule without rebuilding the world.
+            if with_faults:
+                faults, channel = random_faults(rng, env.possible_agents)
+                env.config = clear.with_overrides(faults=faults, channel=channel)
+            else:
+                env.config = clear
             observations, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
+            faulty += with_faults
             team = None
             if policy == "scripted":
                 team = ScriptedTeam.for_env(env)
@@ -83,6 +133,7 @@ def soak(fidelity: str, steps: int, seed: int) -> dict:
         "fidelity": fidelity,
         "steps": done,
         "episodes": episodes,
+        "episodes_with_faults": faulty,
         "exceptions": len(exceptions),
         "first_exceptions": exceptions[:3],
         "non_finite": int(non_finite),
@@ -106,18 +157,26 @@ def _actions(policy: str, env, observations: dict, team, rng: np.random.Generato
     return {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents}
 
 
+def _share(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200_000, help="control steps per fidelity")
     parser.add_argument("--fidelity", choices=("fast", "default", "both"), default="both")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fault-share", type=_share, default=0.5, help="share of episodes with faults")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     fidelities = ("fast", "default") if args.fidelity == "both" else (args.fidelity,)
     results = []
     for fidelity in fidelities:
         start = time.perf_counter()
-        result = soak(fidelity, args.steps, args.seed)
+        result = soak(fidelity, args.steps, args.seed, args.fault_share)
         result["wall_s"] = round(time.perf_counter() - start, 1)
         results.append(result)
         if not args.json:
@@ -129,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(
                 f"{fidelity}: {result['steps']} steps in {result['episodes']} episodes "
-                f"({result['wall_s']:.0f} s); "
+                f"({result['episodes_with_faults']} with faults; {result['wall_s']:.0f} s); "
                 f"exceptions {result['exceptions']}, non-finite {result['non_finite']}; "
                 f"RSS {result['rss_warm_mb']} -> {result['rss_end_mb']} MB ({result['rss_growth_mb']:+.1f}); "
                 f"step {result['step_ms_first_tenth']:.2f} -> {result['step_ms_last_tenth']:.2f} ms "
