@@ -93,13 +93,8 @@ def episode_reference(
     reference = make_velocity_reference(configs, np.random.default_rng(seed))
     outages = faults.reference_outages(agents)
     if any(outages):
-        schedule = getattr(reference, "schedule_outages", None)
-        if schedule is None:
-            raise ValueError(
-                f"faults.reference_outage_s needs a reference sensor with schedule_outages(), "
-                f"got {type(reference).__name__}"
-            )
-        schedule(outages)
+        # Every sensor make_velocity_reference builds takes a schedule (the protocol does not ask it).
+        reference.schedule_outages(outages)  # type: ignore[attr-defined]
     bursts = faults.noise_bursts(agents)
     if not any(bursts):
         return reference
