@@ -15,7 +15,7 @@ The 3-D view is two thirds of the frame's height; its camera
 rescuer during the rescue and every rover otherwise, smoothly. The rovers'
 decks are painted by role (victim red, rescuer blue, explorer light grey)
 through :meth:`rescue_env.sim.bullet.Sim.set_colour` whenever a role changes.
-PyBullet's software renderer costs about 0.3 us per pixel, so the view is
+PyBullet's software renderer costs about 0.4 us per pixel, so the view is
 rendered every ``VideoConfig.view_every_frames``-th frame at
 ``VideoConfig.view_scale`` of its panel and scaled up; the 2-D panels
 (:mod:`agents.app.video_panels`) are drawn every frame.
@@ -81,7 +81,7 @@ EVENT_LABELS = {
     "failed": "{agent} failed",
 }
 #: Palette of the GIF preview: 64 colours by octree keep the role colours true and the text legible at
-#: 480 px (1.1 MB for the default demo; median cut, Pillow's default, turned the blues and yellows grey).
+#: 480 px (0.9 MB for the default demo; median cut, Pillow's default, turned the blues and yellows grey).
 GIF_COLOURS = 64
 #: Label height above a rover's centre (m).
 LABEL_HEIGHT_M = 0.45

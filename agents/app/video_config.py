@@ -65,8 +65,8 @@ class VideoConfig:
 
     One frame is written per control step (0.1 s at the mission's 10 Hz), so ``fps``
     sets the speed-up: 20 fps plays the mission at 2x real time. The 3-D view is the costly part
-    (PyBullet's software TinyRenderer, about 0.3 us per pixel on top of a fixed
-    cost per triangle), so it is rendered every ``view_every_frames``-th frame, at
+    (PyBullet's software TinyRenderer, about 0.4 us per pixel on top of a fixed
+    cost for the scene's bodies), so it is rendered every ``view_every_frames``-th frame, at
     ``view_scale`` of its panel's size and scaled up; the map, the strip chart
     and the status panel are drawn every frame.
 
