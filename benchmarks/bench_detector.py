@@ -37,6 +37,7 @@ from detector import (
     PAPER_MODEL,
     ROCKY_NOISE,
     AuthorsClampedDetector,
+    AuthorsNodeDetector,
     CusumDetector,
     EntrapmentAlarm,
     EntrapmentModel,
@@ -254,15 +255,18 @@ def quality() -> None:
     detectors: dict[str, StreamingDetector] = {
         "literal rule": NaiveBayesEntrapmentDetector(recursion="paper", probability_floor=0.0),
         "clamped rule": NaiveBayesEntrapmentDetector(recursion="paper"),
-        "authors' node": AuthorsClampedDetector(),
+        "authors' node": AuthorsNodeDetector(),
+        "authors' variant": AuthorsClampedDetector(),
         "MER slip 40%": SlipRatioDetector(),
         "CUSUM on Q": CusumDetector(),
         "HMM": NaiveBayesEntrapmentDetector(),
     }
     _table(
         "detection quality (synthetic): 40 paper-like entrapments (20 flat, 20 rocky), 1 h flat +\n"
-        "1 h rocky driving, 1 h driving with a 2 s heavy slip every 20 s; paper model unless noted;\n"
-        "SOS delay includes the alarm's 0.5 s hold; release = alarm down after extrication;\n"
+        "1 h rocky driving, 1 h driving with a 2 s heavy slip every 20 s; the default (sim) model\n"
+        "unless noted; authors' node = as deployed (10 Hz, planar features, their re-tuned model),\n"
+        "authors' variant = the same model on the paper's features at 100 Hz; every row under the\n"
+        "same alarm (its 0.5 s hold in the SOS delay); release = alarm down after extrication;\n"
         "P<thr = P(entrapped) back below 0.5",
         detectors,
         episodes,
@@ -278,7 +282,7 @@ def quality() -> None:
         "sensitivity: velocity reference noise 0.02 m/s per axis (3x the paper's tracker),\n"
         "20 entrapments + 1 h of driving",
         {
-            "HMM, paper": NaiveBayesEntrapmentDetector(),
+            "HMM, sim": NaiveBayesEntrapmentDetector(),
             "HMM, fitted": NaiveBayesEntrapmentDetector(_fitted_model(rng, noisy)),
             "MER slip 40%": SlipRatioDetector(),
         },

@@ -14,7 +14,7 @@
    fitting) and run :func:`detector.evaluate.evaluate` for the paper's model,
    the authors' re-tuned model and the sim-fitted one, each in the detector's
    default HMM filter and in the paper's recursion with the authors' clamp, plus
-   the authors' node (their model, smoothing and clamp): detection delay, misses,
+   the authors' node as deployed and the project's variant of it: detection delay, misses,
    false alarms per hour of nominal driving, release delay, AUC and Brier score.
 
 The shipped preset :data:`detector.sim_model.SIM_MODEL` holds the output of
@@ -40,6 +40,7 @@ from detector import (
     PAPER_MIN_DIVERGED_Q,
     PAPER_MODEL,
     AuthorsClampedDetector,
+    AuthorsNodeDetector,
     CriterionThresholds,
     EntrapmentModel,
     Episode,
@@ -132,7 +133,8 @@ def candidate_detectors(fitted: EntrapmentModel, interval_s: float = 0.01) -> di
         detectors[f"{name} clamped"] = NaiveBayesEntrapmentDetector(
             model, recursion="paper", probability_floor=1e-4, update_interval_s=interval_s
         )
-    detectors["authors' node"] = AuthorsClampedDetector(update_interval_s=interval_s)
+    detectors["authors' node"] = AuthorsNodeDetector(update_interval_s=interval_s)  # as deployed, 10 Hz
+    detectors["authors' variant"] = AuthorsClampedDetector(update_interval_s=interval_s)
     return detectors
 
 

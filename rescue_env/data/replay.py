@@ -6,10 +6,13 @@ own log) is streamed through
 
 - the paper's literal rule (``recursion="paper"``, no floor),
 - the paper's rule with the authors' clamp (floor 1e-4),
-- the authors' node (their re-tuned model, decaying-window smoothing, clamp),
+- the authors' node as deployed (:class:`detector.AuthorsNodeDetector`: 10 Hz, planar speed and
+  yaw-rate features, decay filter, clamp; its SOS is its own argmax latch, with no threshold or hold),
+- the project's variant of it (``authors' variant``: the same model and smoothing on the paper's
+  3-axis features at the sensor rate, under the project's alarm),
 - the HMM detector (the default),
 
-all but the authors' node on the paper's fitted model (plus an HMM per extra
+all but the authors' two on the paper's fitted model (plus an HMM per extra
 preset in ``detector.MODELS``). The true entrapment is the first event of
 ``entrapped_truth`` (gaps under ``MERGE_GAP_S`` merged). Each detector's
 detection step (first step at or after the true onset with P(entrapped) above
@@ -36,9 +39,11 @@ from detector import (
     MODELS,
     PAPER_MODEL,
     AuthorsClampedDetector,
+    AuthorsNodeDetector,
     EntrapmentAlarm,
     Episode,
     NaiveBayesEntrapmentDetector,
+    NodeEstimate,
     paper_like_trace,
 )
 from detector.evaluate import events
@@ -112,7 +117,10 @@ def replay_detectors(interval_s: float) -> dict[str, object]:
         "clamped rule": NaiveBayesEntrapmentDetector(
             PAPER_MODEL, recursion="paper", probability_floor=1e-4, update_interval_s=interval_s
         ),
-        "authors' node": AuthorsClampedDetector(update_interval_s=interval_s),
+        # The node as deployed (10 Hz, planar features, its own argmax latch as the SOS) and the
+        # project's variant of it (the paper's features at the sensor rate, under the alarm).
+        "authors' node": AuthorsNodeDetector(update_interval_s=interval_s),
+        "authors' variant": AuthorsClampedDetector(update_interval_s=interval_s),
         "HMM": NaiveBayesEntrapmentDetector(PAPER_MODEL, recursion="hmm", update_interval_s=interval_s),
         **fitted,
     }
@@ -175,12 +183,12 @@ class ReplayResult:
         lines = [
             f"true entrapment: steps {step(self.onset_step)}..{step(self.end_step)} "
             f"(dt = {float(np.median(np.diff(self.t_s))) * 1e3:g} ms)",
-            f"{'detector':<15}{'detect':>8}{'SOS':>8}{'release':>9}  saturation (exactly 0 or 1)",
+            f"{'detector':<17}{'detect':>8}{'SOS':>8}{'release':>9}  saturation (exactly 0 or 1)",
         ]
         for name, run in self.runs.items():
             saturated = [f"{key} at {value}" for key, value in run.saturation.items() if value is not None]
             lines.append(
-                f"{name:<15}{step(run.detection_step):>8}{step(run.sos_step):>8}{step(run.release_step):>9}  "
+                f"{name:<17}{step(run.detection_step):>8}{step(run.sos_step):>8}{step(run.release_step):>9}  "
                 + (", ".join(saturated) if saturated else "none")
             )
         return "\n".join(lines)
@@ -212,8 +220,9 @@ def run_replay(trace: Mapping[str, np.ndarray], threshold: float = THRESHOLD) ->
             estimate = detector.update(*(x[k] for x in twists))
             for key in out:
                 out[key][k] = getattr(estimate, key)
-            raised[k] = alarm.update(estimate)
-        if name == "HMM":  # raw features (the authors' node sees smoothed ones)
+            # The deployed node's SOS is its latched status, with no threshold or hold.
+            raised[k] = estimate.latched if isinstance(estimate, NodeEstimate) else alarm.update(estimate)
+        if name == "HMM":  # raw features (the authors' detectors see smoothed ones)
             q, speed = out["q"], out["speed_mps"]
         above = out["p_entrapped"] > threshold
         saturation = {

@@ -171,7 +171,7 @@ def test_cli_fit_prints_the_models_side_by_side_and_writes_json(tmp_path, monkey
     assert main(["detect", "fit", "--seeds", "1", "--eval-seeds", "1", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "0.426055" in printed and "Q | diverged" in printed  # the paper's model beside the fit
-    for name in ("paper hmm", "authors hmm", "sim hmm", "authors' node"):
+    for name in ("paper hmm", "authors hmm", "sim hmm", "authors' node", "authors' variant"):
         assert name in printed
     assert "DIVERGED = Gaussian(" in printed
     assert "by hazard scenario" in printed and "entrapped at end" in printed

@@ -18,7 +18,7 @@ from rescue_env.data.replay import load_trace, run_replay
 def test_cli_replay_writes_the_figure_and_prints_every_detector(tmp_path, capsys):
     assert main(["detect", "replay", "--out", str(tmp_path), "--seed", "3", "--source", "synthetic"]) == 0
     printed = capsys.readouterr().out
-    for name in ("literal rule", "clamped rule", "authors' node", "HMM"):
+    for name in ("literal rule", "clamped rule", "authors' node", "authors' variant", "HMM"):
         assert name in printed
     assert (tmp_path / "detector_replay.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "replay_summary.json").read_text())
