@@ -24,6 +24,7 @@ nav:
       - Configuration: reference/configuration.md
       - Detector API: reference/detector.md
       - Simulation: reference/simulation.md
+      - Logs and bags: reference/data.md
       - Training: reference/training.md
 markdown_extensions:
   - admonition
