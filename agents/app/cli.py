@@ -160,6 +160,23 @@ def _add_data_parsers(sub) -> None:
     record.add_argument(
         "--out", required=True, help="output file (.npz; with --format: .mcap, .bag or a folder)"
     )
+    record.add_argument(
+        "--speed",
+        type=POSITIVE,
+        default=None,
+        metavar="MPS",
+        help="commanded speed in m/s, up to the rover's 0.30 (default: the nominal 0.25); a slower drive "
+        "onto a hazard lasts longer by default",
+    )
+    record.add_argument(
+        "--reverse", action="store_true", help="drive backwards (onto a hazard lying behind the start)"
+    )
+    record.add_argument(
+        "--manoeuvres",
+        action="store_true",
+        help="flat and rocky: starts from rest and stops, full-lock arcs, reversing and speed steps "
+        "instead of the meander",
+    )
     record.add_argument("--csv", default=None, help="also export the log as CSV to this path")
     add_record_format_option(record)
     record.set_defaults(func=_lazy("rescue_env.data.recording:cli_record"))

@@ -53,7 +53,7 @@ from detector.validation import (
 )
 from rescue_env.data.bags.writer import check_output_name
 from rescue_env.data.logs import LogMetadata, RoverLog
-from rescue_env.data.scenarios import SCENARIO_NAMES, ScenarioInstance, make_scenario, seed_streams
+from rescue_env.data.scenarios import SCENARIO_NAMES, Drive, ScenarioInstance, make_scenario, seed_streams
 from rescue_env.sim.bullet import Sim
 from rescue_env.sim.physics_config import PhysicsConfig
 from rescue_env.sim.rover import Rover
@@ -434,6 +434,7 @@ def record(
     *,
     config: RecordingConfig | None = None,
     simulation: ScenarioSimulation | None = None,
+    drive: Drive | None = None,
 ) -> RoverLog:
     """Drive one rover through ``scenario`` with its scripted profile and return its log.
 
@@ -444,6 +445,7 @@ def record(
         config: simulation and sensor settings (ignored when ``simulation`` is given).
         simulation: reuse this one-rover simulation (its world is kept when
             the next scenario's ground and hazard are the same).
+        drive: commanded speed, reversing and manoeuvres (:class:`rescue_env.data.scenarios.Drive`).
     """
     if scenario not in SCENARIO_NAMES:
         raise ValueError(f"scenario must be one of {SCENARIO_NAMES}, got {scenario!r}")
@@ -452,7 +454,7 @@ def record(
     owned = simulation is None
     sim = ScenarioSimulation(1, config) if owned else simulation
     try:
-        instance = make_scenario(scenario, seed, duration_s, rover=sim.config.rover)
+        instance = make_scenario(scenario, seed, duration_s, rover=sim.config.rover, drive=drive)
         sim.reset(instance)
         sim.run(instance.duration_s)
         return sim.log(0)
@@ -504,10 +506,16 @@ def format_summary(name: str, summary: Mapping[str, Any]) -> str:
 
 
 def cli_record(args: argparse.Namespace) -> int:
-    """``rover-rescue record --scenario NAME --seed N [--duration S] --out FILE [--format F] [--csv F]``."""
+    """``rover-rescue record --scenario NAME --seed N [--duration S] [--speed MPS] [--reverse]
+    [--manoeuvres] --out FILE [--format F] [--csv F]``."""
     fmt = getattr(args, "format", "npz")
     check_output_name(args.out, fmt)  # before the physics runs
-    log = record(args.scenario, args.seed, args.duration)
+    drive = Drive(
+        speed_mps=getattr(args, "speed", None),
+        reverse=getattr(args, "reverse", False),
+        manoeuvres=getattr(args, "manoeuvres", False),
+    )
+    log = record(args.scenario, args.seed, args.duration, drive=drive)
     if fmt == "npz":
         path = log.save_npz(args.out)
     else:  # a bag of standard messages, with the detector's outputs (rescue_env.data.bags.writer)

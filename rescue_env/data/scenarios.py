@@ -46,7 +46,16 @@ from typing import Any
 
 import numpy as np
 
-from detector.validation import finite_float, float_in, positive_float, required, validate_fields
+from detector.validation import (
+    boolean,
+    checked,
+    finite_float,
+    float_in,
+    optional,
+    positive_float,
+    required,
+    validate_fields,
+)
 from rescue_env.sim.hazards import Hazard, HighCenteringRidge, SandTrap
 from rescue_env.sim.rover_config import RoverConfig
 from rescue_env.sim.scenario_kinds import SCENARIO_KINDS as SCENARIO_NAMES
@@ -57,6 +66,7 @@ __all__ = [
     "SCENARIO_NAMES",
     "CommandProfile",
     "CommandSegment",
+    "Drive",
     "Scenario",
     "ScenarioInstance",
     "make_scenario",
@@ -143,6 +153,46 @@ class CommandProfile:
 
     def to_dict(self) -> list[list[float]]:
         return [[s.duration_s, s.throttle, s.steer] for s in self.segments]
+
+
+@dataclass(frozen=True)
+class Drive:
+    """How the scripted rover drives its scenario.
+
+    Attributes:
+        speed_mps: the commanded speed (rear axle), in (0, the rover's ``max_speed_mps``];
+            ``None`` = the rover's nominal speed (the paper's 0.25 m/s).
+        reverse: drive backwards; a hazard then lies behind the start, turned to face the
+            rover's rear, so the rover backs onto the ridge or into the trap.
+        manoeuvres: ``flat`` and ``rocky`` only: instead of the meander, the nominal manoeuvres
+            that stress a detector, in a seeded order: starts from rest and stops, arcs at full
+            steering lock (the minimum turning radius), reversing straight and at full lock, and
+            steps of speed between a quarter and all of ``speed_mps``.
+    """
+
+    speed_mps: float | None = checked(None, optional(positive_float))
+    reverse: bool = checked(False, boolean)
+    manoeuvres: bool = checked(False, boolean)
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    def throttle(self, rover: RoverConfig) -> float:
+        """The signed normalised throttle of this drive for ``rover``."""
+        speed = rover.nominal_speed_mps if self.speed_mps is None else self.speed_mps
+        if speed > rover.max_speed_mps:
+            raise ValueError(
+                f"Drive.speed_mps must be at most the rover's max_speed_mps={rover.max_speed_mps!r}, "
+                f"got {self.speed_mps!r}"
+            )
+        # The nominal throttle itself when no speed is asked for: the default drive stays bit-identical.
+        throttle = rover.nominal_throttle if self.speed_mps is None else speed / rover.max_speed_mps
+        return -throttle if self.reverse else throttle
+
+    def time_scale(self, rover: RoverConfig) -> float:
+        """How much longer than at the nominal speed the drive takes to cover the same ground (>= 1)."""
+        speed = rover.nominal_speed_mps if self.speed_mps is None else self.speed_mps
+        return max(1.0, rover.nominal_speed_mps / speed)
 
 
 def seed_streams(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence, np.random.SeedSequence]:
@@ -245,12 +295,11 @@ class Scenario:
     name: str
     description: str
     default_duration_s: float
-    draw: Callable[[np.random.Generator, int, RoverConfig, float], dict[str, Any]] = field(repr=False)
+    draw: Callable[[np.random.Generator, int, RoverConfig, float, Drive], dict[str, Any]] = field(repr=False)
 
 
-def _meander(rng: np.random.Generator, rover: RoverConfig, duration_s: float) -> CommandProfile:
-    """Straight, then arcs alternating left and right at the nominal speed, with occasional stops."""
-    throttle = rover.nominal_throttle
+def _meander(rng: np.random.Generator, throttle: float, duration_s: float) -> CommandProfile:
+    """Straight, then arcs alternating left and right at ``throttle``, with occasional stops."""
     segments = [CommandSegment(OPENING_STRAIGHT_S, throttle, 0.0)]
     total = OPENING_STRAIGHT_S
     sign = 1.0 if rng.random() < 0.5 else -1.0
@@ -267,13 +316,50 @@ def _meander(rng: np.random.Generator, rover: RoverConfig, duration_s: float) ->
     return CommandProfile(tuple(segments))
 
 
+#: The manoeuvres of ``Drive.manoeuvres``: (name, duration s, throttle share, steer), throttle as a
+#: share of the drive's; shuffled per seed after the opening start from rest.
+MANOEUVRES = (
+    ("stop", 1.5, 0.0, 0.0),
+    ("straight", 3.0, 1.0, 0.0),
+    ("full lock left", 4.0, 1.0, 1.0),
+    ("full lock right", 4.0, 1.0, -1.0),
+    ("reverse", 3.0, -1.0, 0.0),
+    ("reverse at full lock", 3.0, -1.0, 1.0),
+    ("quarter speed", 3.0, 0.25, 0.0),
+    ("half speed", 3.0, 0.5, 0.0),
+)
+
+
+def _manoeuvres(rng: np.random.Generator, throttle: float, duration_s: float) -> CommandProfile:
+    """Rest, then the :data:`MANOEUVRES` in seeded orders, each followed by a stop, until ``duration_s``."""
+    segments = [CommandSegment(1.0, 0.0, 0.0)]
+    total = 1.0
+    while total < duration_s:
+        for k in rng.permutation(len(MANOEUVRES)):
+            _, seconds, share, steer = MANOEUVRES[k]
+            segments.append(CommandSegment(seconds, float(np.clip(share * throttle, -1.0, 1.0)), steer))
+            segments.append(CommandSegment(1.0, 0.0, 0.0))  # every manoeuvre starts from rest
+            total += seconds + 1.0
+    return CommandProfile(tuple(segments))
+
+
+def _drive_profile(
+    rng: np.random.Generator, rover: RoverConfig, duration_s: float, drive: Drive
+) -> CommandProfile:
+    """The flat and rocky scenarios' commands: the meander, or the manoeuvres."""
+    throttle = drive.throttle(rover)
+    return (_manoeuvres if drive.manoeuvres else _meander)(rng, throttle, duration_s)
+
+
 def _start_jitter(rng: np.random.Generator) -> tuple[tuple[float, float], float]:
     y = float(rng.uniform(-START_LATERAL_JITTER_M, START_LATERAL_JITTER_M))
     yaw = float(rng.uniform(-START_HEADING_JITTER_RAD, START_HEADING_JITTER_RAD))
     return (0.0, y), yaw
 
 
-def _draw_flat(rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float) -> dict:
+def _draw_flat(
+    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float, drive: Drive
+) -> dict:
     start, yaw = _start_jitter(rng)
     return dict(
         terrain=TerrainConfig(kind="flat"),
@@ -281,11 +367,13 @@ def _draw_flat(rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, 
         hazard=None,
         start_xy_m=start,
         start_yaw_rad=yaw,
-        profile=_meander(rng, rover, duration_s),
+        profile=_drive_profile(rng, rover, duration_s, drive),
     )
 
 
-def _draw_rocky(rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float) -> dict:
+def _draw_rocky(
+    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float, drive: Drive
+) -> dict:
     start, yaw = _start_jitter(rng)
     # Every lane's start stays clear of rocks, whatever the rover count, so the ground does not
     # depend on how many rovers drive on it.
@@ -297,41 +385,51 @@ def _draw_rocky(rng: np.random.Generator, terrain_seed: int, rover: RoverConfig,
         hazard=None,
         start_xy_m=start,
         start_yaw_rad=yaw,
-        profile=_meander(rng, rover, duration_s),
+        profile=_drive_profile(rng, rover, duration_s, drive),
     )
 
 
-def _straight(rover: RoverConfig, duration_s: float) -> CommandProfile:
-    return CommandProfile((CommandSegment(duration_s, rover.nominal_throttle, 0.0),))
-
-
 def _draw_on_hazard(
-    rng: np.random.Generator, rover: RoverConfig, duration_s: float, hazard: type, x_m: float, jitter_m: float
+    rng: np.random.Generator,
+    rover: RoverConfig,
+    duration_s: float,
+    drive: Drive,
+    hazard: type,
+    x_m: float,
+    jitter_m: float,
 ) -> dict:
-    """Flat ground, ``hazard`` across the route near ``x_m`` (jittered), a straight drive onto it."""
+    """Flat ground, ``hazard`` across the route near ``x_m`` (jittered), a straight drive onto it.
+
+    Reversing, the hazard lies as far behind the start, turned round to meet the rover's rear.
+    """
+    if drive.manoeuvres:
+        raise ValueError("Drive.manoeuvres applies to the flat and rocky scenarios, not to a hazard's")
     x = x_m + float(rng.uniform(-jitter_m, jitter_m))
     hazard_yaw = float(rng.uniform(-HAZARD_YAW_JITTER_RAD, HAZARD_YAW_JITTER_RAD))
     start, yaw = _start_jitter(rng)
+    if drive.reverse:
+        x, hazard_yaw = -x, hazard_yaw + math.pi
+    profile = CommandProfile((CommandSegment(duration_s, drive.throttle(rover), 0.0),))
     return dict(
         terrain=TerrainConfig(kind="flat"),
         terrain_seed=0,
         hazard=hazard(position_m=(x, 0.0), yaw_rad=hazard_yaw),
         start_xy_m=start,
         start_yaw_rad=yaw,
-        profile=_straight(rover, duration_s),
+        profile=profile,
     )
 
 
 def _draw_high_centered(
-    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float
+    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float, drive: Drive
 ) -> dict:
-    return _draw_on_hazard(rng, rover, duration_s, HighCenteringRidge, RIDGE_CREST_X_M, RIDGE_JITTER_M)
+    return _draw_on_hazard(rng, rover, duration_s, drive, HighCenteringRidge, RIDGE_CREST_X_M, RIDGE_JITTER_M)
 
 
 def _draw_jiggling(
-    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float
+    rng: np.random.Generator, terrain_seed: int, rover: RoverConfig, duration_s: float, drive: Drive
 ) -> dict:
-    return _draw_on_hazard(rng, rover, duration_s, SandTrap, TRAP_WALL_X_M, TRAP_JITTER_M)
+    return _draw_on_hazard(rng, rover, duration_s, drive, SandTrap, TRAP_WALL_X_M, TRAP_JITTER_M)
 
 
 #: The named scenarios (read-only).
@@ -359,6 +457,7 @@ def make_scenario(
     *,
     terrain_seed: int | None = None,
     rover: RoverConfig | None = None,
+    drive: Drive | None = None,
 ) -> ScenarioInstance:
     """Draw scenario ``name`` for ``seed``.
 
@@ -370,24 +469,30 @@ def make_scenario(
         terrain_seed: pin the rocky ground's shape (default: drawn from ``seed``),
             e.g. to run several seeds on one ground without rebuilding it.
         rover: the rover the commands are scaled for (nominal throttle).
+        drive: speed, direction and manoeuvres (default: forward at the nominal speed). A slower
+            drive onto a hazard lasts proportionally longer by default, so it still gets there.
     """
     if name not in SCENARIOS:
         raise ValueError(f"scenario must be one of {SCENARIO_NAMES}, got {name!r}")
     spec = SCENARIOS[name]
     placement_seq, terrain_seq, _ = seed_streams(seed)
-    duration = (
-        spec.default_duration_s
-        if duration_s is None
-        else positive_float("make_scenario.duration_s", duration_s)
-    )
     rover = rover if rover is not None else RoverConfig()
     if not isinstance(rover, RoverConfig):
         raise ValueError(f"rover must be a RoverConfig, got {rover!r}")
+    drive = drive if drive is not None else Drive()
+    if not isinstance(drive, Drive):
+        raise ValueError(f"drive must be a Drive, got {drive!r}")
+    scale = drive.time_scale(rover) if name in ("high_centered", "jiggling") else 1.0
+    duration = (
+        spec.default_duration_s * scale
+        if duration_s is None
+        else positive_float("make_scenario.duration_s", duration_s)
+    )
     if terrain_seed is None:
         terrain_seed = int(terrain_seq.generate_state(1)[0])
     elif (
         isinstance(terrain_seed, bool) or not isinstance(terrain_seed, (int, np.integer)) or terrain_seed < 0
     ):
         raise ValueError(f"terrain_seed must be a non-negative integer or None, got {terrain_seed!r}")
-    parts = spec.draw(np.random.default_rng(placement_seq), int(terrain_seed), rover, duration)
+    parts = spec.draw(np.random.default_rng(placement_seq), int(terrain_seed), rover, duration, drive)
     return ScenarioInstance(name=name, seed=int(seed), duration_s=duration, **parts)

@@ -61,6 +61,20 @@ def test_an_output_path_through_a_file_is_named(tmp_path, capsys):
     assert blocker.read_text() == "keep me"
 
 
+@pytest.mark.parametrize(
+    "options, named",
+    [
+        (["--speed", "0.5"], "Drive.speed_mps"),
+        (["--scenario", "jiggling", "--manoeuvres"], "Drive.manoeuvres"),
+    ],
+)
+def test_an_impossible_drive_is_one_line(tmp_path, capsys, options, named):
+    argv = ["record", "--scenario", "flat", "--duration", "0.5", "--out", str(tmp_path / "r.npz"), *options]
+    assert main(argv) == 2
+    _one_line_error(capsys, named)
+    assert not (tmp_path / "r.npz").exists()
+
+
 def test_debug_shows_the_exception(tmp_path, monkeypatch):
     missing = str(tmp_path / "nothing.zip")
     with pytest.raises(ValueError, match="does not exist"):

@@ -361,3 +361,15 @@ def test_driving_is_never_entrapped_over_many_seeds(name):
         seed for seed in MANY_SEEDS[:6] if record(name, seed, DURATION_S[name]).entrapped_truth.any()
     ]
     assert not entrapped
+
+
+@pytest.mark.parametrize("speed_mps, reverse", [(0.1, False), (0.2, True)])
+def test_record_drives_at_the_commanded_speed_and_direction(speed_mps, reverse):
+    from rescue_env.data.recording import record
+    from rescue_env.data.scenarios import Drive
+
+    log = record("flat", 3, 6.0, drive=Drive(speed_mps=speed_mps, reverse=reverse))
+    # The opening straight (2 s), after a second of spin-up: body-frame forward speed.
+    window = (log.t > 1.0) & (log.t < 2.0)
+    forward = float(np.median(log.v_true[window, 0]))
+    assert forward == pytest.approx(-speed_mps if reverse else speed_mps, rel=0.1)

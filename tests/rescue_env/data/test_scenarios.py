@@ -185,3 +185,66 @@ def test_seed_streams_are_independent_and_reproducible():
 def test_bad_input_is_rejected_with_a_clear_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# -- drives: speed, direction, manoeuvres ------------------------------------------------------
+
+
+def test_the_default_drive_is_the_drive_without_one():
+    from rescue_env.data.scenarios import Drive
+
+    for name in SCENARIO_NAMES:
+        assert make_scenario(name, 7, drive=Drive()) == make_scenario(name, 7)
+
+
+def test_a_speed_scales_the_throttle_and_a_slow_drive_onto_a_hazard_lasts_longer():
+    from rescue_env.data.scenarios import Drive
+
+    rover = RoverConfig()
+    slow = make_scenario("high_centered", 2, drive=Drive(speed_mps=0.05))
+    assert slow.profile.command_at(1.0) == (pytest.approx(0.05 / rover.max_speed_mps), 0.0)
+    assert slow.duration_s == pytest.approx(SCENARIOS["high_centered"].default_duration_s * 0.25 / 0.05)
+    flat = make_scenario("flat", 2, drive=Drive(speed_mps=0.1))
+    throttles = sorted({abs(s.throttle) for s in flat.profile.segments} - {0.0})
+    assert throttles == [pytest.approx(0.1 / rover.max_speed_mps)]
+    assert flat.duration_s == SCENARIOS["flat"].default_duration_s
+
+
+def test_reversing_puts_the_hazard_behind_the_start_facing_the_rover():
+    from rescue_env.data.scenarios import Drive
+
+    ahead = make_scenario("jiggling", 4)
+    behind = make_scenario("jiggling", 4, drive=Drive(reverse=True))
+    assert behind.hazard.position_m[0] == pytest.approx(-ahead.hazard.position_m[0])
+    assert behind.hazard.yaw_rad == pytest.approx(ahead.hazard.yaw_rad + math.pi)
+    assert behind.profile.command_at(0.0)[0] == pytest.approx(-NOMINAL)
+
+
+def test_the_manoeuvres_cover_stops_full_lock_reversing_and_speed_steps():
+    from rescue_env.data.scenarios import Drive
+
+    instance = make_scenario("flat", 5, drive=Drive(manoeuvres=True))
+    commands = {(s.throttle, s.steer) for s in instance.profile.segments}
+    assert (0.0, 0.0) in commands  # stops
+    assert {1.0, -1.0} <= {steer for _, steer in commands}  # both locks
+    assert any(t < 0 for t, _ in commands)  # reversing
+    throttles = [t for t, _ in commands]
+    assert any(t == pytest.approx(0.25 * NOMINAL) for t in throttles)
+    assert any(t == pytest.approx(0.5 * NOMINAL) for t in throttles)
+    assert instance.profile.duration_s >= instance.duration_s
+    assert make_scenario("flat", 6, drive=Drive(manoeuvres=True)) != instance  # seeded order
+
+
+@pytest.mark.parametrize(
+    "kwargs, name, match",
+    [
+        ({"speed_mps": 0.5}, "flat", "max_speed_mps"),
+        ({"speed_mps": -0.1}, "flat", "Drive.speed_mps"),
+        ({"manoeuvres": True}, "high_centered", "manoeuvres"),
+    ],
+)
+def test_an_impossible_drive_is_refused(kwargs, name, match):
+    from rescue_env.data.scenarios import Drive
+
+    with pytest.raises(ValueError, match=match):
+        make_scenario(name, 0, drive=Drive(**kwargs))
