@@ -206,7 +206,7 @@ def _slippery(rng: np.random.Generator) -> dict[str, np.ndarray]:
 
 def _table(title: str, detectors: dict[str, StreamingDetector], episodes: list[Episode]) -> None:
     print(f"\n{title}")
-    header = f"  {'detector':<14}{'missed':>7}{'SOS med':>9}{'p95':>7}{'max':>7}{'FA/h':>7}"
+    header = f"  {'detector':<17}{'missed':>7}{'SOS med':>9}{'p95':>7}{'max':>7}{'FA/h':>7}"
     print(header + f"{'release':>9}{'unrel.':>7}{'P<thr':>7}{'AUC':>7}{'Brier':>7}")
 
     def f(x: float, width: int = 7, digits: int = 2) -> str:
@@ -216,7 +216,7 @@ def _table(title: str, detectors: dict[str, StreamingDetector], episodes: list[E
         r = evaluate(detector, episodes)
         d, rel, srel = r.detection_delay_s, r.release_delay_s, r.score_release_delay_s
         print(
-            f"  {name:<14}{r.n_missed:>4}/{r.n_events:<2}{f(d.median, 9)}{f(d.p95)}{f(d.max)}"
+            f"  {name:<17}{r.n_missed:>4}/{r.n_events:<2}{f(d.median, 9)}{f(d.p95)}{f(d.max)}"
             f"{f(r.false_alarms_per_hour, 7, 1)}{f(rel.median, 9)}{r.n_unreleased:>7}{f(srel.median)}"
             f"{f(r.auc, 7, 3)}{f(r.brier, 7, 4)}"
         )
