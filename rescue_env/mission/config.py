@@ -219,6 +219,11 @@ class MissionConfig:
                 f"{owner}.control_rate_hz={self.control_rate_hz!r} must divide sensor_rate_hz="
                 f"{self.sensor_rate!r} evenly"
             )
+        designated = self.rules.designated_rescuer
+        if designated is not None and designated not in self.agents:
+            raise ValueError(
+                f"{owner}.rules.designated_rescuer must be one of {self.agents}, got {designated!r}"
+            )
         for field, rover in self.faults.rovers.items():
             if rover not in self.agents:
                 raise ValueError(f"{owner}.faults.{field} must be one of {self.agents}, got {rover!r}")

@@ -169,6 +169,12 @@ class Mission:
         self.victim_side = victim_side
         self.dt = float(control_dt_s)
         self._index = {a: i for i, a in enumerate(self.agents)}
+        designated = rules.designated_rescuer
+        if designated is not None and designated not in self._index:
+            raise ValueError(
+                f"MissionRules.designated_rescuer must be one of {self.agents}, got {designated!r}"
+            )
+        self._designated = None if designated is None else self._index[designated]
         self._base_routes = tuple(np.asarray(r, dtype=float) for r in routes)
         self.reset(routes)
 
@@ -488,15 +494,21 @@ class Mission:
         self.phase[i] = Phase.SOS_SENT
 
     def _maybe_assign(self, r: int, v: int, inp: MissionInputs) -> tuple[str, str, str] | None:
-        """Make ``r`` the rescuer of ``v`` if it is the nearest free rover to ``v``'s reported position."""
+        """Make ``r`` the rescuer of ``v`` if it is the rover that answers (see ``designated_rescuer``):
+        the designated one while it is free, else the nearest free rover to ``v``'s reported position."""
         rescue = self.rescues.get(v)
         if rescue is None or rescue.rescuer is not None or not self._is_free(r):
             return None
-        victim_xy = self.heard[r][v][1][:2]
-        free = [i for i in range(self.n) if i != v and self._is_free(i)]
-        nearest = min(free, key=lambda i: (float(np.hypot(*(inp.est_pose[i, :2] - victim_xy))), i))
-        if nearest != r:
-            return None
+        designated = self._designated
+        if designated is not None and designated != v and self._is_free(designated):
+            if r != designated:
+                return None
+        else:
+            victim_xy = self.heard[r][v][1][:2]
+            free = [i for i in range(self.n) if i != v and self._is_free(i)]
+            nearest = min(free, key=lambda i: (float(np.hypot(*(inp.est_pose[i, :2] - victim_xy))), i))
+            if nearest != r:
+                return None
         rescue.rescuer = r
         rescue.side = self._victim_side(self.heard[r][v][1], inp.est_pose[r])
         self._rescue_of[r] = rescue

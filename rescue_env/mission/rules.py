@@ -23,9 +23,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector.validation import checked, non_negative_float, positive_float, positive_int, validate_fields
+from detector.validation import (
+    checked,
+    non_negative_float,
+    optional,
+    positive_float,
+    positive_int,
+    validate_fields,
+)
 
 __all__ = ["MissionRules", "RewardConfig", "moving_freely"]
+
+
+def _agent_name(name: str, value: object) -> str:
+    if not isinstance(value, str) or not value.startswith("rover_") or not value[6:].isdigit():
+        raise ValueError(f"{name} must be None or an agent name like 'rover_0', got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,9 @@ class MissionRules:
         max_claw_slips: a rescue fails once the rescuer's claw slipped off the
             victim's hook this many times (a claw that cannot hold the pull
             the victim needs would otherwise re-latch until the time limit).
+        designated_rescuer: the rover (agent name) that answers every SOS but its own while it
+            is free; ``None`` (default) = the nearest free rover that hears the SOS. An SOS of
+            the designated rover itself, or one sent while it is busy, goes to the nearest.
     """
 
     sos_repeat_s: float = checked(2.0, positive_float)
@@ -67,6 +83,7 @@ class MissionRules:
     entrapped_clear_s: float = checked(1.0, positive_float)
     front_hook_min_ahead_m: float = checked(1.0, non_negative_float)
     max_claw_slips: int = checked(3, positive_int)
+    designated_rescuer: str | None = checked(None, optional(_agent_name))
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -107,3 +107,15 @@ def test_evaluate_applies_settings_to_the_mission_task_only(capsys):
     assert all(s["success_rate"] == 0.0 for s in report["scenarios"].values())
     assert main(["evaluate", "--task", "goal", "--set", "max_cycles=20"]) == 2
     assert "--set applies to --task mission" in capsys.readouterr().err
+
+
+def test_settings_apply_together_in_any_order():
+    kwargs = mission_settings(["rules.designated_rescuer=rover_2", "num_rovers=3"])
+    assert MissionConfig(**kwargs).rules.designated_rescuer == "rover_2"
+    # Each alone would break LayoutConfig's loop_width_m < lane_spacing_m on the way.
+    kwargs = mission_settings(["layout.loop_width_m=6.0", "layout.lane_spacing_m=8.0"])
+    assert MissionConfig(**kwargs).layout.loop_width_m == 6.0
+    with pytest.raises(ValueError, match="set whole and field by field"):
+        mission_settings(["channel=None", "channel.latency_s=1"])
+    with pytest.raises(ValueError, match="designated_rescuer must be one of"):
+        mission_settings(["rules.designated_rescuer=rover_2"])

@@ -179,12 +179,20 @@ def test_last_line_broken_while_trapped_fails_with_reason():
     assert r.rewards["rover_0"] < 0
 
 
-def test_nearest_free_rover_answers():
-    layout = make_layout("high_centered", 3, "rover_1", np.random.default_rng(0))
+@pytest.mark.parametrize(
+    "designated, victim, answers",
+    [
+        (None, "rover_1", "rover_2"),  # the nearest
+        ("rover_0", "rover_1", "rover_0"),  # the designated one, though farther
+        ("rover_1", "rover_1", "rover_2"),  # the designated rover's own SOS goes to the nearest
+    ],
+)
+def test_the_nearest_or_the_designated_free_rover_answers(designated, victim, answers):
+    layout = make_layout("high_centered", 3, victim, np.random.default_rng(0))
     channel = Channel(
         ChannelConfig(latency_s=0.0, drop_probability=0.0, range_m=100.0), np.random.default_rng(1)
     )
-    rules = MissionRules()
+    rules = MissionRules(designated_rescuer=designated)
     m = Mission(
         layout.agents, layout.routes, channel, rules, RewardConfig(), (0.42, -0.42), "rear", "auto", DT
     )
@@ -203,8 +211,27 @@ def test_nearest_free_rover_answers():
             collided=np.zeros(3, dtype=bool),
         )
         assigned += m.step(inp).assignments
-    assert [a[0] for a in assigned] == ["rover_2"]
-    assert m.role == ["explorer", "victim", "rescuer"]
+    assert [a[0] for a in assigned] == [answers]
+    assert m.role[int(answers[-1])] == "rescuer" and m.role[1] == "victim"
+
+
+def test_a_designated_rescuer_must_be_a_rover_of_the_mission():
+    with pytest.raises(ValueError, match="designated_rescuer"):
+        MissionRules(designated_rescuer="rescuer")
+    layout = make_layout("high_centered", 2, "rover_1", np.random.default_rng(0))
+    channel = Channel(ChannelConfig(), np.random.default_rng(1))
+    with pytest.raises(ValueError, match="designated_rescuer must be one of"):
+        Mission(
+            layout.agents,
+            layout.routes,
+            channel,
+            MissionRules(designated_rescuer="rover_5"),
+            RewardConfig(),
+            (0.42, -0.42),
+            "rear",
+            "auto",
+            DT,
+        )
 
 
 def test_truncation_reason_names_the_unfinished_rescue():
