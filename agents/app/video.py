@@ -61,7 +61,7 @@ from rescue_env.sim.render import project
 DECK_SHAPE_INDEX = 1
 #: Vertical field of view of the 3-D view (deg) and its pitch (deg, looking down).
 FOV_DEG = 50.0
-PITCH_DEG = -30.0
+PITCH_DEG = -36.0
 #: The camera looks from behind the victim's starting heading, turned this far to its left (deg),
 #: so that the victim, the hazard ahead of it and a rescuer coming up its lane are all in view.
 YAW_OFFSET_DEG = -125.0
@@ -173,6 +173,7 @@ class FrameComposer:
         self.config = config if config is not None else VideoConfig()
         self.boxes = frame_boxes(self.config.width_px, self.config.height_px)
         self.scale = self.config.height_px / 720.0
+        self._band_px = int(38 * self.scale)  # the headline's band at the top of the 3-D view
         self.history: list[Snapshot] = []
         self.events: list[tuple[float, str]] = []
         self.timings_s = {"view": 0.0, "panels": 0.0}
@@ -277,27 +278,39 @@ class FrameComposer:
         """The TinyRenderer view at ``view_scale``, scaled to its panel, with labels, line and headline."""
         assert self._camera is not None
         _, _, w, h = self.boxes["view"]
-        rw, rh = max(16, round(w * self.config.view_scale)), max(16, round(h * self.config.view_scale))
+        # Only the part below the headline band is rendered: TinyRenderer's cost is per pixel.
+        band = self._band_px
+        scene_h = h - band
+        rw, rh = max(16, round(w * self.config.view_scale)), max(16, round(scene_h * self.config.view_scale))
         positions = np.array([rover.read_base()[0] for rover in env.rovers], dtype=float)
         target, distance, yaw = self._camera.aim(
             now.t_s, env.possible_agents, positions, now.yaw_rad, now.roles
         )
         sim = env.sim
         view = sim.view_matrix(target.tolist(), distance, yaw, PITCH_DEG, 0.0)
-        projection = sim.projection_matrix(FOV_DEG, w / h, 0.05, 80.0)
-        image = Image.fromarray(sim.camera_image(rw, rh, view, projection))
-        if (rw, rh) != (w, h):
-            image = image.resize((w, h), Image.Resampling.BILINEAR)
+        fov_deg = 2.0 * math.degrees(math.atan(math.tan(math.radians(FOV_DEG / 2.0)) * scene_h / h))
+        projection = sim.projection_matrix(fov_deg, w / scene_h, 0.05, 80.0)
+        scene = Image.fromarray(sim.camera_image(rw, rh, view, projection))
+        if (rw, rh) != (w, scene_h):
+            scene = scene.resize((w, scene_h), Image.Resampling.BILINEAR)
+        image = Image.new("RGB", (w, h))
+        image.paste(scene, (0, band))
         draw = Painter(image)
+
+        def to_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            uv, front = project(points, view, projection, w, scene_h)
+            return uv + np.array([0.0, band]), front
+
         for a, b, _ in env.tow_segments():
-            uv, front = project(np.stack([a, b]), view, projection, w, h)
+            uv, front = to_frame(np.stack([a, b]))
             if front.all():
                 draw.line([tuple(uv[0]), tuple(uv[1])], fill=TOW_RGB, width=max(2, int(4 * self.scale)))
-        tops = positions + np.array([0.0, 0.0, LABEL_HEIGHT_M])
-        uv, front = project(tops, view, projection, w, h)
+        uv, front = to_frame(positions + np.array([0.0, 0.0, LABEL_HEIGHT_M]))
         label_font = font(int(17 * self.scale), bold=True)
         shown = [
-            i for i in range(len(env.possible_agents)) if front[i] and 0 <= uv[i, 0] < w and 0 <= uv[i, 1] < h
+            i
+            for i in range(len(env.possible_agents))
+            if front[i] and 0 <= uv[i, 0] < w and band + 20 * self.scale <= uv[i, 1] < h
         ]
         texts = [f"{env.possible_agents[i]} ({now.roles[i]})" for i in shown]
         widths = [draw.textlength(text, font=label_font) for text in texts]
@@ -323,7 +336,7 @@ class FrameComposer:
         if not parts:
             done = all(phase == "done" for phase in now.phases)
             parts = ["every rover's route done" if done else "the rovers explore their routes"]
-        band = int(38 * self.scale)
+        band = self._band_px
         draw.rectangle([0, 0, width_px, band], fill=(0, 0, 0))
         text = "   |   ".join(parts)
         face = fitting_font(text, width_px - int(24 * self.scale), int(21 * self.scale), bold=True)

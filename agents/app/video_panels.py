@@ -318,7 +318,7 @@ class MapPanel:
         draw.line([tuple(centre), tuple(nose)], fill=(0, 0, 0), width=max(1, int(2 * self.scale)))
 
 
-def _runs(values: Sequence[str]) -> list[tuple[int, int]]:
+def _runs(values: Sequence) -> list[tuple[int, int]]:
     """(start, end) index pairs of the runs of equal values; each run reaches one past its end
     (to the next run's first point), so that the polylines join."""
     runs, start = [], 0
@@ -354,6 +354,7 @@ class StripChart:
             scale,
         )
         self._tension_max_n = 50.0
+        self._static: tuple[float, Image.Image] | None = None
         _, _, w, h = box
         self._left, self._right = int(92 * scale), w - int(14 * scale)
         top, bottom = int(34 * scale), h - int(34 * scale)
@@ -369,16 +370,15 @@ class StripChart:
         self, frame: Image.Image, history: Sequence[Snapshot], events: Sequence[tuple[float, str]]
     ) -> None:
         """Draw the axes, the traces up to ``history[-1]`` and ``events`` ((t s, label)) as ticks."""
-        x0, y0, w, h = self.box
-        panel = Image.new("RGB", (w, h), BACKGROUND_RGB)
+        x0, y0, _, _ = self.box
+        panel = self._background().copy()
         draw = Painter(panel)
         t0, t1 = self._span(history[-1].t_s)
         first = next((k for k, s in enumerate(history) if s.t_s >= t0), len(history) - 1)
         shown = history[max(first - 1, 0) :]
         t = np.array([s.t_s for s in shown])
         u = self._left + (t - t0) / (t1 - t0) * (self._right - self._left)
-        self._axes(draw, t0, t1)
-        self._legend(draw)
+        self._time_ticks(draw, t0, t1)
         self._alarm_bands(draw, shown, u)
         self._p_traces(draw, shown, u)
         tension = np.array([s.tension_n for s in shown])
@@ -408,7 +408,18 @@ class StripChart:
             draw.text((x + 23 * self.scale, y), text, fill=TEXT_RGB, font=small)
             x += 23 * self.scale + draw.textlength(text, font=small) + 16 * self.scale
 
-    def _axes(self, draw: Painter, t0: float, t1: float) -> None:
+    def _background(self) -> Image.Image:
+        """The legend, the frames, their labels and the threshold: drawn once per tension scale."""
+        if self._static is None or self._static[0] != self._tension_max_n:
+            _, _, w, h = self.box
+            image = Image.new("RGB", (w, h), BACKGROUND_RGB)
+            draw = Painter(image)
+            self._legend(draw)
+            self._axes(draw)
+            self._static = (self._tension_max_n, image)
+        return self._static[1]
+
+    def _axes(self, draw: Painter) -> None:
         small = font(int(13 * self.scale))
         for rows, label, top_text in ((self._p_rows, "P(entrapped)", "1"), (self._n_rows, "tow (N)", None)):
             draw.rectangle([self._left, rows[0], self._right, rows[1]], outline=GRID_RGB, width=1)
@@ -439,26 +450,30 @@ class StripChart:
             fill=ALARM_RGB,
             font=small,
         )
+        draw.text(
+            (self._right - int(110 * self.scale), self._n_rows[1] + 5 + int(14 * self.scale)),
+            "sim time (s)",
+            fill=DIM_RGB,
+            font=small,
+        )
+
+    def _time_ticks(self, draw: Painter, t0: float, t1: float) -> None:
+        small = font(int(13 * self.scale))
         step_s = 5.0 if self.window_s <= 60 else 10.0 * math.ceil(self.window_s / 120)
         bottom = self._n_rows[1]
         for tick in np.arange(math.ceil(t0 / step_s) * step_s, t1 + 1e-9, step_s):
             x = self._left + (tick - t0) / (t1 - t0) * (self._right - self._left)
             draw.line([(x, bottom), (x, bottom + 4)], fill=DIM_RGB, width=1)
             draw.text((x - 8 * self.scale, bottom + 5), f"{tick:.0f}", fill=DIM_RGB, font=small)
-        draw.text(
-            (self._right - int(110 * self.scale), bottom + 5 + int(14 * self.scale)),
-            "sim time (s)",
-            fill=DIM_RGB,
-            font=small,
-        )
 
     def _alarm_bands(self, draw: Painter, shown: Sequence[Snapshot], u: np.ndarray) -> None:
         """A red bar above the P panel where some rover's alarm is raised."""
-        raised = np.array([bool(np.any(s.alarm)) for s in shown])
+        raised = [bool(np.any(s.alarm)) for s in shown]
         top = self._p_rows[0]
-        for k in np.flatnonzero(raised):
-            x1 = u[k + 1] if k + 1 < len(u) else u[k] + 2
-            draw.rectangle([u[k], top - int(6 * self.scale), x1, top - 1], fill=ALARM_RGB)
+        for a, b in _runs(raised):  # one bar per run, not one per sample
+            if raised[a]:
+                x1 = u[b - 1] if b - a >= 2 or b < len(u) else u[a] + 2
+                draw.rectangle([u[a], top - int(6 * self.scale), x1, top - 1], fill=ALARM_RGB)
 
     def _p_traces(self, draw: Painter, shown: Sequence[Snapshot], u: np.ndarray) -> None:
         p = np.stack([s.p_entrapped for s in shown])
