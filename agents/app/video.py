@@ -81,7 +81,7 @@ EVENT_LABELS = {
     "failed": "{agent} failed",
 }
 #: Palette of the GIF preview: 64 colours by octree keep the role colours true and the text legible at
-#: 480 px (0.9 MB for the default demo; median cut, Pillow's default, turned the blues and yellows grey).
+#: 480 px (0.8 MB for the default demo; median cut, Pillow's default, turned the blues and yellows grey).
 GIF_COLOURS = 64
 #: Label height above a rover's centre (m).
 LABEL_HEIGHT_M = 0.45
