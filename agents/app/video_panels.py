@@ -205,6 +205,7 @@ class MapPanel:
         centre = (low + high) / 2.0
         self._origin = np.array([w / 2.0, self._title_h + usable_h / 2.0 + int(4 * scale)])
         self._centre = centre
+        self._fixed_labels: list[tuple[float, float, float, float]] = []
         self.background = self._draw_background(obstacles, routes, hazard_xy_m)
 
     def to_px(self, xy_m: np.ndarray) -> np.ndarray:
@@ -249,12 +250,10 @@ class MapPanel:
             if is_hazard:
                 u, v = self.to_px(np.asarray(ob.center_m))
                 below = max(p[1] for p in outline) - v
-                draw.text(
-                    (u - 30 * self.scale, v + below + 3 * self.scale),
-                    f"hazard: {ob.kind}",
-                    fill=ALARM_RGB,
-                    font=font(int(13 * self.scale)),
-                )
+                text, face = f"hazard: {ob.kind}", font(int(13 * self.scale))
+                xy = (u - 30 * self.scale, v + below + 3 * self.scale)
+                draw.text(xy, text, fill=ALARM_RGB, font=face)
+                self._fixed_labels.append((xy[0], xy[1], draw.textlength(text, font=face), 16 * self.scale))
         else:  # small rocks the rovers drive over: a dot each
             u, v = self.to_px(np.asarray(ob.center_m))
             r = max(1.0, ob.radius_m * self._px_per_m)
@@ -299,9 +298,10 @@ class MapPanel:
             )
             for (u, v), text in zip(centres, texts, strict=True)
         ]
-        for (left, top, _, _), shift, text, role in zip(
-            boxes, place_labels(boxes, 18 * self.scale), texts, now.roles, strict=True
-        ):
+        # The background's labels (the hazard's) go first, so that the rovers' labels move off them.
+        fixed = len(self._fixed_labels)
+        shifts = place_labels([*self._fixed_labels, *boxes], 18 * self.scale)[fixed:]
+        for (left, top, _, _), shift, text, role in zip(boxes, shifts, texts, now.roles, strict=True):
             draw.text((left, top + shift), text, fill=role_rgb(role), font=label_font, stroke_width=2)
         frame.paste(panel, (x0, y0))
 
