@@ -43,7 +43,9 @@ def test_dubins_paths_end_on_the_goal_and_lengths_agree(start, goal, radius):
     # A Dubins path is never shorter than the straight line between the poses.
     assert length >= np.hypot(*(goal[:2] - start[:2])) - 1e-9
     rel = np.array([*world_to_body(goal, start[:2]), start[2] - goal[2]])
-    assert dubins_length_m(rel, radius) == pytest.approx(length, abs=1e-9)
+    # The vectorised closed forms and the verified paths take different float routes (a frame change,
+    # acos near +-1 in the CCC words): equal to a relative 1e-9 of lengths up to ~30 m.
+    assert dubins_length_m(rel, radius) == pytest.approx(length, rel=1e-9, abs=1e-9)
 
 
 def test_a_goal_straight_ahead_is_one_straight_segment():
