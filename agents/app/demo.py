@@ -62,6 +62,7 @@ _TIMELINE_TEXT = {
     "done": "mission done",
     "line_broken": "line broke",
     "latch_missed": "latch missed",
+    "claw_slipped": "the claw slipped off the hook (re-latches)",
     "flipped": "flipped",
     "failed": "mission failed",
 }

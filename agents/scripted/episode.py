@@ -54,6 +54,7 @@ TIMELINE_EVENTS = (
     "done",
     "line_broken",
     "latch_missed",
+    "claw_slipped",
     "flipped",
     "failed",
 )
