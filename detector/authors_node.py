@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from detector.baselines import _Batched
 from detector.model import AUTHORS_MODEL, EntrapmentModel, get_model
 from detector.protocol import RoverSelection
 from detector.validation import (
@@ -110,14 +111,14 @@ class NodeEstimate:
         return (self.status == SLIPPING) | (self.status == MOVING)
 
 
-class AuthorsNodeDetector:
+class AuthorsNodeDetector(_Batched):
     """The deployed node (see the module docstring), batched over rovers, fed at the sensor rate.
 
     Args:
         model: the four densities and the weight ``R`` (default: the node's re-tuned model).
         decay: the decay filter's factor ``d``.
         window: ticks the decay filter holds.
-        node_rate_hz: the node's loop rate; it ticks on every ``update_interval_s * node_rate_hz``-th
+        node_rate_hz: the node's loop rate; it ticks on every ``1 / (node_rate_hz * update_interval_s)``-th
             sample, the first one included, using that sample (the latest it received).
         update_interval_s: the interval of the samples :meth:`update` is fed.
         prior_diverged, prior_moving: the node's initial posteriors.
@@ -142,7 +143,7 @@ class AuthorsNodeDetector:
         self.decay = open_unit_float("decay", decay)
         self.window = positive_int("window", window)
         self.node_rate_hz = positive_float("node_rate_hz", node_rate_hz)
-        self.update_interval_s = positive_float("update_interval_s", update_interval_s)
+        super().__init__(update_interval_s, 0.0)
         stride = 1.0 / (self.node_rate_hz * self.update_interval_s)
         if stride < 1 - 1e-9 or abs(stride - round(stride)) > 1e-6 * stride:
             raise ValueError(
@@ -156,24 +157,11 @@ class AuthorsNodeDetector:
         self._weights = self.decay ** np.arange(self.window)
         (r00, r01), (r10, r11) = self.model.weight
         self._r = np.array([[r00, r01], [r10, r11]], dtype=float)
-        self._shape: tuple[int, ...] | None = None
 
-    @property
-    def batch_shape(self) -> tuple[int, ...] | None:
-        return self._shape
-
-    def reset(self, rovers: RoverSelection | None = None) -> None:
-        """Forget all state (``rovers=None``), or restart the selected rovers."""
-        if rovers is None:
-            self._shape = None
-            return
-        if self._shape is None:
-            raise ValueError("reset(rovers=...) needs state; none exists before the first update")
+    def _restart(self, rovers: RoverSelection) -> None:
+        assert self._shape is not None
         index = np.zeros(self._shape, dtype=bool)
-        try:
-            index[rovers] = True
-        except IndexError as error:
-            raise ValueError(f"rovers={rovers!r} does not index batch shape {self._shape}: {error}") from None
+        index[rovers] = True
         self._start(index)
 
     def _allocate(self, shape: tuple[int, ...]) -> None:

@@ -181,3 +181,18 @@ def test_non_finite_input_names_the_stream():
     z = np.zeros((1, 3))
     with pytest.raises(ValueError, match="v_assumed"):
         node.update(np.full((1, 3), np.nan), z, z, z)
+
+
+def test_reset_restarts_the_selected_rovers_only():
+    trace = paper_like_trace(np.random.default_rng(4))
+    keys = ("v_assumed", "w_assumed", "v_measured", "w_measured")
+    node, fresh = AuthorsNodeDetector(), AuthorsNodeDetector()
+    for k in range(700, 800):
+        both = node.update(*(np.repeat(trace[key][k][None], 2, axis=0) for key in keys))
+    node.reset(rovers=[0])
+    for k in range(800, 850):
+        both = node.update(*(np.repeat(trace[key][k][None], 2, axis=0) for key in keys))
+        alone = fresh.update(*(trace[key][k][None] for key in keys))
+    assert both.p_diverged[0] == alone.p_diverged[0] and both.p_diverged[1] != alone.p_diverged[0]
+    with pytest.raises(ValueError, match="does not index"):
+        node.reset(rovers=[5])
