@@ -8,15 +8,7 @@ import pytest
 
 from agents.app.cli import DEBUG_VARIABLE, main
 from agents.learned import POLICY_DIR, SHIPPED_POLICY
-
-
-def _one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if not line.startswith("pybullet build time")]
-    assert len(lines) == 1 and lines[0].startswith("rover-rescue: error: "), err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
-    return lines[0]
+from tests.agents.app.cli_errors import one_line_error
 
 
 @pytest.mark.parametrize(
@@ -34,22 +26,22 @@ def test_bad_option_values_name_the_option(argv, fragments, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(argv)
     assert exit_.value.code == 2
-    _one_line_error(capsys, *fragments)
+    one_line_error(capsys, *fragments)
 
 
 def test_missing_corrupt_and_foreign_policy_files_are_named(tmp_path, capsys):
     missing = tmp_path / "does_not_exist.zip"
     assert main(["evaluate", "--policy", str(missing), "--episodes", "1"]) == 2
-    _one_line_error(capsys, str(missing), "does not exist")
+    one_line_error(capsys, str(missing), "does not exist")
     corrupt = tmp_path / "bad.zip"
     corrupt.write_bytes(b"not a zip")
     assert main(["evaluate", "--policy", str(corrupt), "--episodes", "1"]) == 2
-    _one_line_error(capsys, str(corrupt), "not a Stable-Baselines3 model")
+    one_line_error(capsys, str(corrupt), "not a Stable-Baselines3 model")
     half = tmp_path / "half.zip"  # SB3's metadata without the weights
     with zipfile.ZipFile(POLICY_DIR / f"{SHIPPED_POLICY}.zip") as src, zipfile.ZipFile(half, "w") as dst:
         dst.writestr("data", src.read("data"))
     assert main(["evaluate", "--policy", str(half), "--episodes", "1"]) == 2
-    _one_line_error(capsys, str(half), "cannot load")
+    one_line_error(capsys, str(half), "cannot load")
 
 
 def test_an_output_path_through_a_file_is_named(tmp_path, capsys):
@@ -57,7 +49,7 @@ def test_an_output_path_through_a_file_is_named(tmp_path, capsys):
     blocker.write_text("keep me")
     out = blocker / "run.npz"
     assert main(["record", "--scenario", "flat", "--duration", "0.5", "--out", str(out)]) == 2
-    _one_line_error(capsys, str(blocker))
+    one_line_error(capsys, str(blocker))
     assert blocker.read_text() == "keep me"
 
 
@@ -71,7 +63,7 @@ def test_an_output_path_through_a_file_is_named(tmp_path, capsys):
 def test_an_impossible_drive_is_one_line(tmp_path, capsys, options, named):
     argv = ["record", "--scenario", "flat", "--duration", "0.5", "--out", str(tmp_path / "r.npz"), *options]
     assert main(argv) == 2
-    _one_line_error(capsys, named)
+    one_line_error(capsys, named)
     assert not (tmp_path / "r.npz").exists()
 
 
@@ -90,10 +82,10 @@ def test_a_policy_for_other_spaces_and_bad_statistics_are_named(tmp_path, capsys
     foreign = tmp_path / "pendulum.zip"
     PPO("MlpPolicy", "Pendulum-v1", n_steps=16, batch_size=16, device="cpu").save(foreign)
     assert main(["evaluate", "--policy", str(foreign), "--episodes", "1"]) == 2
-    _one_line_error(capsys, str(foreign), "observation shape")
+    one_line_error(capsys, str(foreign), "observation shape")
     clone = tmp_path / "clone.zip"
     clone.write_bytes((POLICY_DIR / "approach_ppo.zip").read_bytes())
     stats = tmp_path / "clone_vecnormalize.pkl"
     stats.write_bytes(b"\x80\x04junk")
     assert main(["evaluate", "--task", "approach", "--policy", str(clone), "--episodes", "1"]) == 2
-    _one_line_error(capsys, str(stats), "VecNormalize")
+    one_line_error(capsys, str(stats), "VecNormalize")

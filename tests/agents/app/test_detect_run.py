@@ -7,16 +7,8 @@ import json
 import pytest
 
 from agents.app.cli import main
+from tests.agents.app.cli_errors import one_line_error
 from tests.rescue_env.data.bags.bag_factory import synthetic_rover_log, write_rover_bag, write_rover_csv
-
-
-def _one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if not line.startswith("pybullet build time")]
-    assert len(lines) == 1 and lines[0].startswith("rover-rescue: error: "), err
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +67,7 @@ def test_a_csv_with_a_column_map(tmp_path, capsys):
 def test_source_mistakes_are_one_line_naming_the_topic(tmp_path, capsys, foreign_bag, options, fragments):
     argv = ["detect", "run", "--input", str(foreign_bag), "--out", str(tmp_path / "out"), *options]
     assert main(argv) == 2
-    _one_line_error(capsys, *fragments)
+    one_line_error(capsys, *fragments)
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
@@ -83,14 +75,14 @@ def test_file_mistakes_are_one_line_naming_the_file(tmp_path, capsys):
     corrupt = tmp_path / "corrupt.mcap"
     corrupt.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 64)
     assert main(["detect", "run", "--input", str(corrupt), "--out", str(tmp_path / "o")]) == 2
-    _one_line_error(capsys, str(corrupt), "not a readable ROS bag")
+    one_line_error(capsys, str(corrupt), "not a readable ROS bag")
     missing = tmp_path / "missing.bag"
     assert main(["detect", "run", "--input", str(missing), "--out", str(tmp_path / "o")]) == 2
-    _one_line_error(capsys, str(missing))
+    one_line_error(capsys, str(missing))
     csv = write_rover_csv(tmp_path / "trial.csv", units=True)
     argv = ["detect", "run", "--input", str(csv), "--out", str(tmp_path / "o"), "--column", "speed=x"]
     assert main(argv) == 2
-    _one_line_error(capsys, "unknown column name 'speed'")
+    one_line_error(capsys, "unknown column name 'speed'")
     text = csv.read_text().replace("0.000000,0.000000", "inf,0.000000", 1)
     csv.write_text(text)
     argv = ["detect", "run", "--input", str(csv), "--out", str(tmp_path / "o"), "--assumed", "joints"]
@@ -106,7 +98,7 @@ def test_file_mistakes_are_one_line_naming_the_file(tmp_path, capsys):
     ]
     argv += ["--column", "yaw=heading"] + [f"--column=wheel_speed_{w}={w}" for w in ("fl", "fr", "rl", "rr")]
     assert main(argv) == 2
-    _one_line_error(capsys, "column 'x' (position_x) is inf in data row 1", "finite")
+    one_line_error(capsys, "column 'x' (position_x) is inf in data row 1", "finite")
 
 
 @pytest.mark.parametrize(
@@ -131,7 +123,7 @@ def test_record_refuses_a_name_of_another_format(tmp_path, capsys, out, fmt, fra
         fmt,
     ]
     assert main(argv) == 2
-    _one_line_error(capsys, fragment)
+    one_line_error(capsys, fragment)
     assert not list(tmp_path.iterdir())
 
 
@@ -139,6 +131,6 @@ def test_an_npz_log_takes_its_own_label_only(tmp_path, capsys):
     npz = synthetic_rover_log().save_npz(tmp_path / "log.npz")
     argv = ["detect", "run", "--input", str(npz), "--out", str(tmp_path / "out"), "--label", "bool:/x"]
     assert main(argv) == 2
-    _one_line_error(capsys, "an npz log's label is its entrapped_truth")
+    one_line_error(capsys, "an npz log's label is its entrapped_truth")
     assert main([*argv[:-1], "ranges:1-2", "--no-figure"]) == 0
     assert "label ranges:1-2" in capsys.readouterr().out
