@@ -35,7 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rescue_env.envs.approach import APPROACH_PHYSICS_RATE_HZ
-from rescue_env.envs.mission_env import mission_terrain_config
+from rescue_env.envs.scene import mission_terrain_config
 from rescue_env.mission.config import MissionConfig, fidelity_preset
 from rescue_env.mission.layout import make_layout
 from rescue_env.sim import rover as rover_module
