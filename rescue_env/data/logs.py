@@ -20,17 +20,30 @@ key                 shape     unit     meaning
 ``steer``           (T,)      1        steering command applied, in [-1, 1]
 ``measured_valid``  (T,)      bool     the reference's estimate is current (no dropout)
 ``entrapped_truth`` (T,)      bool     the paper's formal criterion on ground truth
+``stuck_truth``     (T,)      bool     physically stuck (optional; :mod:`rescue_env.sim.stuck_truth`)
 ``position``        (T, 3)    m        true world position of the chassis centre
 ``yaw``             (T,)      rad      true heading in the world frame
 ==================  ========  =======  ======================================================
 
 Floats are float64 and flags bool. Logs are detector-free: they hold sensors,
-commands and the ground-truth label only, so any detector can be replayed on
-them; the criterion's tolerances that produced ``entrapped_truth`` are in the
-metadata (:class:`LogMetadata`: scenario, seed, rover, rates, velocity
-reference, criterion tolerances, free-form extras), stored in the ``.npz`` as
-a JSON string under ``metadata`` next to the arrays. Loading and saving are
-bit-exact.
+commands and the ground-truth labels only, so any detector can be replayed on
+them; the criterion's tolerances that produced ``entrapped_truth`` and the
+thresholds that produced ``stuck_truth`` are in the metadata
+(:class:`LogMetadata`: scenario, seed, rover, rates, velocity reference,
+criterion tolerances, stuck thresholds, free-form extras), stored in the
+``.npz`` as a JSON string under ``metadata`` next to the arrays. Loading and
+saving are bit-exact.
+
+Two ground-truth labels. ``entrapped_truth`` is the formal criterion (wheels
+turning, body still): it is undefined once a rover stops its wheels.
+``stuck_truth`` is the physical label (a trap holds the body and it makes no
+progress, wheels turning or not), recorded from the simulator's contacts; a
+log from elsewhere (a CSV, a bag, a version-1 file) may have none, and then
+``"stuck_truth" in log`` is False and ``log.stuck_truth`` is None.
+
+Versions. ``SCHEMA_VERSION`` 2 added ``stuck_truth`` and the metadata's
+``stuck_criterion``; version-1 files still load (without them). Any other
+version is refused with an error naming it.
 
 A log reads like a mapping of its arrays (``log["v_assumed"]``), which is what
 :meth:`detector.evaluate.Episode.from_trace` takes.
@@ -62,7 +75,9 @@ __all__ = [
     "load_log",
 ]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Every schema version this code reads.
+READABLE_VERSIONS = (1, 2)
 _METADATA_KEY = "metadata"
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the earliest date a zip member can carry
 
@@ -92,10 +107,14 @@ LOG_FIELDS: tuple[LogField, ...] = (
     LogField("steer", (), np.float64, "1"),
     LogField("measured_valid", (), np.bool_, "bool"),
     LogField("entrapped_truth", (), np.bool_, "bool"),
+    LogField("stuck_truth", (), np.bool_, "bool"),
     LogField("position", (3,), np.float64, "m", _XYZ),
     LogField("yaw", (), np.float64, "rad"),
 )
 """The schema, in file and CSV column order."""
+
+#: Fields a log may lack (None on the log, no key in its file, no column in its CSV).
+OPTIONAL_FIELDS = frozenset({"stuck_truth"})
 
 _FIELDS = {f.name: f for f in LOG_FIELDS}
 _PER_ROVER = tuple(f for f in LOG_FIELDS if f.name != "t")
@@ -124,6 +143,8 @@ class LogMetadata:
 
     ``criterion`` takes e.g. ``dataclasses.asdict(detector.criteria.CriterionThresholds())``:
     ``{"eps0_mps": ..., "eps_ag_mps": ..., "eps_mg_mps": ..., "angular_scale_m": ...}``.
+    ``stuck_criterion`` holds the thresholds of the physical label, when the log has one
+    (:meth:`rescue_env.sim.stuck_truth.StuckTruthConfig.to_dict`); empty otherwise.
     ``extra`` is free-form JSON (terrain, hazard placement, sensor configurations...).
     """
 
@@ -136,6 +157,7 @@ class LogMetadata:
     rover: str = "rover_0"
     velocity_reference: str = "tracker"
     extra: Mapping[str, Any] = field(default_factory=dict)
+    stuck_criterion: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("scenario", "rover", "velocity_reference"):
@@ -154,11 +176,19 @@ class LogMetadata:
             if not isinstance(key, str):
                 raise ValueError(f"LogMetadata.criterion keys must be strings, got {key!r}")
             criterion[key] = _positive(f"LogMetadata.criterion[{key!r}]", value)
+        if not isinstance(self.stuck_criterion, Mapping):
+            raise ValueError(f"LogMetadata.stuck_criterion must be a mapping, got {self.stuck_criterion!r}")
+        stuck = {}
+        for key, value in self.stuck_criterion.items():
+            if not isinstance(key, str):
+                raise ValueError(f"LogMetadata.stuck_criterion keys must be strings, got {key!r}")
+            stuck[key] = _positive(f"LogMetadata.stuck_criterion[{key!r}]", value)
         if not isinstance(self.extra, Mapping):
             raise ValueError(f"LogMetadata.extra must be a mapping, got {self.extra!r}")
         extra = _json_ready("LogMetadata.extra", dict(self.extra))
         # Read-only views keep the frozen dataclass frozen all the way down (at the top level).
         object.__setattr__(self, "criterion", types.MappingProxyType(criterion))
+        object.__setattr__(self, "stuck_criterion", types.MappingProxyType(stuck))
         object.__setattr__(self, "extra", types.MappingProxyType(extra))
 
     def to_dict(self) -> dict[str, Any]:
@@ -173,19 +203,33 @@ class LogMetadata:
             "control_rate_hz": self.control_rate_hz,
             "velocity_reference": self.velocity_reference,
             "criterion": dict(self.criterion),
+            "stuck_criterion": dict(self.stuck_criterion),
             "extra": dict(self.extra),
         }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> LogMetadata:
+        """The metadata of a file of any readable version (version 1 had no ``stuck_criterion``)."""
         data = dict(data)
-        version = data.pop("schema_version", None)
-        if version != SCHEMA_VERSION:
-            raise ValueError(f"log metadata has schema_version {version!r}, this code reads {SCHEMA_VERSION}")
+        version = schema_version(data)
+        data.pop("schema_version")
+        if version == 1 and "stuck_criterion" in data:
+            raise ValueError("log metadata of schema_version 1 cannot have a stuck_criterion (added in 2)")
         try:
             return cls(**data)
         except TypeError as error:
             raise ValueError(f"log metadata does not match LogMetadata: {error}") from None
+
+
+def schema_version(metadata: Mapping[str, Any]) -> int:
+    """The ``schema_version`` of a log's metadata dict; ``ValueError`` unless this code reads it."""
+    version = metadata.get("schema_version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
+        raise ValueError(
+            f"log metadata has schema_version {version!r}; this code reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))} (a newer file needs a newer rover-rescue)"
+        )
+    return int(version)
 
 
 def _column_names(f: LogField) -> list[str]:
@@ -231,8 +275,9 @@ class RoverLog(Mapping[str, np.ndarray]):
     """One rover's log: the arrays of :data:`LOG_FIELDS` and their :class:`LogMetadata`.
 
     Construction validates shapes, dtypes, finiteness and strictly increasing
-    time, and stores read-only copies. ``log[key]`` returns an array; ``==``
-    compares bit for bit (arrays and metadata).
+    time, and stores read-only copies. ``log[key]`` returns an array (a
+    ``KeyError`` for an optional field the log lacks, which iteration skips);
+    ``==`` compares bit for bit (arrays and metadata).
     """
 
     t: np.ndarray
@@ -251,6 +296,7 @@ class RoverLog(Mapping[str, np.ndarray]):
     position: np.ndarray
     yaw: np.ndarray
     metadata: LogMetadata
+    stuck_truth: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.metadata, LogMetadata):
@@ -261,25 +307,35 @@ class RoverLog(Mapping[str, np.ndarray]):
             raise ValueError(f"RoverLog.t must be strictly increasing, it is not at sample {first}")
         object.__setattr__(self, "t", t)
         for spec in _PER_ROVER:
-            object.__setattr__(self, spec.name, _validated(spec.name, getattr(self, spec.name), t.size))
+            value = getattr(self, spec.name)
+            if value is None and spec.name in OPTIONAL_FIELDS:
+                continue
+            object.__setattr__(self, spec.name, _validated(spec.name, value, t.size))
 
     # Mapping over the arrays (not the metadata).
     def __getitem__(self, key: str) -> np.ndarray:
-        if key not in _FIELDS:
+        value = getattr(self, key) if key in _FIELDS else None
+        if value is None:
             raise KeyError(key)
-        return getattr(self, key)
+        return value
 
     def __iter__(self) -> Iterator[str]:
-        return iter(_FIELDS)
+        return iter(self._present())
 
     def __len__(self) -> int:
-        return len(_FIELDS)
+        return len(self._present())
+
+    def _present(self) -> tuple[str, ...]:
+        return tuple(k for k in _FIELDS if getattr(self, k) is not None)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RoverLog):
             return NotImplemented
-        return self.metadata.to_dict() == other.metadata.to_dict() and all(
-            self[k].dtype == other[k].dtype and np.array_equal(self[k], other[k]) for k in _FIELDS
+        keys = self._present()
+        return (
+            self.metadata.to_dict() == other.metadata.to_dict()
+            and keys == other._present()
+            and all(self[k].dtype == other[k].dtype and np.array_equal(self[k], other[k]) for k in keys)
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -303,7 +359,7 @@ class RoverLog(Mapping[str, np.ndarray]):
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {k: np.asarray(self[k]) for k in _FIELDS}
+        arrays = {k: np.asarray(self[k]) for k in self._present()}
         arrays[_METADATA_KEY] = np.array(json.dumps(self.metadata.to_dict(), sort_keys=True))
         method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
         with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", compression=method) as archive:
@@ -318,13 +374,15 @@ class RoverLog(Mapping[str, np.ndarray]):
         """Write one row per sample; the header row names each column with its unit.
 
         Floats are written with 17 significant digits (they read back exactly);
-        flags as 0/1. The metadata is not part of the CSV: the ``.npz`` is the
-        complete record.
+        flags as 0/1; an optional field the log lacks has no column. The
+        metadata is not part of the CSV: the ``.npz`` is the complete record.
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         header, columns, formats = [], [], []
         for spec in LOG_FIELDS:
+            if getattr(self, spec.name) is None:
+                continue
             header += [f"{name} [{spec.unit}]" for name in _column_names(spec)]
             data = self[spec.name].reshape(self.n_samples, -1)
             columns.append(data.astype(np.float64))
@@ -337,15 +395,30 @@ class RoverLog(Mapping[str, np.ndarray]):
 
 
 def load_log(path: str | Path) -> RoverLog:
-    """Read a log written by :meth:`RoverLog.save_npz`, validating it against the schema."""
+    """Read a log written by :meth:`RoverLog.save_npz` (schema version 1 or 2), validating it.
+
+    A version-1 file has no ``stuck_truth``: the log's is None.
+    """
     with np.load(Path(path), allow_pickle=False) as data:
         keys = set(data.files)
-        missing = [k for k in (*_FIELDS, _METADATA_KEY) if k not in keys]
-        unknown = sorted(keys - set(_FIELDS) - {_METADATA_KEY})
+        if _METADATA_KEY not in keys:
+            raise ValueError(f"{path}: not a rover log: no {_METADATA_KEY!r} key (keys {sorted(keys)})")
+        raw = json.loads(str(data[_METADATA_KEY]))
+        try:
+            version = schema_version(raw)
+        except ValueError as error:
+            raise ValueError(f"{path}: {error}") from None
+        known = set(_FIELDS) if version >= 2 else set(_FIELDS) - OPTIONAL_FIELDS
+        required = known - OPTIONAL_FIELDS
+        missing = [k for k in _FIELDS if k in required and k not in keys]
+        unknown = sorted(keys - known - {_METADATA_KEY})
         if missing or unknown:
-            raise ValueError(f"{path}: not a rover log: missing keys {missing}, unknown keys {unknown}")
-        metadata = LogMetadata.from_dict(json.loads(str(data[_METADATA_KEY])))
-        arrays = {k: data[k] for k in _FIELDS}
+            raise ValueError(
+                f"{path}: not a rover log of schema_version {version}: missing keys {missing}, "
+                f"unknown keys {unknown}"
+            )
+        metadata = LogMetadata.from_dict(raw)
+        arrays = {k: data[k] for k in _FIELDS if k in keys}
     return RoverLog(**arrays, metadata=metadata)
 
 
@@ -354,7 +427,8 @@ class LogRecorder:
 
     Every array passed to :meth:`append` has a leading rover axis, ``(n_rovers,
     ...)``, the shape the batched sensors return. Storage is preallocated and
-    doubles when full, so appending costs a copy per field.
+    doubles when full, so appending costs a copy per field. The optional
+    ``stuck_truth`` is given at every append or at none (the logs then lack it).
     """
 
     def __init__(self, n_rovers: int = 1, capacity: int = 1024) -> None:
@@ -366,6 +440,7 @@ class LogRecorder:
         self._capacity = int(capacity)
         self._allocate(self._capacity)
         self._size = 0
+        self._with_stuck: bool | None = None  # set by the first append
 
     def _allocate(self, capacity: int) -> None:
         self._t = np.empty(capacity)
@@ -384,6 +459,7 @@ class LogRecorder:
     def clear(self) -> None:
         """Forget all samples, keeping the storage."""
         self._size = 0
+        self._with_stuck = None
 
     def append(
         self,
@@ -403,6 +479,7 @@ class LogRecorder:
         entrapped_truth: np.ndarray,
         position: np.ndarray,
         yaw: np.ndarray,
+        stuck_truth: np.ndarray | None = None,
     ) -> None:
         """Record one sample of every rover; see the module docstring for units and frames."""
         t = float(t_s)
@@ -411,6 +488,12 @@ class LogRecorder:
         k = self._size
         if k and t <= self._t[k - 1]:
             raise ValueError(f"LogRecorder: t_s must increase, got {t!r} after {self._t[k - 1]!r}")
+        with_stuck = stuck_truth is not None
+        if k and with_stuck != self._with_stuck:
+            raise ValueError(
+                "LogRecorder: stuck_truth must be given at every append or at none "
+                f"({'given' if with_stuck else 'missing'} at sample {k})"
+            )
         if k == self._capacity:
             self._grow()
         values = {
@@ -429,6 +512,8 @@ class LogRecorder:
             "position": position,
             "yaw": yaw,
         }
+        if with_stuck:
+            values["stuck_truth"] = stuck_truth
         shapes, buffers = self._shapes, self._buffers
         for name, value in values.items():
             array = np.asarray(value)
@@ -442,6 +527,7 @@ class LogRecorder:
             buffer[k] = array
         self._t[k] = t
         self._size = k + 1
+        self._with_stuck = with_stuck
 
     def append_readings(
         self,
@@ -453,6 +539,7 @@ class LogRecorder:
         throttle: np.ndarray,
         steer: np.ndarray,
         entrapped_truth: np.ndarray,
+        stuck_truth: np.ndarray | None = None,
     ) -> None:
         """Record one sample straight from the batched sensors' readings."""
         self.append(
@@ -471,6 +558,7 @@ class LogRecorder:
             entrapped_truth=entrapped_truth,
             position=truth.position_m,
             yaw=truth.pose_xyyaw[:, 2],
+            stuck_truth=stuck_truth,
         )
 
     def _grow(self) -> None:
@@ -493,6 +581,8 @@ class LogRecorder:
             raise ValueError("LogRecorder.to_log: no samples recorded")
         n = self._size
         arrays = {name: buffer[:n, rover] for name, buffer in self._buffers.items()}
+        if not self._with_stuck:
+            del arrays["stuck_truth"]
         return RoverLog(t=self._t[:n], **arrays, metadata=metadata)
 
     def to_logs(self, metadata: Sequence[LogMetadata]) -> list[RoverLog]:

@@ -24,7 +24,11 @@ Labels. ``entrapped_truth`` is the paper's formal criterion on ground truth
 (:func:`detector.criteria.entrapment_truth`: true speed below ``eps0`` while
 the odometry exceeds it by more than ``eps_ag``), computed over the whole log
 at the end (it depends on each sample alone); the tolerances are stored in the
-log's metadata.
+log's metadata. ``stuck_truth`` is the physical label
+(:mod:`rescue_env.sim.stuck_truth`: a trap holds the body and it makes no
+progress): what holds each rover is read from the contacts after every sensor
+tick's physics, and the progress window runs over the logged positions at the
+end; its thresholds (``RecordingConfig.stuck``) are in the metadata too.
 
 :func:`record` is the one-call form for one rover; :func:`cli_record` serves
 ``rover-rescue record``; :func:`record_paper_trace` serves the paper replay's
@@ -70,6 +74,7 @@ from rescue_env.sim.sensors import (
     VisualOdometryConfig,
     make_velocity_reference,
 )
+from rescue_env.sim.stuck_truth import Hold, StuckTruth, StuckTruthConfig, holds, trap_floor_ids
 from rescue_env.sim.terrain import Terrain
 from rescue_env.sim.world import RoverStates, Scene, World
 
@@ -102,6 +107,7 @@ class RecordingConfig:
         criterion: tolerances of the formal criterion that labels ``entrapped_truth``.
             Default: :data:`detector.criteria.DEFAULT_THRESHOLDS` with the angular
             scale set to half the rover's length (see :func:`criterion_for`).
+        stuck: thresholds of the physical label ``stuck_truth``.
     """
 
     physics: PhysicsConfig = checked(None, instance_of(PhysicsConfig), default_factory=PhysicsConfig)
@@ -114,6 +120,7 @@ class RecordingConfig:
         None, instance_of(TrackerConfig, VisualOdometryConfig), default_factory=TrackerConfig
     )
     criterion: CriterionThresholds | None = checked(None, optional(instance_of(CriterionThresholds)))
+    stuck: StuckTruthConfig = checked(None, instance_of(StuckTruthConfig), default_factory=StuckTruthConfig)
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -165,10 +172,15 @@ class _Samples:
 
     def clear(self) -> None:
         self._windows: list[tuple] = []
+        self._holds: list[list[Hold]] = []  # per tick, per rover
         self._count = 0
 
     def __len__(self) -> int:
         return self._count
+
+    def add_holds(self, per_rover: list[Hold]) -> None:
+        """What held each rover at the tick just run (ticks in order, before their window)."""
+        self._holds.append(per_rover)
 
     def append(
         self,
@@ -185,7 +197,7 @@ class _Samples:
         self._count += ticks
 
     def arrays(self, rover: int) -> dict[str, np.ndarray]:
-        """Rover ``rover``'s samples as the log schema's arrays (all but ``entrapped_truth``)."""
+        """Rover ``rover``'s samples as the log schema's arrays (all but the two labels)."""
         ticks = len(self._windows[0][0])
 
         def joined(pick) -> np.ndarray:
@@ -211,6 +223,10 @@ class _Samples:
             "throttle": joined(lambda w: w[4][0, :, rover]),
             "steer": joined(lambda w: w[4][1, :, rover]),
         }
+
+    def held(self, rover: int) -> np.ndarray:
+        """(T,) bool: a trap held rover ``rover`` at each sample."""
+        return np.array([tick[rover] != Hold.NONE for tick in self._holds], dtype=bool)
 
 
 class ScenarioSimulation:
@@ -239,6 +255,7 @@ class ScenarioSimulation:
         self._ticks_per_control = round(cfg.sensor_rate_hz / cfg.control_rate_hz)
         self._settle_steps = round(cfg.settle_s * cfg.physics.rate_hz)
         self.instance: ScenarioInstance | None = None
+        self._floor_ids: frozenset[int] = frozenset()
         self._samples = _Samples()
         n = self.n_rovers
         self._throttle = np.zeros(n)
@@ -308,6 +325,7 @@ class ScenarioSimulation:
         starts = [instance.start_pose(i) for i in range(self.n_rovers)]
         self.world.reset(scene, starts, self._settle_steps, until_rest=True, keep_settled=True)
         self.instance = instance
+        self._floor_ids = trap_floor_ids(self.world.hazard, self.world.hazard_body_id)
         self._tick = 0
         self._cycle = 0
         _, _, sensor_seq = seed_streams(instance.seed)
@@ -353,10 +371,14 @@ class ScenarioSimulation:
         rate, ticks = self.config.sensor_rate_hz, self._ticks_per_control
         times = [(self._tick + k) / rate for k in range(1, ticks + 1)]
         self._tick += ticks
-        window = self.world.advance(times, self._substeps_per_tick)
+        window = self.world.advance(times, self._substeps_per_tick, after_tick=self._read_holds)
         self._samples.append(
             times, window.encoders, window.reference, window.truth, self._throttle, self._steer
         )
+
+    def _read_holds(self) -> None:
+        floors, stuck = self._floor_ids, self.config.stuck
+        self._samples.add_holds([holds(rover, floors, stuck) for rover in self.world.rovers])
 
     def run(self, duration_s: float) -> None:
         """Step until ``duration_s`` has passed since the reset (whole control periods)."""
@@ -388,13 +410,14 @@ class ScenarioSimulation:
             sensor_rate_hz=cfg.sensor_rate_hz,
             control_rate_hz=cfg.control_rate_hz,
             criterion=dataclasses.asdict(cfg.criterion),
+            stuck_criterion=cfg.stuck.to_dict(),
             rover=f"rover_{rover}",
             velocity_reference=cfg.velocity_reference_name,
             extra=extra,
         )
 
     def log(self, rover: int = 0) -> RoverLog:
-        """Rover ``rover``'s log since the reset, labelled with the formal criterion on ground truth."""
+        """Rover ``rover``'s log since the reset, with both labels (formal criterion, physical)."""
         if self.instance is None or len(self._samples) == 0:
             raise ValueError("nothing recorded yet: reset(instance) and step() first")
         if (
@@ -411,7 +434,12 @@ class ScenarioSimulation:
             arrays["w_true"],
             self.config.criterion,
         )
-        return RoverLog(**arrays, entrapped_truth=label.astype(bool), metadata=self._metadata(rover))
+        stuck = StuckTruth.label_log(
+            arrays["t"], arrays["position"], self._samples.held(int(rover)), self.config.stuck
+        )
+        return RoverLog(
+            **arrays, entrapped_truth=label.astype(bool), stuck_truth=stuck, metadata=self._metadata(rover)
+        )
 
     def logs(self) -> list[RoverLog]:
         """Every rover's log."""
@@ -472,7 +500,8 @@ def log_summary(log: Mapping[str, np.ndarray], tail_s: float = 2.0) -> dict[str,
     """A few figures that say what happened in a log (JSON-ready).
 
     ``tail_*`` figures are means over the last ``tail_s`` seconds: where the
-    rover ended up (driving, or stuck with its wheels turning).
+    rover ended up (driving, or stuck with its wheels turning). The
+    ``stuck_*`` figures (the physical label) are None for a log without it.
     """
     t = np.asarray(log["t"])
     truth = np.asarray(log["entrapped_truth"], dtype=bool)
@@ -480,6 +509,8 @@ def log_summary(log: Mapping[str, np.ndarray], tail_s: float = 2.0) -> dict[str,
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     xy = np.asarray(log["position"])[:, :2]
     onset = np.flatnonzero(truth)
+    stuck = np.asarray(log["stuck_truth"], dtype=bool) if "stuck_truth" in log else None
+    stuck_onset = np.flatnonzero(stuck) if stuck is not None else np.array([], dtype=int)
     return {
         "n_samples": int(t.size),
         "tail_s": float(tail_s),
@@ -491,16 +522,26 @@ def log_summary(log: Mapping[str, np.ndarray], tail_s: float = 2.0) -> dict[str,
         "tail_assumed_speed_mps": float(np.linalg.norm(np.asarray(log["v_assumed"])[tail], axis=1).mean()),
         "tail_measured_speed_mps": float(np.linalg.norm(np.asarray(log["v_measured"])[tail], axis=1).mean()),
         "tail_entrapped_fraction": float(truth[tail].mean()),
+        "stuck_fraction": float(stuck.mean()) if stuck is not None else None,
+        "first_stuck_s": float(t[stuck_onset[0]]) if stuck_onset.size else None,
     }
 
 
 def format_summary(name: str, summary: Mapping[str, Any]) -> str:
     """One line for a log summary."""
     first = summary["first_entrapped_s"]
+    stuck_first = summary.get("first_stuck_s")
+    stuck = summary.get("stuck_fraction")
+    stuck_text = (
+        ""
+        if stuck is None
+        else f"stuck {100 * stuck:5.1f}% (from {'-' if stuck_first is None else f'{stuck_first:.2f} s'})  "
+    )
     return (
         f"{name:<14} {summary['n_samples']:>5} samples {summary['duration_s']:6.1f} s  "
         f"path {summary['path_m']:5.2f} m  entrapped {100 * summary['entrapped_fraction']:5.1f}% "
-        f"(from {'-' if first is None else f'{first:.2f} s'})  last {summary['tail_s']:g} s: true "
+        f"(from {'-' if first is None else f'{first:.2f} s'})  {stuck_text}"
+        f"last {summary['tail_s']:g} s: true "
         f"{summary['tail_true_speed_mps']:.3f} m/s, odometry {summary['tail_assumed_speed_mps']:.3f} m/s"
     )
 

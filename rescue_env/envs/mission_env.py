@@ -82,7 +82,9 @@ was left unfinished.
 ## Infos
 
 Per agent, always: ``phase``, ``role``, ``p_entrapped``, ``alarm``, ``entrapped_truth`` (the formal
-criterion on ground truth), ``sos_received``, ``tow_force_n``, ``events`` (this step's list),
+criterion on ground truth), ``stuck_truth`` (physically stuck, wheels turning or not: from the
+contacts, reported only; :mod:`rescue_env.envs.truth_labels`), ``sos_received``, ``tow_force_n``,
+``events`` (this step's list),
 ``failure_reason`` (None or a string) and ``t_s`` (simulated time). No wall-clock values. With
 ``numeric_infos=True`` every value is a number, a bool or a fixed-shape array (phase and role as
 indices, events as counts, ``failed`` for the reason; :mod:`rescue_env.envs.numeric_infos`).
@@ -120,14 +122,15 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from detector.criteria import TruthCriterion
 from detector.validation import boolean
 from rescue_env.envs.actions import validate_actions
+from rescue_env.envs.agent_infos import agent_infos
 from rescue_env.envs.fault_injection import apply_faults, episode_reference
-from rescue_env.envs.numeric_infos import numeric_info
 from rescue_env.envs.onboard import Onboard
 from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
 from rescue_env.envs.seeding import EpisodeSeeds
 from rescue_env.envs.snapshots import EpisodeSnapshots
 from rescue_env.envs.tick_by_tick import tick_by_tick
 from rescue_env.envs.towing import TowRigs
+from rescue_env.envs.truth_labels import TruthLabels
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.layout import MissionLayout, make_layout
@@ -136,7 +139,6 @@ from rescue_env.mission.observation_builder import (
     ObservationBuilder,
     ObservationInputs,
     read_docking_sensor,
-    tow_link,
 )
 from rescue_env.mission.rules import moving_freely
 from rescue_env.mission.step_io import MissionInputs, MissionStep
@@ -146,6 +148,7 @@ from rescue_env.sim.rover import Rover
 from rescue_env.sim.rover_config import criterion_for
 from rescue_env.sim.scenario_kinds import mission_terrain_kind
 from rescue_env.sim.sensors import Encoders
+from rescue_env.sim.stuck_truth import StuckTruthConfig
 from rescue_env.sim.world import RoverStates, World, display_available, flipped
 
 ENV_ID = "RoverRescue/Mission-v0"
@@ -330,7 +333,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         self._alarm_state = np.zeros(n, dtype=bool)
         self._p = np.zeros((n, 3))
         self._p[:, 1] = 1.0  # a rover at rest is stationary
-        self._criterion = np.zeros(n, dtype=bool)
+        self._labels = TruthLabels(self.truth_criterion, world, state, StuckTruthConfig())
 
     # -- step -------------------------------------------------------------------------------------
 
@@ -371,9 +374,9 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         physics substep while a line is latched) and returns the sensors'
         windows; the detector and alarm then process the window in tick order,
         with the sensor-rate semantics of their per-tick methods (the SOS goes
-        out at the tick the alarm rises). Ground truth (the formal criterion and
-        the freed test) is read at the end of the step only: it feeds the
-        mission's phases, infos and rewards, which live at the control rate.
+        out at the tick the alarm rises). Ground truth (the formal criterion, the
+        physical label and the freed test) is read at the end of the step only: it
+        feeds the mission's phases, infos and rewards, which live at the control rate.
         """
         world, cfg = self._world, self.config
         tow = self._tow
@@ -388,15 +391,14 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         state = RoverStates.from_rows(window.states[-1])
         enc, ref = _last_tick(window.encoders), _last_tick(window.reference)
         tru = world.truth_now(state)
-        crit = self.truth_criterion.holds(enc.v_body_mps, enc.w_body_radps, tru.v_body_mps, tru.w_body_radps)
+        self._t_s = round(self._t_s + self.control_period_s, 9)
+        crit = self._labels.update(world, self._t_s, enc, tru)
         max_speed = cfg.rover_config.max_speed_mps
         commanded = [rover.last_command[0] * max_speed for rover in world.rovers]
         free = moving_freely(enc.v_body_mps, tru.v_body_mps, crit, cfg.rules, commanded)
-        self._t_s = round(self._t_s + self.control_period_s, 9)
         self._state, self._enc, self._ref, self._tru = state, enc, ref, tru
         self._alarm_state = trace.raised[-1].copy()
         self._p = np.array([estimate.p_diverged[-1], estimate.p_stationary[-1], estimate.p_entrapped[-1]]).T
-        self._criterion = crit
         return MissionInputs(
             t_s=self._t_s,
             alarm=self._alarm_state,
@@ -449,28 +451,20 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         return {a: obs32[i].copy() for i, a in enumerate(self.possible_agents) if a in self.agents}
 
     def _infos(self, events: dict[str, list[str]], failure: str | None) -> dict[str, dict]:
-        m = self._mission
-        rescuer_side = self.config.tow.rescuer_side
-        infos = {}
-        for i, a in enumerate(self.possible_agents):
-            if a not in self.agents:
-                continue
-            link = tow_link(m, i, rescuer_side)
-            infos[a] = {
-                "phase": str(m.phase[i]),
-                "role": str(m.role[i]),
-                "p_entrapped": float(self._p[i, 2]),
-                "alarm": bool(self._alarm_state[i]),
-                "entrapped_truth": bool(self._criterion[i]),
-                "sos_received": bool(m.sos_received[i]),
-                "tow_force_n": self._tow.force_on(i, link[0] if link is not None else None),
-                "events": [str(e) for e in events.get(a, [])],
-                "failure_reason": failure,
-                "t_s": float(self._t_s),
-            }
-        if self.numeric_infos:
-            return {a: numeric_info(info) for a, info in infos.items()}
-        return infos
+        return agent_infos(
+            self.possible_agents,
+            self.agents,
+            self._mission,
+            self._tow,
+            self.config.tow.rescuer_side,
+            self._p,
+            self._alarm_state,
+            self._labels,
+            events,
+            failure,
+            self._t_s,
+            self.numeric_infos,
+        )
 
     # -- the reference hot path, for tests and benchmarks --------------------------------------------
 

@@ -12,6 +12,7 @@ it. The keys:
 ``p_entrapped``     float      the rover's own detector posterior
 ``alarm``           bool       its alarm flag
 ``entrapped_truth`` bool       the formal criterion on ground truth
+``stuck_truth``     bool       physically stuck (:mod:`rescue_env.envs.truth_labels`)
 ``sos_received``    bool       it has heard an SOS
 ``tow_force_n``     float      tension of the line it is on (0 without one)
 ``events``          int64 (E)  this step's count of each event of
@@ -40,6 +41,7 @@ NUMERIC_INFO_KEYS: tuple[str, ...] = (
     "p_entrapped",
     "alarm",
     "entrapped_truth",
+    "stuck_truth",
     "sos_received",
     "tow_force_n",
     "events",
@@ -67,6 +69,7 @@ def numeric_info(info: dict[str, Any]) -> dict[str, Any]:
         "p_entrapped": float(info["p_entrapped"]),
         "alarm": bool(info["alarm"]),
         "entrapped_truth": bool(info["entrapped_truth"]),
+        "stuck_truth": bool(info["stuck_truth"]),
         "sos_received": bool(info["sos_received"]),
         "tow_force_n": float(info["tow_force_n"]),
         "events": event_counts(info["events"]),

@@ -24,7 +24,7 @@ _EPISODE_STATE = (
     "_tru",
     "_alarm_state",
     "_p",
-    "_criterion",
+    "_labels",
     "_last_outputs",
     "agents",
 )

@@ -266,6 +266,17 @@ class Rover:
                     load += cp[9] * cp[7][2]
         return max(0.0, load) / self._gravity_n if self._gravity_n > 0 else 0.0
 
+    def wheel_force_on_n(self, other_body_id: int) -> float:
+        """Total normal force (N) between the four wheels and another body (last physics step)."""
+        wheels = set(self.wheel_links)
+        return float(
+            sum(
+                cp[9]
+                for cp in self.sim.get_contact_points(bodyA=self.body_id, bodyB=other_body_id)
+                if cp[3] in wheels
+            )
+        )
+
     def chassis_contacts(self) -> dict[int, float]:
         """Bodies touching the chassis (not the wheels), with the total normal force (N) each."""
         out: dict[int, float] = {}

@@ -398,6 +398,7 @@ class World:
         times_s: Sequence[float],
         substeps_per_tick: int,
         before_substep: Callable[[], None] | None = None,
+        after_tick: Callable[[], None] | None = None,
     ) -> SensorWindow:
         """Run one sensor period of ``substeps_per_tick`` physics steps per tick time, then sense them.
 
@@ -407,6 +408,8 @@ class World:
             substeps_per_tick: physics steps per sensor tick.
             before_substep: called before every physics step (e.g. to apply tow-line forces, which
                 PyBullet clears after each step); without it each tick's steps run as one call.
+            after_tick: called after every tick's physics steps, while the contacts are that
+                tick's (e.g. to read a ground-truth label); it must only read the physics.
         """
         sim, n, ticks = self.sim, self.n, len(times_s)
         encoders, reference, _ = self.sensors
@@ -421,6 +424,8 @@ class World:
                     before_substep()
                     sim.step(1)
             values += self.read_values(every_tick or k == ticks - 1)
+            if after_tick is not None:
+                after_tick()
         raw = np.array(values).reshape(ticks, n, STATE_WIDTH)
         states = RoverStates.from_rows(raw)
         enc = encoders.measure_window(times_s, states.wheel_angle_rad, states.steer_angle_rad)

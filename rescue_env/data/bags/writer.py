@@ -21,6 +21,8 @@ simulation clock, from the first sample). The topics, ``R`` the rover's name
 - ``/tf`` (``tf2_msgs/msg/TFMessage``): ``world`` -> ``R/base_link``, the true pose;
 - ``/R/command`` (``std_msgs/msg/Float64MultiArray``): ``[throttle, steer]`` applied, in [-1, 1];
 - ``/R/truth/entrapped`` (``std_msgs/msg/Bool``): the formal criterion on ground truth (the label);
+- ``/R/truth/stuck`` (``std_msgs/msg/Bool``): the physical label, when the log has one
+  (``detect run --label bool:/R/truth/stuck`` scores against it);
 - ``/R/detector/posteriors`` (``std_msgs/msg/Float64MultiArray``):
   ``[P(diverged), P(stopped), P(entrapped)]``;
 - ``/R/detector/status`` (``std_msgs/msg/String``): the most probable status (``moving``...);
@@ -197,6 +199,7 @@ def _write_topics(
         "/tf": "tf2_msgs/msg/TFMessage",
         f"{ns}/command": "std_msgs/msg/Float64MultiArray",
         f"{ns}/truth/entrapped": "std_msgs/msg/Bool",
+        **({f"{ns}/truth/stuck": "std_msgs/msg/Bool"} if log.stuck_truth is not None else {}),
         EVENTS_TOPIC: "std_msgs/msg/String",
         METADATA_TOPIC: "std_msgs/msg/String",
     }
@@ -272,6 +275,8 @@ def _sample_messages(
         yield t, "/tf", sink.transform(t, "world", body, log.position[k], log.yaw[k])
         yield t, f"{ns}/command", sink.array("throttle|steer", (log.throttle[k], log.steer[k]))
         yield t, f"{ns}/truth/entrapped", sink.flag(log.entrapped_truth[k])
+        if log.stuck_truth is not None:
+            yield t, f"{ns}/truth/stuck", sink.flag(log.stuck_truth[k])
 
 
 def _detection_messages(

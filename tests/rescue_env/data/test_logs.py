@@ -219,10 +219,82 @@ def test_loading_something_else_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="schema_version"):
         load_log(tmp_path / "version.npz")
     np.savez(
-        tmp_path / "extra.npz", **random_arrays(5), metadata=np.array(json.dumps(wrong)), junk=np.zeros(1)
+        tmp_path / "extra.npz",
+        **random_arrays(5),
+        metadata=np.array(json.dumps(metadata().to_dict())),
+        junk=np.zeros(1),
     )
     with pytest.raises(ValueError, match="unknown keys \\['junk'\\]"):
         load_log(tmp_path / "extra.npz")
+
+
+# --------------------------------------------------------------------------- schema versions
+
+
+def version_1_file(path, n: int = 5):
+    """A file as schema version 1 wrote it: no stuck_truth, no stuck_criterion."""
+    arrays = {k: v for k, v in random_arrays(n).items() if k != "stuck_truth"}
+    meta = metadata().to_dict()
+    meta["schema_version"] = 1
+    del meta["stuck_criterion"]
+    np.savez(path, **arrays, metadata=np.array(json.dumps(meta)))
+    return arrays
+
+
+def test_version_2_round_trips_both_labels(tmp_path):
+    stuck = {"min_belly_load_fraction": 0.5, "progress_window_s": 0.5, "min_progress_m": 0.01}
+    log = RoverLog(**random_arrays(30, seed=4), metadata=metadata(stuck_criterion=stuck))
+    back = load_log(log.save_npz(tmp_path / "v2.npz"))
+    assert back == log and back.stuck_truth is not None
+    np.testing.assert_array_equal(back.stuck_truth, log.stuck_truth)
+    assert dict(back.metadata.stuck_criterion) == stuck
+    with np.load(tmp_path / "v2.npz") as data:
+        assert json.loads(str(data["metadata"]))["schema_version"] == 2
+    header = log.to_csv(tmp_path / "v2.csv").read_text().splitlines()[0].split(",")
+    assert header.index("stuck_truth [bool]") == header.index("entrapped_truth [bool]") + 1
+
+
+def test_a_version_1_file_still_loads_without_the_physical_label(tmp_path):
+    arrays = version_1_file(tmp_path / "v1.npz")
+    log = load_log(tmp_path / "v1.npz")
+    assert log.stuck_truth is None and "stuck_truth" not in log
+    assert list(log) == [f.name for f in LOG_FIELDS if f.name != "stuck_truth"]
+    with pytest.raises(KeyError):
+        log["stuck_truth"]
+    np.testing.assert_array_equal(log.entrapped_truth, arrays["entrapped_truth"])
+    assert dict(log.metadata.stuck_criterion) == {}
+    # Saved again it is a version-2 file without the column, and reads back equal.
+    assert load_log(log.save_npz(tmp_path / "again.npz")) == log
+    assert "stuck_truth" not in log.to_csv(tmp_path / "v1.csv").read_text().splitlines()[0]
+
+
+def test_unknown_versions_and_mixed_ones_are_refused(tmp_path):
+    for version in (0, 3, "2", None):
+        meta = metadata().to_dict() | {"schema_version": version}
+        np.savez(tmp_path / "v.npz", **random_arrays(5), metadata=np.array(json.dumps(meta)))
+        with pytest.raises(ValueError, match=f"schema_version {version!r}; this code reads versions 1, 2"):
+            load_log(tmp_path / "v.npz")
+    # A version-1 file cannot carry what version 2 added.
+    meta = metadata().to_dict() | {"schema_version": 1}
+    del meta["stuck_criterion"]
+    np.savez(tmp_path / "mixed.npz", **random_arrays(5), metadata=np.array(json.dumps(meta)))
+    with pytest.raises(ValueError, match="unknown keys \\['stuck_truth'\\]"):
+        load_log(tmp_path / "mixed.npz")
+    with pytest.raises(ValueError, match="stuck_criterion"):
+        LogMetadata.from_dict(metadata().to_dict() | {"schema_version": 1})
+
+
+def test_the_recorder_takes_the_physical_label_at_every_sample_or_none():
+    rng = np.random.default_rng(3)
+    recorder = LogRecorder(n_rovers=1)
+    without = {k: v for k, v in sample(rng, 1).items() if k != "stuck_truth"}
+    recorder.append(0.01, **without)
+    assert recorder.to_log(metadata()).stuck_truth is None
+    with pytest.raises(ValueError, match="stuck_truth must be given at every append or at none"):
+        recorder.append(0.02, **without, stuck_truth=np.array([True]))
+    recorder.clear()
+    recorder.append(0.01, **without, stuck_truth=np.array([True]))
+    np.testing.assert_array_equal(recorder.to_log(metadata()).stuck_truth, [True])
 
 
 def test_csv_has_a_header_with_units_and_reads_back_exactly(tmp_path):

@@ -18,6 +18,7 @@ INFO_KEYS = {
     "p_entrapped",
     "alarm",
     "entrapped_truth",
+    "stuck_truth",
     "sos_received",
     "tow_force_n",
     "events",

@@ -18,6 +18,7 @@ TYPES = {
     "p_entrapped": float,
     "alarm": bool,
     "entrapped_truth": bool,
+    "stuck_truth": bool,
     "sos_received": bool,
     "tow_force_n": float,
     "failed": bool,
@@ -39,6 +40,7 @@ def test_numeric_info_by_hand():
         "p_entrapped": np.float64(0.25),
         "alarm": np.bool_(False),
         "entrapped_truth": False,
+        "stuck_truth": np.bool_(True),
         "sos_received": True,
         "tow_force_n": 0.0,
         "events": ["sos_received", "collision", "collision"],
@@ -53,6 +55,7 @@ def test_numeric_info_by_hand():
     expected[EVENTS.index("collision")] = 2
     np.testing.assert_array_equal(out["events"], expected)
     assert out["sos_received"] and not out["failed"] and out["p_entrapped"] == 0.25
+    assert out["stuck_truth"] is True and out["entrapped_truth"] is False
     assert numeric_info({**info, "failure_reason": "flipped: rover_0 turned over"})["failed"]
 
 

@@ -92,3 +92,14 @@ def test_an_existing_bag_is_replaced_whole_and_a_bad_format_is_refused(tmp_path,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag", "run_ros2"]  # no partial files left
     with pytest.raises(ValueError, match="bag format must be one of bag, rosbag2, mcap"):
         write_log_bag(synthetic_log, tmp_path / "run.x", "x")
+
+
+def test_the_physical_label_has_its_own_topic_and_scores_a_run(tmp_path, physics_log):
+    assert physics_log.stuck_truth is not None and physics_log.stuck_truth.any()
+    path = save_log_bag(physics_log, tmp_path / "run.mcap", "mcap")
+    with BagFile(path) as bag:
+        assert bag.topics()["/rover_0/truth/stuck"] == ("std_msgs/msg/Bool", physics_log.n_samples)
+        stuck = np.array([msg.data for _, _, msg in bag.messages(["/rover_0/truth/stuck"])])
+    np.testing.assert_array_equal(stuck, physics_log.stuck_truth)
+    inp = detect_run(path, tmp_path / "out", label="bool:/rover_0/truth/stuck", figure=False)[1]
+    np.testing.assert_array_equal(inp.label == 1, physics_log.stuck_truth)
