@@ -2,9 +2,11 @@
 
 Each variation is a list of ``--set FIELD=VALUE`` settings, the syntax of
 ``rover-rescue demo --set`` (read by the same :func:`agents.app.settings.mission_settings`),
-run on both hazards for ``--seeds`` seeds (victim ``rover_1``) at each
-``--fidelity``. Printed per variation and hazard: success, median time to
-free, false SOS and the failure reasons; then the success over the matrix.
+run on both hazards for ``--seeds`` seeds (victim ``rover_1``; with two
+victims, the second drawn from the seed, each on its own hazard of the same
+kind) at each ``--fidelity``. Printed per variation and hazard: success (every
+victim freed), median time to free (over every victim), false SOS and the
+failure reasons; then the success over the matrix.
 
     python benchmarks/bench_robustness.py [--seeds 8] [--fidelity fast|default|both] [--workers 2]
         [--only NAME ...] [--json]
@@ -25,7 +27,8 @@ from agents.app.settings import mission_settings
 from agents.scripted.behaviours.team import ScriptedTeam
 from agents.scripted.episode import run_episode, summarize
 
-#: Name -> settings. Two victims in one episode is not in the matrix: the mission has one victim.
+#: Name -> settings. Two victims served in turn by one rescuer take about twice one rescue's time,
+#: so those variations get twice the default 180 s.
 VARIATIONS: dict[str, tuple[str, ...]] = {
     "defaults": (),
     "radio drop 0.3": ("channel.drop_probability=0.3",),
@@ -37,6 +40,8 @@ VARIATIONS: dict[str, tuple[str, ...]] = {
     "lane spacing 3x": ("layout.lane_spacing_m=15.0",),
     "3 rovers": ("num_rovers=3",),
     "4 rovers": ("num_rovers=4",),
+    "two victims": ("num_rovers=3", "num_victims=2", "max_cycles=3600"),
+    "two victims, 4 rovers": ("num_rovers=4", "num_victims=2", "max_cycles=3600"),
     "rough terrain": ("world.rock_density_per_m2=1.5", "world.rock_protrusion_m=(0.02, 0.045)"),
     "low friction": ("world.ground_friction=0.5",),
     "taller ridge, deeper trap": ("world.ridge_height_m=0.1", "world.trap_depth_m=0.1"),
@@ -56,9 +61,11 @@ def run(job: tuple[str, str, int, str]) -> dict:
         env.close()
     summary = summarize(record)
     keep = ("success", "time_to_free_s", "false_sos", "failure_reason")
-    return {"variation": name, "scenario": scenario, "seed": seed, "fidelity": fidelity} | {
-        k: summary[k] for k in keep
-    }
+    return (
+        {"variation": name, "scenario": scenario, "seed": seed, "fidelity": fidelity}
+        | {k: summary[k] for k in keep}
+        | {"times_to_free_s": [v["time_to_free_s"] for v in summary["victims"]]}
+    )
 
 
 def table(rows: list[dict]) -> list[dict]:
@@ -68,7 +75,7 @@ def table(rows: list[dict]) -> list[dict]:
     for key in keys:
         fidelity, name, scenario = key
         mine = [r for r in rows if (r["fidelity"], r["variation"], r["scenario"]) == key]
-        freed = [r["time_to_free_s"] for r in mine if r["time_to_free_s"] is not None]
+        freed = [t for r in mine for t in r["times_to_free_s"] if t is not None]
         failures = Counter(r["failure_reason"] or "no reason" for r in mine if not r["success"])
         out.append(
             {

@@ -200,17 +200,19 @@ def _run_mission(env, team, seed: int, writer: VideoRecorder | None, progress: b
 
 
 def _scenario_description(layout, cfg, seed: int) -> dict:
-    hazard = layout.hazard
+    hazards = [
+        {"kind": h.kind, "position_m": list(h.position_m), "yaw_rad": h.yaw_rad} for h in layout.hazards
+    ]
     return {
         "kind": layout.scenario,
         "seed": seed,
         "victim": layout.victim,
+        "victims": list(layout.victims),
         "terrain": cfg.terrain_kind,
         "fidelity": cfg.fidelity,
         "max_cycles": cfg.max_cycles,
-        "hazard": None
-        if hazard is None
-        else {"kind": hazard.kind, "position_m": list(hazard.position_m), "yaw_rad": hazard.yaw_rad},
+        "hazard": hazards[0] if hazards else None,
+        "hazards": hazards,
     }
 
 
@@ -261,14 +263,20 @@ def detector_description(cfg) -> dict:
 
 
 def format_timeline(summary: dict) -> str:
-    """The mission's events, one line each, with the detection delay on the alarm line."""
+    """The mission's events, one line each, with each victim's detection delay on its alarm line."""
     lines = ["timeline (simulated time):"]
-    onset = summary["entrapped_t_s"]
+    victims = {v["victim"]: v for v in summary.get("victims", ())}
+    # The (first) victim's alarm line uses the summary's own figures.
+    victims[summary["victim"]] = {
+        "entrapped_t_s": summary["entrapped_t_s"],
+        "alarm_t_s": summary["alarm_t_s"],
+    }
     for e in summary["events"]:
         text = _TIMELINE_TEXT.get(e["event"], e["event"])
-        if e["event"] == "sos_sent" and e["agent"] == summary["victim"] and onset is not None:
-            if math.isclose(e["t"], summary["alarm_t_s"] or -1):
-                text += f" (t + {e['t'] - onset:.1f} s after the entrapment)"
+        victim = victims.get(e["agent"])
+        if e["event"] == "sos_sent" and victim is not None and victim["entrapped_t_s"] is not None:
+            if math.isclose(e["t"], victim["alarm_t_s"] or -1):
+                text += f" (t + {e['t'] - victim['entrapped_t_s']:.1f} s after the entrapment)"
             else:
                 text = "SOS re-sent"
         lines.append(f"  t = {e['t']:6.1f} s  {e['agent']:<8} {text}")
@@ -301,6 +309,12 @@ def format_summary(summary: dict, out_dir: Path) -> str:
         + (" (the alarm rose before the criterion was sampled)" if summary["alarm_before_criterion"] else ""),
         f"  SOS to freed      {num(summary['sos_to_free_s'])}",
         f"  time to free      {num(summary['time_to_free_s'])}",
+        *(
+            f"  victim {v['victim']:<10} {'freed' if v['freed'] else 'NOT freed'}, "
+            f"time to free {num(v['time_to_free_s'])}, rescuer {v['rescuer'] or '-'}"
+            for v in summary.get("victims", ())
+            if len(summary["victims"]) > 1
+        ),
         f"  simulated         {num(summary['sim_time_s'])} in {summary['_wall_s']:.1f} s wall",
         f"  written to        {out_dir}/: " + ", ".join(f for f in files if f),
     ]

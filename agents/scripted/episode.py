@@ -8,7 +8,7 @@ tests, so all of them count the same way:
 * an SOS is **real** if the formal criterion (ground truth,
   ``infos["entrapped_truth"]``) held at a control step within
   ``truth_window_s`` before it, or if the rover sent it from the scenario's
-  hazard (its true centre within the hazard's radius). The second case is
+  hazard (its true centre within a hazard's radius). The second case is
   needed because the criterion is only sampled at the end of control steps:
   a rover still pitching on a ridge, or one whose alarm rose within a few
   samples, shows no criterion before its SOS, and after the SOS it stops its
@@ -23,7 +23,12 @@ tests, so all of them count the same way:
   ``detection_delay_s`` = alarm time - onset;
 * ``time_to_free_s`` = the victim's ``freed`` event - onset (the whole outage
   the rover suffered), ``sos_to_free_s`` = freed - alarm time (the rescue);
-* **success** = the mission terminated in phase ``done`` with no failure reason.
+* **success** = the mission terminated in phase ``done`` with no failure reason
+  (which needs every victim freed).
+
+The summary's top-level figures are the (first) victim's; ``victims`` has the
+same figures for each victim of the layout, with its rescuer (the rover freed
+with it) and whether it was freed.
 
 Times are simulated seconds (``infos["t_s"]`` at the end of the step in which
 the event happened). Nothing here reads wall-clock time, so a record and its
@@ -72,6 +77,9 @@ class EpisodeRecord:
     victim: str | None
     hazard_xy: tuple[float, float] | None = None
     hazard_radius_m: float = 0.0
+    victims: tuple[str, ...] = ()
+    #: Every hazard's centre and radius (m), the first one's as ``hazard_xy`` and ``hazard_radius_m``.
+    hazards: list[tuple[tuple[float, float], float]] = field(default_factory=list)
     t_s: list[float] = field(default_factory=list)
     est_pose: list[np.ndarray] = field(default_factory=list)
     true_pose: list[np.ndarray] = field(default_factory=list)
@@ -118,15 +126,18 @@ def run_episode(
     team.reset(base.known_map())
     layout = base.layout
     rec = EpisodeRecord(tuple(base.possible_agents), seed, layout.scenario, layout.victim)
-    if layout.hazard is not None:
-        rec.hazard_xy = tuple(float(v) for v in layout.hazard.position_m)
-        # The hazard's obstacle on the map is the one at its position; its radius bounds it.
+    rec.victims = tuple(layout.victims)
+    for placement in layout.hazards:
+        xy = (float(placement.position_m[0]), float(placement.position_m[1]))
+        # A hazard's obstacle on the map is the one at its position; its radius bounds it.
         radii = [
             ob.radius_m
             for ob in base.known_map()["obstacles"]
-            if math.hypot(ob.center_m[0] - rec.hazard_xy[0], ob.center_m[1] - rec.hazard_xy[1]) < 1e-6
+            if math.hypot(ob.center_m[0] - xy[0], ob.center_m[1] - xy[1]) < 1e-6
         ]
-        rec.hazard_radius_m = float(max(radii, default=0.0))
+        rec.hazards.append((xy, float(max(radii, default=0.0))))
+    if rec.hazards:
+        rec.hazard_xy, rec.hazard_radius_m = rec.hazards[0]
     _record(rec, base, observations, infos)
     if on_step is not None:
         on_step(env, 0)
@@ -228,9 +239,9 @@ def victim_episodes(rec: EpisodeRecord, truth_window_s: float = 5.0) -> list[dic
                 t_sos = float(t[k])
                 window = (t >= t_sos - truth_window_s - 1e-9) & (t <= t_sos + 1e-9)
                 criterion = bool(truth[window, i].any())
-                at_hazard = rec.hazard_xy is not None and (
-                    math.hypot(true_pose[k, i, 0] - rec.hazard_xy[0], true_pose[k, i, 1] - rec.hazard_xy[1])
-                    <= rec.hazard_radius_m
+                at_hazard = any(
+                    math.hypot(true_pose[k, i, 0] - xy[0], true_pose[k, i, 1] - xy[1]) <= radius
+                    for xy, radius in _hazards(rec)
                 )
                 onset = None
                 for e in rec.events:
@@ -252,6 +263,47 @@ def victim_episodes(rec: EpisodeRecord, truth_window_s: float = 5.0) -> list[dic
                     }
                 )
             was_victim = is_victim
+    return out
+
+
+def _hazards(rec: EpisodeRecord) -> list[tuple[tuple[float, float], float]]:
+    """Every hazard of a record (a record filled by hand may give ``hazard_xy`` alone)."""
+    if rec.hazards:
+        return rec.hazards
+    return [(rec.hazard_xy, rec.hazard_radius_m)] if rec.hazard_xy is not None else []
+
+
+def victim_summaries(rec: EpisodeRecord, victims: list[dict]) -> list[dict]:
+    """Per victim of the layout: onset, alarm, delay, time to free, its rescuer and whether it was freed.
+
+    ``victims`` is :func:`victim_episodes` of ``rec``; a victim's figures come from its first real
+    SOS. Its rescuer is the rover that was freed with it (``None`` before it is freed, or when it
+    freed itself).
+    """
+    out = []
+    for name in rec.victims or ((rec.victim,) if rec.victim is not None else ()):
+        mine = next((v for v in victims if v["real"] and v["agent"] == name), None)
+        row: dict = {"victim": name, "rescuer": None, "freed": False}
+        row.update(dict.fromkeys(("entrapped_t_s", "alarm_t_s", "detection_delay_s", "time_to_free_s")))
+        row["sos_to_free_s"] = None
+        if mine is not None:
+            onset, freed = mine["onset_t_s"], mine["freed_t_s"]
+            row.update(entrapped_t_s=onset, alarm_t_s=mine["sos_t_s"], freed=freed is not None)
+            if onset is not None:
+                row["detection_delay_s"] = round(mine["sos_t_s"] - onset, 6)
+            if freed is not None:
+                row["sos_to_free_s"] = round(freed - mine["sos_t_s"], 6)
+                if onset is not None:
+                    row["time_to_free_s"] = round(freed - onset, 6)
+                row["rescuer"] = next(
+                    (
+                        e["agent"]
+                        for e in rec.events
+                        if e["event"] == "freed" and e["agent"] != name and math.isclose(e["t"], freed)
+                    ),
+                    None,
+                )
+        out.append(row)
     return out
 
 
@@ -277,6 +329,7 @@ def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
     onset_any = None
     if rec.victim is not None:
         onset_any = first_event(rec, rec.victim, "entrapped")
+    per_victim = victim_summaries(rec, victims)
     events = [
         {"t": round(e["t"], 6), "agent": e["agent"], "event": e["event"]}
         for e in rec.events
@@ -298,5 +351,7 @@ def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
         "sos_to_free_s": sos_to_free,
         "towed": any(e["event"] == "latched" for e in rec.events),
         "false_sos": sum(1 for v in victims if not v["real"]),
+        "victims": per_victim,
+        "victims_freed": sum(v["freed"] for v in per_victim),
         "events": events,
     }

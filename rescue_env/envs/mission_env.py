@@ -3,14 +3,14 @@
 ## Description
 
 Two (or more) AutoKrawler-like rovers explore their routes on flat or rocky ground. In a hazard
-scenario one of them, the victim, drives onto a ridge that high-centres it or into a trap where its
-wheels dig, and gets stuck through contacts and friction alone. Its onboard Naive Bayes detector
-notices that its wheel odometry and its reference sensor disagree while it is not moving; the alarm
-raises an SOS that travels through a lossy, delayed, range-limited radio channel with its estimated
-position. The nearest free rover receives it and becomes the rescuer: it must drive to the victim,
-bring the claw on its rear tow point to the victim's tow point, latch, and pull the victim free with
-the winch or by driving away. Once the victim moves again under its own wheels, the line is released
-and both resume exploring.
+scenario one of them (or ``num_victims``, each on its own hazard), the victim, drives onto a ridge
+that high-centres it or into a trap where its wheels dig, and gets stuck through contacts and
+friction alone. Its onboard Naive Bayes detector notices that its wheel odometry and its reference
+sensor disagree while it is not moving; the alarm raises an SOS that travels through a lossy,
+delayed, range-limited radio channel with its estimated position. The nearest free rover receives it
+and becomes the rescuer: it must drive to the victim, bring the claw on its rear tow point to the
+victim's tow point, latch, and pull the victim free with the winch or by driving away. Once the
+victim moves again under its own wheels, the line is released and both resume exploring.
 
 This module is the PettingZoo layer. The physics runs on a :class:`~rescue_env.sim.world.World`, the
 mission logic in :mod:`rescue_env.mission.mission`, the layout in :mod:`rescue_env.mission.layout`, the
@@ -73,11 +73,11 @@ for ``settle_s`` before the first observation.
 
 ## Episode End
 
-Termination (every agent at once): mission success (phase ``done``: both rovers made 1 m of route
-progress after the line's release) or an unrecoverable failure (a flip, the last tow line broken
-while the victim is still trapped); ``infos[agent]["failure_reason"]`` says which. Truncation at
-``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then tells whether a rescue
-was left unfinished.
+Termination (every agent at once): mission success (phase ``done``: for every victim, both rovers of
+its rescue made 1 m of route progress after the line's release) or an unrecoverable failure (a flip,
+the last tow line broken while the victim is still trapped); ``infos[agent]["failure_reason"]`` says
+which. Truncation at ``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then
+tells whether a rescue was left unfinished.
 
 ## Infos
 
@@ -96,9 +96,8 @@ indices, events as counts, ``failed`` for the reason; :mod:`rescue_env.envs.nume
 fidelity="fast")``. ``RoverRescueEnv(env_config)`` takes the fields as one mapping (RLlib's
 ``EnvContext``); ``render_mode``, ``config``, ``render_config`` and ``numeric_infos`` are keyword-only
 (``numeric_infos`` may also come in the mapping).
-``reset(seed=..., options={"scenario": ..., "victim": ..., "start": "lanes" | "behind_victim"})``
-overrides the scenario, victim and start layout for one episode ("behind_victim" starts the nearest
-other rover 1 m behind the victim on its lane, facing away from it, ready to back in and dock).
+``reset(seed=..., options={"scenario": ..., "victim": ..., "victims": ..., "start": ...})`` overrides
+the scenario, victims and start layout for one episode (:mod:`rescue_env.envs.reset_options`).
 
 ## Version History
 
@@ -125,7 +124,8 @@ from rescue_env.envs.actions import validate_actions
 from rescue_env.envs.agent_infos import agent_infos
 from rescue_env.envs.fault_injection import apply_faults, episode_reference
 from rescue_env.envs.onboard import Onboard
-from rescue_env.envs.scene import behind_victim, height_patch, layout_starts, mission_scene
+from rescue_env.envs.reset_options import EpisodeOptions
+from rescue_env.envs.scene import height_patch, layout_starts, mission_scene
 from rescue_env.envs.seeding import EpisodeSeeds
 from rescue_env.envs.snapshots import EpisodeSnapshots
 from rescue_env.envs.tick_by_tick import tick_by_tick
@@ -133,7 +133,7 @@ from rescue_env.envs.towing import TowRigs
 from rescue_env.envs.truth_labels import TruthLabels
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.config import MissionConfig
-from rescue_env.mission.layout import MissionLayout, make_layout
+from rescue_env.mission.layout import MissionLayout
 from rescue_env.mission.mission import Mission
 from rescue_env.mission.observation_builder import (
     ObservationBuilder,
@@ -152,8 +152,6 @@ from rescue_env.sim.stuck_truth import StuckTruthConfig
 from rescue_env.sim.world import RoverStates, World, display_available, flipped
 
 ENV_ID = "RoverRescue/Mission-v0"
-RESET_OPTIONS = ("scenario", "victim", "start")
-STARTS = ("lanes", "behind_victim")
 
 
 class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
@@ -232,27 +230,16 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         cfg = self.config
-        options = dict(options or {})
-        # PettingZoo's API tests probe reset(options={"options": 1}): that one key is accepted and ignored.
-        unknown = sorted(set(options) - set(RESET_OPTIONS) - {"options"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
-        scenario = options.get("scenario", cfg.scenario)
-        victim = options.get("victim", cfg.victim)
-        start = options.get("start", "lanes")
-        if start not in STARTS:
-            raise ValueError(f"reset option 'start' must be one of {STARTS}, got {start!r}")
+        episode = EpisodeOptions.parse(cfg, dict(options or {}))
         streams = self._seeds.episode(seed, 6)
         terrain_seq, layout_seq, encoder_seq, reference_seq, channel_seq, docking_seq = streams
-        terrain_kind = str(mission_terrain_kind(scenario, cfg.terrain))
+        terrain_kind = str(mission_terrain_kind(episode.scenario, cfg.terrain))
         terrain_seed = (
             cfg.terrain_seed if cfg.terrain_seed is not None else int(terrain_seq.generate_state(1)[0])
         )
         if terrain_kind == "flat":
             terrain_seed = 0  # flat ground has no shape to draw: keep the world across seeds
-        layout = make_layout(scenario, self._n, victim, np.random.default_rng(layout_seq), cfg.layout)
-        if start == "behind_victim":
-            layout = behind_victim(layout)
+        layout = episode.layout(cfg, np.random.default_rng(layout_seq))
         self._layout = layout
         self._load_world(layout, terrain_kind, terrain_seed)
         self._start_episode(layout, encoder_seq, reference_seq, channel_seq, docking_seq)
@@ -317,6 +304,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
             cfg.tow.rescuer_side,
             cfg.tow.victim_side,
             self.control_period_s,
+            victims=layout.victims,
         )
         self._tow = TowRigs(world.rovers, cfg.tow)
         self._cycle = 0

@@ -1,4 +1,4 @@
-"""The physical scene of a mission episode: its ground and hazard, from the mission's layout."""
+"""The physical scene of a mission episode: its ground and hazards, from the mission's layout."""
 
 from __future__ import annotations
 
@@ -31,9 +31,9 @@ def make_hazard(placement: HazardPlacement, world: WorldConfig | None = None):
 
 
 def mission_terrain_config(
-    cfg: MissionConfig, layout: MissionLayout, terrain_kind: str, hazard
+    cfg: MissionConfig, layout: MissionLayout, terrain_kind: str, hazard, more_hazards: tuple = ()
 ) -> TerrainConfig:
-    """The ground of a mission: flat, or rocky over the lanes with starts, routes and hazard kept clear.
+    """The ground of a mission: flat, or rocky over the lanes with starts, routes and hazards kept clear.
 
     Only un-jittered lane geometry enters (nominal starts, routes), so the same
     ``terrain_seed`` gives the same ground whatever the episode seed.
@@ -45,8 +45,8 @@ def mission_terrain_config(
     points = np.concatenate([np.asarray(r) for r in layout.routes])
     lo, hi = points.min(axis=0) - 2.0, points.max(axis=0) + 2.0
     keep = [(float(lc.start_x_m), float(r[0, 1]), 1.2) for r in layout.routes]
-    if hazard is not None:
-        keep.append((float(hazard.position_m[0]), float(hazard.position_m[1]), float(hazard.clear_radius_m)))
+    for h in (hazard, *more_hazards) if hazard is not None else ():
+        keep.append((float(h.position_m[0]), float(h.position_m[1]), float(h.clear_radius_m)))
     segments = []
     for r in layout.routes:
         for k in range(len(r)):
@@ -64,9 +64,10 @@ def mission_terrain_config(
 
 
 def mission_scene(cfg: MissionConfig, layout: MissionLayout, terrain_kind: str, terrain_seed: int) -> Scene:
-    """The world a mission episode runs in."""
-    hazard = make_hazard(layout.hazard, cfg.world) if layout.hazard is not None else None
-    return Scene(mission_terrain_config(cfg, layout, terrain_kind, hazard), terrain_seed, hazard)
+    """The world a mission episode runs in: one hazard per victim of the layout."""
+    hazards = tuple(make_hazard(placement, cfg.world) for placement in layout.hazards)
+    hazard, more = (hazards[0], hazards[1:]) if hazards else (None, ())
+    return Scene(mission_terrain_config(cfg, layout, terrain_kind, hazard, more), terrain_seed, hazard, more)
 
 
 def layout_starts(layout: MissionLayout) -> list[Start]:
@@ -78,11 +79,11 @@ def layout_starts(layout: MissionLayout) -> list[Start]:
 
 
 def behind_victim(layout: MissionLayout) -> MissionLayout:
-    """Start the nearest other rover behind the victim on its lane, facing away from it."""
+    """Start the nearest rover that is no victim behind the (first) victim on its lane, facing away."""
     if layout.victim is None:
         raise ValueError("reset option start='behind_victim' needs a hazard scenario (a victim)")
     v = layout.agents.index(layout.victim)
-    others = [i for i in range(len(layout.agents)) if i != v]
+    others = [i for i, a in enumerate(layout.agents) if a not in layout.victims]
     r = min(others, key=lambda i: (abs(layout.start_xy_m[i, 1] - layout.start_xy_m[v, 1]), i))
     xy = layout.start_xy_m.copy()
     yaw = layout.start_yaw_rad.copy()
@@ -94,8 +95,9 @@ def behind_victim(layout: MissionLayout) -> MissionLayout:
 def height_patch(world: World, size: int, spacing_m: float) -> HeightPatch:
     """The height-patch sampler of a built world; a hazard with a shaped top counts by its profile."""
     profiles, skip = [], set()
-    if world.hazard is not None and world.hazard.has_profile:
-        profiles.append(world.hazard.profile_at)
-        skip.add(world.hazard_body_id)
+    for hazard, body_id in zip(world.hazards, world.hazard_body_ids, strict=True):
+        if hazard.has_profile:
+            profiles.append(hazard.profile_at)
+            skip.add(body_id)
     assert world.terrain is not None
     return HeightPatch(world.terrain, size, spacing_m, profiles, skip)

@@ -104,5 +104,5 @@ class EpisodeSnapshots:
     def _physical_memo(self) -> dict[int, Any]:
         """Objects a deep copy of the episode must share, not copy: the world and what it holds."""
         world = self._world
-        shared: list[Any] = [world, world.sim, world.terrain, world.hazard, *world.rovers]
+        shared: list[Any] = [world, world.sim, world.terrain, *world.hazards, *world.rovers]
         return {id(obj): obj for obj in shared if obj is not None}

@@ -1,8 +1,8 @@
 """The mission environment's configuration: one frozen dataclass with documented defaults.
 
 ``rescue_env.parallel_env(**overrides)`` builds a :class:`MissionConfig` from
-keyword overrides; ``reset(options={"scenario": ..., "victim": ...})`` overrides
-the scenario and victim per episode. Sub-configurations left as ``None`` are
+keyword overrides; ``reset(options={"scenario": ..., "victim": ..., "victims": ...})``
+overrides the scenario and victims per episode. Sub-configurations left as ``None`` are
 taken from the fidelity preset (:func:`fidelity_preset`).
 
 Fidelity presets:
@@ -37,11 +37,12 @@ from detector.validation import (
     optional,
     positive_float,
     positive_int,
+    tuple_of,
     validate_fields,
 )
 from rescue_env.mission.comms import ChannelConfig
 from rescue_env.mission.faults import FaultConfig
-from rescue_env.mission.layout import LayoutConfig, agent_names
+from rescue_env.mission.layout import HAZARD_KINDS, LayoutConfig, agent_names, check_victims, victim_count
 from rescue_env.mission.rules import MissionRules, RewardConfig
 from rescue_env.mission.world_config import WorldConfig
 from rescue_env.sim.physics_config import PhysicsConfig
@@ -122,13 +123,23 @@ class MissionConfig:
         terrain_seed: fixes the terrain across episodes (fast resets: the
             world is rebuilt only when the terrain or hazard changes); ``None``
             draws it from each reset's seed.
-        victim: the rover that meets the hazard; ``None`` = chosen from the seed.
+        victim: the rover that meets the (first) hazard; ``None`` = chosen from the seed.
+        victims: every rover that meets a hazard, in order, each on its own lane (the first is
+            the one ``victim`` would name); ``None`` = ``victim`` and the rest chosen from the
+            seed. Set ``victim`` or ``victims``, not both.
+        num_victims: rovers that meet a hazard, each its own, in one episode; ``None`` =
+            ``len(victims)``, else 1. At most ``num_rovers - 1``, so a rover is free to rescue;
+            one rescuer can serve several victims in turn (see ``max_cycles``).
+        victim_hazards: per victim, the hazard kind it meets (``"high_centered"`` or
+            ``"jiggling"``); ``None`` = the scenario's hazard for every victim. The flat and
+            rocky scenarios place no hazard and no victim whatever the victim fields say.
         control_rate_hz: policy steps per simulated second (10 Hz).
         sensor_rate_hz: encoder / reference sensor / detector rate; ``None``
             = the preset's (100 Hz, the paper's 10 ms samples; 50 Hz fast);
             must divide the physics rate, and the control rate must divide it.
         max_cycles: control steps before truncation; the default (1800 = 180 s)
-            leaves room for entrapment, detection, approach, tow and resume.
+            leaves room for entrapment, detection, approach, tow and resume of one
+            victim; a rescuer serving two victims in turn needs about twice as long.
         fidelity: ``"default"`` or ``"fast"`` (see the module docstring).
         physics, rover: override the preset's physics / rover configuration.
         encoder, tracker, visual_odometry: sensor configurations; ``None``
@@ -173,6 +184,11 @@ class MissionConfig:
     terrain: str | None = checked(None, optional(one_of(*TERRAIN_KINDS)))
     terrain_seed: int | None = checked(None, optional(non_negative_int))
     victim: str | None = None
+    victims: tuple[str, ...] | None = checked(None, optional(tuple_of(instance_of(str), min_length=1)))
+    num_victims: int | None = checked(None, optional(positive_int))
+    victim_hazards: tuple[str, ...] | None = checked(
+        None, optional(tuple_of(one_of(*HAZARD_KINDS), min_length=1))
+    )
     control_rate_hz: float = checked(10.0, positive_float)
     sensor_rate_hz: float | None = checked(None, optional(positive_float))
     max_cycles: int = checked(1800, positive_int)
@@ -203,8 +219,7 @@ class MissionConfig:
     def __post_init__(self) -> None:
         validate_fields(self)
         owner = "MissionConfig"
-        if self.victim is not None and self.victim not in self.agents:
-            raise ValueError(f"{owner}.victim must be None or one of {self.agents}, got {self.victim!r}")
+        check_victims(owner, self.agents, self.victim, self.victims, self.num_victims, self.victim_hazards)
         refs = self.reference_sensors_per_rover
         if len(refs) != self.num_rovers or any(r not in REFERENCE_SENSORS for r in refs):
             raise ValueError(
@@ -277,6 +292,11 @@ class MissionConfig:
     @property
     def agents(self) -> tuple[str, ...]:
         return agent_names(self.num_rovers)
+
+    @property
+    def victim_count(self) -> int:
+        """How many rovers meet a hazard in a hazard scenario (``num_victims`` resolved)."""
+        return victim_count(self.victims, self.num_victims)
 
     def with_overrides(self, **overrides: Any) -> MissionConfig:
         """A copy with some fields replaced (validated again)."""

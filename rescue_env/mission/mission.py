@@ -13,11 +13,14 @@ A control step runs these stages, in this order:
 1. **broadcast**: every ``1 / position_broadcast_hz`` each rover reports its
    own pose estimate; a rover whose alarm rose and that is not in a rescue
    (phase ``explore``, ``entrapped`` or ``resumed``) becomes a victim and
-   opens a rescue; a victim without a rescuer (re-)sends its SOS every
-   ``sos_repeat_s``.
+   opens a rescue, and so does a rescuer still ``approaching`` farther than
+   ``hand_back_min_distance_m`` from its victim (stuck on its way: it hands
+   its rescue back, and its victim waits for another rover); a victim
+   without a rescuer (re-)sends its SOS every ``sos_repeat_s``.
 2. **deliver**: the messages due arrive; an SOS that reaches the nearest free
    rover to the victim's reported position (judged on the rovers' own pose
-   estimates) makes it the rescuer (both rovers ``approaching``).
+   estimates) makes it the rescuer (both rovers ``approaching``). A rover of a
+   resumed rescue is free: taking a new rescue ends its part in the old one.
 3. **ground truth**: an exploring rover whose formal criterion holds while its
    alarm is down is ``entrapped``; it explores again once the criterion has
    been clear for ``entrapped_clear_s`` (the criterion flickers while a stuck
@@ -34,12 +37,15 @@ A control step runs these stages, in this order:
    the rescuer's time penalty and approach reward.
 5. **route progress** rewards for explorers (rovers resumed after a rescue too).
 6. **finish**: a resumed rescue is done once both rovers made
-   ``resume_progress_m`` of route progress after the release.
+   ``resume_progress_m`` of route progress after the release; they explore
+   again (and may answer the next SOS) until the mission is over.
 7. **mishaps**: collisions and flips (a flip fails the mission).
-8. **end**: ``done`` for everyone after a finished rescue, or ``failed`` with
+8. **end**: ``done`` for everyone once the rescue of every expected victim
+   (``victims``; without any, the first rescue) is done, or ``failed`` with
    ``failure_reason`` saying why.
 
-A rover already in a rescue sends no new SOS of its own.
+A rover already in a rescue sends no new SOS of its own, but for a rescuer
+stuck on its way (stage 1).
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ import numpy as np
 
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.docking import docking_goal_pose, tow_point_xy
+from rescue_env.mission.handover import RescueHandovers
 from rescue_env.mission.phases import Event, MessageKind, Phase, Role
 from rescue_env.mission.routes import RouteTracker, detour_with_index
 from rescue_env.mission.rules import MissionRules, RewardConfig
@@ -127,7 +134,7 @@ class _StepOutcome:
         return cls(rewards=[0.0] * n, events=[[] for _ in range(n)])
 
 
-class Mission:
+class Mission(RescueHandovers[Rescue]):
     """Roles, phases and rewards for N rovers; see the module docstring.
 
     Args:
@@ -140,6 +147,8 @@ class Mission:
         victim_side: "front", "rear" or "auto" (the rear, the way the victim came, unless
             the rescuer is ``front_hook_min_ahead_m`` ahead of it when it answers).
         control_dt_s: control period.
+        victims: the rovers the mission ends with once each was rescued (the layout's victims);
+            empty = the first rescue done ends it.
 
     Per rover ``i``, :attr:`phase` ``[i]`` is a :class:`Phase` and :attr:`role`
     ``[i]`` a :class:`Role`; :attr:`failure_reason` is ``None`` or a plain string.
@@ -156,6 +165,7 @@ class Mission:
         rescuer_side: str,
         victim_side: str,
         control_dt_s: float,
+        victims: tuple[str, ...] = (),
     ) -> None:
         if len(routes) != len(agents):
             raise ValueError(f"need one route per agent ({len(agents)}), got {len(routes)}")
@@ -169,6 +179,10 @@ class Mission:
         self.victim_side = victim_side
         self.dt = float(control_dt_s)
         self._index = {a: i for i, a in enumerate(self.agents)}
+        unknown = [v for v in victims if v not in self._index]
+        if unknown:
+            raise ValueError(f"Mission victims must be among {self.agents}, got {tuple(victims)!r}")
+        self._victims = frozenset(self._index[v] for v in victims)
         designated = rules.designated_rescuer
         if designated is not None and designated not in self._index:
             raise ValueError(
@@ -193,6 +207,8 @@ class Mission:
         self._rescue_of: dict[int, Rescue] = {}  # by rescuer index
         self.failure_reason: str | None = None
         self.finished = False
+        #: Victims whose rescue is done (rover indices).
+        self.rescued: set[int] = set()
         self._last_position_t = -math.inf
         self._approach_dist: dict[int, float] = {}
         self._progress = [0.0] * self.n
@@ -298,6 +314,8 @@ class Mission:
             for i in range(self.n):
                 self._send(t, i, MessageKind.POSITION, inp)
         for i in range(self.n):
+            if inp.alarm_rose[i] and self._stuck_on_the_way(i, inp):
+                self._hand_back(i)
             if inp.alarm_rose[i] and self.phase[i] in _SOS_FROM:
                 self._open_rescue(i, inp)
             rescue = self.rescues.get(i)
@@ -443,12 +461,13 @@ class Mission:
                 for i in pair
             ):
                 for i in pair:
-                    self.phase[i] = Phase.DONE
+                    self.phase[i] = Phase.EXPLORE  # done for everyone if this ends the mission
                     self.role[i] = Role.EXPLORER
                 del self.rescues[v]
                 if rescue.rescuer is not None:
                     self._rescue_of.pop(rescue.rescuer, None)
-                self.finished = True
+                self.rescued.add(v)
+                self.finished = self._victims <= self.rescued if self._victims else True
 
     def _record_mishaps(self, inp: MissionInputs, out: _StepOutcome) -> None:
         """Collisions cost ``collision_penalty``; a flip costs ``flip_penalty`` and fails the mission."""
@@ -509,6 +528,7 @@ class Mission:
             nearest = min(free, key=lambda i: (float(np.hypot(*(inp.est_pose[i, :2] - victim_xy))), i))
             if nearest != r:
                 return None
+        self._leave_resumed_rescue(r)
         rescue.rescuer = r
         rescue.side = self._victim_side(self.heard[r][v][1], inp.est_pose[r])
         self._rescue_of[r] = rescue
@@ -561,24 +581,6 @@ class Mission:
             self._progress[i] = self.routes[i].advance(inp.true_pose[i, :2])
             rescue.progress_at_release[i] = self._progress[i]
             self._approach_dist.pop(i, None)
-
-    def _end_resumed_rescues_of(self, i: int) -> None:
-        """Drop the resumed rescues rover ``i`` is part of, as it raises an SOS of its own.
-
-        Until both rovers of a resumed rescue made ``resume_progress_m``, the rescue stays on the
-        books. If its rescuer gets stuck meanwhile, its new rescue takes the pair over: the old one
-        would otherwise go on judging the old victim (now a free rover, possibly the new rescuer)
-        and "free" and resume the stuck rover with the new rescue's bookkeeping unset. If its
-        victim gets stuck again, the new rescue replaces the old one in :attr:`rescues`, and the
-        old rescuer is unlinked: it would otherwise keep its tow and docking observations and its
-        rig on a finished rescue, and never count as done.
-        """
-        old = self._rescue_of.pop(i, None)
-        if old is not None and self.rescues.get(old.victim) is old:
-            del self.rescues[old.victim]
-        old = self.rescues.get(i)
-        if old is not None and old.rescuer is not None and self._rescue_of.get(old.rescuer) is old:
-            del self._rescue_of[old.rescuer]
 
     def _fail(self, reason: str) -> None:
         if self.failure_reason is None:

@@ -67,6 +67,10 @@ class MissionRules:
         designated_rescuer: the rover (agent name) that answers every SOS but its own while it
             is free; ``None`` (default) = the nearest free rover that hears the SOS. An SOS of
             the designated rover itself, or one sent while it is busy, goes to the nearest.
+        hand_back_min_distance_m: a rescuer still approaching whose alarm rises farther than
+            this from its victim (its own pose estimate to the victim's report) is stuck on its
+            way: it hands the rescue back and sends its own SOS. Closer, it is docking, where
+            the victim's body may stall its wheels for a moment, and keeps the rescue.
     """
 
     sos_repeat_s: float = checked(2.0, positive_float)
@@ -84,6 +88,7 @@ class MissionRules:
     front_hook_min_ahead_m: float = checked(1.0, non_negative_float)
     max_claw_slips: int = checked(3, positive_int)
     designated_rescuer: str | None = checked(None, optional(_agent_name))
+    hand_back_min_distance_m: float = checked(2.0, non_negative_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)

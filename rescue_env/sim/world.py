@@ -4,7 +4,7 @@
 (:mod:`rescue_env.data.recording`) and the environments (:mod:`rescue_env.envs`)
 alike:
 
-* :meth:`World.reset` builds a :class:`Scene` (ground, then hazard, then
+* :meth:`World.reset` builds a :class:`Scene` (ground, then hazards, then
   rovers) only when it differs from the one built last; otherwise it restores
   the snapshot saved right after the build. Either way it then places every
   rover with :meth:`~rescue_env.sim.rover.Rover.reset_pose` at the ground
@@ -96,11 +96,25 @@ class Scene:
         terrain_seed: seed of the ground's shape.
         hazard: a hazard (:mod:`rescue_env.sim.hazards`) or None; it must be a frozen, hashable
             description, since scenes are compared to decide whether to rebuild.
+        more_hazards: further hazards, built after ``hazard`` in order (several victims, each
+            with its own hazard); they need ``hazard``.
     """
 
     terrain: TerrainConfig
     terrain_seed: int
     hazard: Any = None
+    more_hazards: tuple[Any, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.more_hazards and self.hazard is None:
+            raise ValueError(
+                f"Scene.more_hazards needs a first hazard, got hazard=None and {self.more_hazards!r}"
+            )
+
+    @property
+    def hazards(self) -> tuple[Any, ...]:
+        """Every hazard of the scene, ``hazard`` first (empty without one)."""
+        return () if self.hazard is None else (self.hazard, *self.more_hazards)
 
 
 class SensorWindow(NamedTuple):
@@ -149,6 +163,8 @@ class World:
         self.terrain: Terrain | None = None
         self.hazard: Any = None
         self.hazard_body_id: int | None = None
+        self.hazards: tuple[Any, ...] = ()
+        self.hazard_body_ids: tuple[int, ...] = ()
         self.rovers: list[Rover] = []
         self._scene: Scene | None = None
         self._built_snapshot: int | None = None
@@ -240,9 +256,13 @@ class World:
         sim.reset()
         self.terrain = terrain = build_terrain(sim, scene.terrain, seed=scene.terrain_seed)
         self.hazard = scene.hazard
-        self.hazard_body_id = None
-        if scene.hazard is not None:
-            self.hazard_body_id = scene.hazard.build(sim, terrain).body_id
+        self.hazards = scene.hazards
+        # The first hazard keeps the plain name every one-hazard scene gives it.
+        self.hazard_body_ids = tuple(
+            hazard.build(sim, terrain, "hazard" if k == 0 else f"hazard_{k}").body_id
+            for k, hazard in enumerate(scene.hazards)
+        )
+        self.hazard_body_id = self.hazard_body_ids[0] if self.hazard_body_ids else None
         self.rovers = []
         for name, ((x, y), yaw) in zip(self.names, starts, strict=True):
             ground = terrain.max_height_near(x, y, PLACEMENT_RADIUS_M)

@@ -92,7 +92,9 @@ class FakeEnv:
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self.steps = steps
-        self.layout = SimpleNamespace(scenario="high_centered", victim="rover_1", hazard=None)
+        self.layout = SimpleNamespace(
+            scenario="high_centered", victim="rover_1", hazard=None, victims=("rover_1",), hazards=()
+        )
         self.rovers = [SimpleNamespace(read_base=lambda: ((1.0, 2.0, 0.1), (0.0, 0.0, 0.0, 1.0)))] * 2
         self.actions: list[dict] = []
 

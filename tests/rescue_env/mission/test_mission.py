@@ -350,6 +350,8 @@ def test_broadcast_stops_the_sos_once_answered_and_a_rover_in_a_rescue_raises_no
     s = Scripted()
     m = s.mission
     _answered(s)
+    # Docking, within hand_back_min_distance_m of the victim: its alarm keeps the rescue.
+    s.pose[0] = s.pose[1] - [MissionRules().hand_back_min_distance_m - 0.5, 0.0, 0.0]
     sent = []
     for _ in range(50):  # 5 s: the SOS would go out every 2 s unanswered
         r = s.step(rose=(True, False))

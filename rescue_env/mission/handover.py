@@ -1,0 +1,105 @@
+"""How rovers change rescues: a rescuer stuck on its way, a rover of a resumed rescue taking another.
+
+:class:`RescueHandovers` holds these transitions of the
+:class:`~rescue_env.mission.mission.Mission` (its base class, over the mission's
+own state), which calls them from its stages:
+
+* a rescuer still approaching whose alarm rises away from its victim is stuck
+  on its way (:meth:`~RescueHandovers._stuck_on_the_way`): it hands the rescue
+  back (:meth:`~RescueHandovers._hand_back`) and becomes a victim itself;
+* a rover of a resumed rescue (freed and released, not yet ``done``) that
+  answers another SOS leaves the old rescue
+  (:meth:`~RescueHandovers._leave_resumed_rescue`), and one that raises an SOS
+  of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Generic, Protocol, TypeVar
+
+import numpy as np
+
+from rescue_env.mission.phases import Phase, Role
+from rescue_env.mission.rules import MissionRules
+from rescue_env.mission.step_io import MissionInputs
+
+
+class RescueRecord(Protocol):
+    """What a handover reads and changes of a :class:`~rescue_env.mission.mission.Rescue`."""
+
+    victim: int
+    rescuer: int | None
+    last_sos_t_s: float
+    progress_at_release: dict[int, float]
+
+
+R = TypeVar("R", bound=RescueRecord)
+
+
+class RescueHandovers(Generic[R]):
+    """The handovers of :class:`~rescue_env.mission.mission.Mission` (see the module docstring)."""
+
+    rules: MissionRules
+    phase: list[Phase]
+    role: list[Role]
+    heard: list[dict[int, tuple[float, np.ndarray]]]
+    rescues: dict[int, R]
+    _rescue_of: dict[int, R]
+    _approach_dist: dict[int, float]
+    rescued: set[int]
+
+    def _stuck_on_the_way(self, r: int, inp: MissionInputs) -> bool:
+        """Whether rescuer ``r`` is still approaching, away from its victim (see ``_broadcast``)."""
+        rescue = self._rescue_of.get(r)
+        if rescue is None or self.phase[r] != Phase.APPROACHING:
+            return False
+        heard = self.heard[r].get(rescue.victim)
+        if heard is None:
+            return True
+        gap = float(np.hypot(*(inp.est_pose[r, :2] - heard[1][:2])))
+        return gap > self.rules.hand_back_min_distance_m
+
+    def _hand_back(self, r: int) -> None:
+        """Rescuer ``r``, stuck on its way, leaves its rescue: the victim's SOS goes out again."""
+        rescue = self._rescue_of.pop(r)
+        rescue.rescuer = None
+        rescue.last_sos_t_s = -math.inf
+        self.phase[rescue.victim] = Phase.SOS_SENT
+        self.phase[r] = Phase.EXPLORE
+        self.role[r] = Role.EXPLORER
+        self._approach_dist.pop(r, None)
+
+    def _leave_resumed_rescue(self, r: int) -> None:
+        """Rover ``r`` of a resumed rescue takes a new one: it leaves the old one.
+
+        A rescuer leaves the victim to finish alone; a victim's rescue is done (it was freed and
+        released), its rescuer unlinked and back on its route.
+        """
+        old = self._rescue_of.pop(r, None)
+        if old is not None:
+            old.rescuer = None
+            old.progress_at_release.pop(r, None)
+        old = self.rescues.pop(r, None)
+        if old is not None:
+            if old.rescuer is not None:
+                self._rescue_of.pop(old.rescuer, None)
+            self.rescued.add(r)
+
+    def _end_resumed_rescues_of(self, i: int) -> None:
+        """Drop the resumed rescues rover ``i`` is part of, as it raises an SOS of its own.
+
+        Until both rovers of a resumed rescue made ``resume_progress_m``, the rescue stays on the
+        books. If its rescuer gets stuck meanwhile, its new rescue takes the pair over: the old one
+        would otherwise go on judging the old victim (now a free rover, possibly the new rescuer)
+        and "free" and resume the stuck rover with the new rescue's bookkeeping unset. If its
+        victim gets stuck again, the new rescue replaces the old one in :attr:`rescues`, and the
+        old rescuer is unlinked: it would otherwise keep its tow and docking observations and its
+        rig on a finished rescue, and never count as done.
+        """
+        old = self._rescue_of.pop(i, None)
+        if old is not None and self.rescues.get(old.victim) is old:
+            del self.rescues[old.victim]
+        old = self.rescues.get(i)
+        if old is not None and old.rescuer is not None and self._rescue_of.get(old.rescuer) is old:
+            del self._rescue_of[old.rescuer]
