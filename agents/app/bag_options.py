@@ -61,7 +61,9 @@ def add_detect_run_parser(detect, lazy: Callable[[str], Callable[[argparse.Names
         default=None,
         metavar="LABEL",
         help="ground truth: bool:TOPIC (std_msgs/msg/Bool), ranges:A-B[;C-D...] (seconds after the first "
-        "sample) or none (default: the log's own, a CSV's entrapped_truth column)",
+        "sample), none, or for logs rover-rescue wrote formal (entrapped_truth, the formal criterion) or "
+        "physical (stuck_truth, from the contacts) (default: the log's own: physical where it has it, "
+        "else formal; a CSV's stuck_truth, else entrapped_truth column)",
     )
     run.add_argument(
         "--rover",

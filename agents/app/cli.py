@@ -128,6 +128,13 @@ def _add_data_parsers(sub) -> None:
         default=None,
         help="trace source: synthetic noise model or a PyBullet recording (default: sim if available)",
     )
+    replay.add_argument(
+        "--truth",
+        choices=["formal", "physical"],
+        default=None,
+        help="ground truth to score against: formal (entrapped_truth, the formal criterion) or physical "
+        "(stuck_truth, from the contacts; sim traces only) (default: physical where the trace has it)",
+    )
     replay.set_defaults(func=_lazy("rescue_env.data.replay:cli_replay"))
     add_detect_run_parser(detect, _lazy)
 

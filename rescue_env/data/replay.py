@@ -1,8 +1,8 @@
 """The paper's experiment replayed through the detectors (``rover-rescue detect replay``).
 
 A trace (any mapping with the log schema's ``t``, the four velocities and
-``entrapped_truth``: a synthetic trace, a PyBullet recording, a researcher's
-own log) is streamed through
+``entrapped_truth``, and optionally ``stuck_truth``: a synthetic trace, a
+PyBullet recording, a researcher's own log) is streamed through
 
 - the paper's literal rule (``recursion="paper"``, no floor),
 - the paper's rule with the authors' clamp (floor 1e-4),
@@ -13,8 +13,11 @@ own log) is streamed through
 - the HMM detector (the default),
 
 all but the authors' two on the paper's fitted model (plus an HMM per extra
-preset in ``detector.MODELS``). The true entrapment is the first event of
-``entrapped_truth`` (gaps under ``MERGE_GAP_S`` merged). Each detector's
+preset in ``detector.MODELS``). The true entrapment is the first event of the
+chosen ground-truth label (``truth``, :mod:`detector.truth`: ``physical``,
+``stuck_truth``, where the trace has it, else ``formal``, ``entrapped_truth``;
+gaps under ``MERGE_GAP_S`` merged); the table, the summary and the figure say
+which. Each detector's
 detection step (first step at or after the true onset with P(entrapped) above
 the threshold), SOS step (its alarm's rising edge) and release step (first
 step at or after the true end with P(entrapped) back below) are printed, with
@@ -47,6 +50,7 @@ from detector import (
     paper_like_trace,
 )
 from detector.evaluate import events
+from detector.truth import TRUTH_DESCRIPTIONS, truth_key
 from rescue_env.data.atomic import write_json_atomic
 
 #: Module and function a PyBullet recorder provides to serve ``--source sim``:
@@ -155,19 +159,26 @@ class DetectorRun:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Outputs of :func:`run_replay`."""
+    """Outputs of :func:`run_replay`; ``truth`` names the label ``truth_label`` holds (``formal``...)."""
 
     t_s: np.ndarray = field(repr=False)
     q: np.ndarray = field(repr=False)
     speed_mps: np.ndarray = field(repr=False)
-    entrapped_truth: np.ndarray = field(repr=False)
+    truth_label: np.ndarray = field(repr=False)
     onset_step: int | None
     end_step: int | None
     runs: dict[str, DetectorRun]
+    truth: str = "formal"
 
     def summary(self) -> dict:
         """JSON-ready steps per detector."""
-        out = {"onset_step": self.onset_step, "end_step": self.end_step, "detectors": {}}
+        out = {
+            "truth": self.truth,
+            "truth_description": TRUTH_DESCRIPTIONS[self.truth],
+            "onset_step": self.onset_step,
+            "end_step": self.end_step,
+            "detectors": {},
+        }
         inside = slice(self.onset_step, self.end_step)
         for name, run in self.runs.items():
             peak = float(run.p_entrapped[inside].max()) if self.onset_step is not None else None
@@ -181,6 +192,7 @@ class ReplayResult:
             return "never" if value is None else str(value)
 
         lines = [
+            f"ground truth: {TRUTH_DESCRIPTIONS[self.truth]}",
             f"true entrapment: steps {step(self.onset_step)}..{step(self.end_step)} "
             f"(dt = {float(np.median(np.diff(self.t_s))) * 1e3:g} ms)",
             f"{'detector':<17}{'detect':>8}{'SOS':>8}{'release':>9}  saturation (exactly 0 or 1)",
@@ -194,14 +206,20 @@ class ReplayResult:
         return "\n".join(lines)
 
 
-def run_replay(trace: Mapping[str, np.ndarray], threshold: float = THRESHOLD) -> ReplayResult:
+def run_replay(
+    trace: Mapping[str, np.ndarray], threshold: float = THRESHOLD, truth: str | None = None
+) -> ReplayResult:
     """Stream ``trace`` through :func:`replay_detectors` one sample at a time.
 
+    ``truth`` picks the ground-truth label (:func:`detector.truth.truth_key`:
+    ``"formal"``, ``"physical"``, or None for physical where the trace has it).
+
     Raises:
-        ValueError: the trace lacks a key, has bad shapes or non-finite values,
-            or is not uniformly sampled.
+        ValueError: the trace lacks a key (or the named label), has bad shapes or
+            non-finite values, or is not uniformly sampled.
     """
-    episode = Episode.from_trace(trace, name="replay")
+    choice, key = truth_key(trace, truth)
+    episode = Episode.from_trace(trace, label_key=key, name="replay")
     dt = episode.interval_s
     truth = episode.label == 1
     first_event = next(iter(events(episode.label, episode.t_s, MERGE_GAP_S)), None)
@@ -246,10 +264,11 @@ def run_replay(trace: Mapping[str, np.ndarray], threshold: float = THRESHOLD) ->
         t_s=episode.t_s,
         q=q,
         speed_mps=speed,
-        entrapped_truth=truth,
+        truth_label=truth,
         onset_step=onset,
         end_step=end,
         runs=runs,
+        truth=choice,
     )
 
 
@@ -279,12 +298,13 @@ def write_figure(result: ReplayResult, path: str | Path, title: str | None = Non
         q=result.q,
         speed_mps=result.speed_mps,
         series=series,
-        entrapped_truth=result.entrapped_truth,
+        entrapped_truth=result.truth_label,
         path=path,
         title=title,
         threshold=THRESHOLD,
         markers=markers,
         notes=notes,
+        truth_label=f"ground truth: {TRUTH_DESCRIPTIONS[result.truth]}",
     )
 
 
@@ -296,10 +316,15 @@ def load_trace(source: str | None, seed: int) -> tuple[str, Mapping[str, np.ndar
     return name, TRACE_SOURCES[name](seed)
 
 
-def replay(out: str | Path, seed: int = 0, source: str | None = None) -> tuple[ReplayResult, Path]:
-    """Load a trace, run the replay, write ``detector_replay.png`` and ``replay_summary.json`` to ``out``."""
+def replay(
+    out: str | Path, seed: int = 0, source: str | None = None, truth: str | None = None
+) -> tuple[ReplayResult, Path]:
+    """Load a trace, run the replay, write ``detector_replay.png`` and ``replay_summary.json`` to ``out``.
+
+    ``truth`` as :func:`run_replay` (the synthetic trace has the formal label only).
+    """
     name, trace = load_trace(source, seed)
-    result = run_replay(trace)
+    result = run_replay(trace, truth=truth)
     out = Path(out)
     figure = write_figure(
         result, out / "detector_replay.png", title=f"Entrapment detection replay ({name} trace, seed {seed})"
@@ -310,9 +335,11 @@ def replay(out: str | Path, seed: int = 0, source: str | None = None) -> tuple[R
 
 
 def cli_replay(args: argparse.Namespace) -> int:
-    """``rover-rescue detect replay --out DIR --seed N --source synthetic|sim``."""
+    """``rover-rescue detect replay --out DIR --seed N --source synthetic|sim --truth formal|physical``."""
     try:
-        result, figure = replay(args.out, seed=args.seed, source=args.source)
+        result, figure = replay(
+            args.out, seed=args.seed, source=args.source, truth=getattr(args, "truth", None)
+        )
     except TraceSourceUnavailable as error:
         print(f"rover-rescue: error: {error}", file=sys.stderr)
         return 2

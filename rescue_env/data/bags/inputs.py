@@ -10,9 +10,12 @@ on the grid (:func:`~.resample.align`) and into the body frame
 CSV or a bag written by :mod:`.writer` gives the detector the same numbers.
 
 Labels (``--label``): ``bool:TOPIC`` (a ``std_msgs/msg/Bool`` topic), a CSV's
-``entrapped_truth`` column, ``ranges:A-B[;C-D...]`` (entrapped from ``A`` to
-``B`` seconds after the log's first grid sample), or ``none``. Logs the
-project wrote carry theirs and need no option.
+``entrapped_truth`` or ``stuck_truth`` column, ``ranges:A-B[;C-D...]``
+(entrapped from ``A`` to ``B`` seconds after the log's first grid sample), or
+``none``. Logs the project wrote carry theirs and need no option: the physical
+label (``stuck_truth``) where they have it, else the formal criterion
+(``entrapped_truth``); ``--label formal`` or ``--label physical`` names one
+(:mod:`detector.truth`) in an ``.npz``, a CSV or a bag the project wrote.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from detector.truth import TRUTH_CHOICES, truth_key
 from rescue_env.data.bags.resample import AlignedStream, AlignmentConfig, Stream, align, grid_interval_s
 from rescue_env.data.bags.sources import RoleSource, SourceSpec, to_body_twist
 from rescue_env.data.logs import RoverLog, load_log
@@ -179,8 +183,12 @@ def assemble(
     )
 
 
-def log_sources(log: RoverLog) -> tuple[list[RoleSource], Stream, dict[str, Any]]:
-    """A project log's two twists and its label as streams (its own times, in nanoseconds)."""
+def log_sources(log: RoverLog, truth: str | None = None) -> tuple[list[RoleSource], Stream, dict[str, Any]]:
+    """A project log's two twists and its label as streams (its own times, in nanoseconds).
+
+    ``truth`` picks the label (:func:`detector.truth.truth_key`; None: physical where the log has it).
+    """
+    _, key = truth_key(log, truth)
     t_ns = np.round(log.t * _NS).astype(np.int64)
     sources = []
     for role in ("assumed", "measured"):
@@ -192,9 +200,7 @@ def log_sources(log: RoverLog) -> tuple[list[RoleSource], Stream, dict[str, Any]
             flags = log.measured_valid.astype(float)
             valid = Stream("npz:measured_valid", t_ns, flags, clock="log t", interpolation="hold")
         sources.append(RoleSource(role, spec, stream, message_type="RoverLog arrays", valid=valid))
-    label = Stream(
-        "npz:entrapped_truth", t_ns, log.entrapped_truth.astype(float), clock="log t", interpolation="hold"
-    )
+    label = Stream(f"npz:{key}", t_ns, log[key].astype(float), clock="log t", interpolation="hold")
     report = {
         "metadata": log.metadata.to_dict(),
         "reference_invalid_samples": int(np.count_nonzero(~log.measured_valid)),
@@ -269,6 +275,14 @@ def _bag_sources(
             wanted.append((SourceSpec.parse(defaults["valid"], "measured valid"), "measured valid"))
             roles.append("measured valid")
         label = label if label is not None else defaults.get("label")
+        if label in TRUTH_CHOICES:
+            topic = (defaults.get("labels") or {}).get(label)
+            if topic is None:
+                raise ValueError(
+                    f"--label {label}: this bag has no {label} label topic (bags rover-rescue wrote "
+                    f"carry theirs; name it with --label bool:TOPIC)"
+                )
+            label = topic
         if label is not None and label.startswith("bool:"):
             wanted.append((SourceSpec.parse(label, "--label"), "--label"))
             roles.append("label")
@@ -335,12 +349,15 @@ def load_input(
         if assumed or measured or columns:
             raise ValueError(f"{path}: a rover-rescue .npz log takes no --assumed, --measured or --column")
         log = load_log(path)
-        sources, label_stream, report = log_sources(log)
+        sources, label_stream, report = log_sources(log, label if label in TRUTH_CHOICES else None)
+        if label in TRUTH_CHOICES:
+            label = None  # the stream names the label it read
         own_rate = log.metadata.sensor_rate_hz
         report["format"] = "rover-rescue npz"
         if label is not None and label != "none" and not label.startswith("ranges:"):
             raise ValueError(
-                f"--label {label!r}: an npz log's label is its entrapped_truth, ranges:A-B or none"
+                f"--label {label!r}: an npz log's label is formal (its entrapped_truth), physical (its "
+                "stuck_truth), ranges:A-B or none"
             )
         if label is not None:
             label_stream = None
@@ -348,6 +365,8 @@ def load_input(
         from rescue_env.data.bags.tables import csv_sources
 
         sources, label_stream, report = csv_sources(path, assumed, measured, label, columns)
+        if label in TRUTH_CHOICES:
+            label = None  # the stream names the column it read
         own_rate = None
         report["format"] = "csv"
     elif is_bag_path(path):

@@ -18,7 +18,9 @@ Sources are ``KIND[,KEY=VALUE...]`` (:mod:`.sources`) over these columns:
 - ``joints``: ``wheel_speed_{fl,fr,rl,rr}`` and, if present, ``steer_angle_{fl,fr}``.
 - ``pose``: ``position_{x,y[,z]}`` and ``orientation_{x,y,z,w}`` or ``yaw``.
 
-The label is the ``entrapped_truth`` column when there is one (0/1); a
+The label is the ``stuck_truth`` column (the physical label) when there is one,
+else the ``entrapped_truth`` column (the formal criterion), 0/1; ``--label
+formal`` or ``--label physical`` names one. A
 ``measured_valid`` column (0/1) marks the samples where the measured velocity
 is current (the detector skips the others).
 """
@@ -35,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from detector.truth import TRUTH_CHOICES, TRUTH_KEYS, truth_key
 from rescue_env.data.bags.frames import yaw_quaternions
 from rescue_env.data.bags.resample import Stream
 from rescue_env.data.bags.sources import RoleSource, SourceSpec
@@ -68,7 +71,8 @@ _SI = {"time": "s", "length": "m", "angle": "rad", "speed": "m/s", "angular spee
 
 
 def _canonical() -> dict[str, str]:
-    names = {"t": "time", "yaw": "angle", "entrapped_truth": "number", "measured_valid": "number"}
+    names = {"t": "time", "yaw": "angle", "measured_valid": "number"}
+    names.update({key: "number" for key in TRUTH_KEYS.values()})
     for role in ("assumed", "measured"):
         for axis in "xyz":
             names[f"v_{role}_{axis}"] = "speed"
@@ -246,16 +250,25 @@ def csv_sources(
             valid = Stream("csv:measured_valid", t_ns, flags, clock="csv t", interpolation="hold")
         sources.append(RoleSource(role, spec, stream, message_type="CSV columns", valid=valid))
     label_stream = None
-    if label is not None and label != "none" and not label.startswith("ranges:"):
+    if (
+        label is not None
+        and label not in TRUTH_CHOICES
+        and label != "none"
+        and not label.startswith("ranges:")
+    ):
         raise ValueError(
-            f"--label {label!r}: a CSV's label is its entrapped_truth column, ranges:A-B[;C-D...] or none"
+            f"--label {label!r}: a CSV's label is formal (its entrapped_truth column), physical (its "
+            "stuck_truth column), ranges:A-B[;C-D...] or none"
         )
-    if label is None and columns.has("entrapped_truth"):
-        truth = columns.get("entrapped_truth")
+    present = {key: True for key in TRUTH_KEYS.values() if columns.has(key)}
+    if (label is None and present) or label in TRUTH_CHOICES:
+        try:
+            _, key = truth_key(present, label)
+        except ValueError as error:
+            raise ValueError(f"{path}: {error}") from None
+        truth = columns.get(key)
         if not np.isin(truth, (0.0, 1.0)).all():
-            raise ValueError(
-                f"{path}: entrapped_truth must hold 0 or 1, found {np.unique(truth)[:5].tolist()}"
-            )
-        label_stream = Stream("csv:entrapped_truth", t_ns, truth, clock="csv t", interpolation="hold")
+            raise ValueError(f"{path}: {key} must hold 0 or 1, found {np.unique(truth)[:5].tolist()}")
+        label_stream = Stream(f"csv:{key}", t_ns, truth, clock="csv t", interpolation="hold")
     report = {"n_rows": n, "zero_filled_columns": columns.zero_filled}
     return sources, label_stream, report

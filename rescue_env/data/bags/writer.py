@@ -190,6 +190,9 @@ def _write_topics(
 ) -> None:
     rover = log.metadata.rover
     ns, body = f"/{rover}", f"{rover}/base_link"
+    labels = {"formal": f"bool:{ns}/truth/entrapped"}
+    if log.stuck_truth is not None:
+        labels["physical"] = f"bool:{ns}/truth/stuck"
     topics = {
         f"{ns}/wheel/odom": "nav_msgs/msg/Odometry",
         f"{ns}/reference/odom": "nav_msgs/msg/Odometry",
@@ -212,7 +215,15 @@ def _write_topics(
     stamps = [round(t * _NS) for t in log.t.tolist()]
     metadata = {
         "schema": BAG_SCHEMA,
-        "rovers": {rover: {**bag_sources(rover), "rate_hz": log.metadata.sensor_rate_hz}},
+        "rovers": {
+            rover: {
+                **bag_sources(rover),
+                # detect run's default label, and what --label formal|physical read.
+                "label": labels.get("physical", labels["formal"]),
+                "labels": labels,
+                "rate_hz": log.metadata.sensor_rate_hz,
+            }
+        },
         "log_metadata": log.metadata.to_dict(),
     }
     sink.write(METADATA_TOPIC, stamps[0], sink.text(json.dumps(metadata, sort_keys=True)))

@@ -26,7 +26,26 @@ def test_a_recorded_bag_runs_through_detect_run_with_no_source_options(tmp_path,
     out = capsys.readouterr().out
     assert "200 samples at 100 Hz" in out and "odom:/rover_0/wheel/odom" in out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["metadata"]["scenario"] == "flat" and summary["label"] == "bool:/rover_0/truth/entrapped"
+    # A recorded log carries the physical label, which detect run scores against by default.
+    assert summary["metadata"]["scenario"] == "flat" and summary["label"] == "bool:/rover_0/truth/stuck"
+    out_formal = tmp_path / "formal"
+    assert (
+        main(
+            [
+                "detect",
+                "run",
+                "--input",
+                str(bag),
+                "--out",
+                str(out_formal),
+                "--no-figure",
+                "--label",
+                "formal",
+            ]
+        )
+        == 0
+    )
+    assert "label bool:/rover_0/truth/entrapped" in capsys.readouterr().out
     assert (tmp_path / "out" / "detections.csv").exists()
 
 
@@ -131,6 +150,11 @@ def test_an_npz_log_takes_its_own_label_only(tmp_path, capsys):
     npz = synthetic_rover_log().save_npz(tmp_path / "log.npz")
     argv = ["detect", "run", "--input", str(npz), "--out", str(tmp_path / "out"), "--label", "bool:/x"]
     assert main(argv) == 2
-    one_line_error(capsys, "an npz log's label is its entrapped_truth")
+    one_line_error(capsys, "an npz log's label is formal (its entrapped_truth), physical (its stuck_truth)")
     assert main([*argv[:-1], "ranges:1-2", "--no-figure"]) == 0
     assert "label ranges:1-2" in capsys.readouterr().out
+    # The synthetic log has the formal label only: it is the default, and physical is a clear error.
+    assert main([*argv[:-1], "formal", "--no-figure"]) == 0
+    assert "label npz:entrapped_truth" in capsys.readouterr().out
+    assert main([*argv[:-1], "physical", "--no-figure"]) == 2
+    one_line_error(capsys, "truth='physical' needs a 'stuck_truth' label")

@@ -98,3 +98,45 @@ def test_a_jiggling_truth_is_one_entrapment_and_extra_presets_get_their_own_row(
     assert result.onset_step == onset and result.end_step > onset + 300
     assert "HMM, sim model" in result.runs
     np.testing.assert_array_equal(result.runs["HMM, sim model"].p_entrapped, result.runs["HMM"].p_entrapped)
+
+
+def two_label_trace():
+    """The paper-like trace plus a physical label that, like a waiting victim's, outlasts the criterion."""
+    trace = paper_like_trace(np.random.default_rng(4))
+    formal = np.asarray(trace["entrapped_truth"], dtype=bool)
+    onset, end = np.flatnonzero(formal)[[0, -1]]
+    stuck = np.zeros_like(formal)
+    stuck[onset + 30 : min(end + 200, formal.size)] = True  # later onset, later end
+    return {**trace, "stuck_truth": stuck}
+
+
+def test_the_truth_choice_changes_the_table_and_the_table_names_it():
+    trace = two_label_trace()
+    formal, physical = run_replay(trace, truth="formal"), run_replay(trace, truth="physical")
+    assert physical.onset_step == formal.onset_step + 30 and physical.end_step != formal.end_step
+    assert formal.table() != physical.table()
+    assert "ground truth: formal criterion (entrapped_truth" in formal.table().splitlines()[0]
+    assert "ground truth: physical label (stuck_truth" in physical.table().splitlines()[0]
+    assert physical.summary()["truth"] == "physical" and formal.summary()["truth"] == "formal"
+    np.testing.assert_array_equal(physical.truth_label, trace["stuck_truth"])
+    # Without a choice the physical label wins where the trace has it, else the formal one.
+    assert run_replay(trace).truth == "physical"
+    assert run_replay({k: v for k, v in trace.items() if k != "stuck_truth"}).truth == "formal"
+
+
+def test_naming_a_label_the_trace_lacks_is_a_clear_error(tmp_path, capsys):
+    trace = paper_like_trace(np.random.default_rng(4))
+    with pytest.raises(ValueError, match="truth='physical' needs a 'stuck_truth' label"):
+        run_replay(trace, truth="physical")
+    with pytest.raises(ValueError, match="truth must be one of"):
+        run_replay(trace, truth="both")
+    args = ["detect", "replay", "--out", str(tmp_path), "--source", "synthetic", "--truth", "physical"]
+    assert main(args) != 0
+    assert "stuck_truth" in capsys.readouterr().err
+
+
+def test_the_cli_prints_the_label_it_used(tmp_path, capsys):
+    args = ["detect", "replay", "--out", str(tmp_path), "--source", "synthetic", "--truth", "formal"]
+    assert main(args) == 0
+    assert capsys.readouterr().out.splitlines()[0].startswith("ground truth: formal criterion")
+    assert json.loads((tmp_path / "replay_summary.json").read_text())["truth"] == "formal"
