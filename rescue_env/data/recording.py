@@ -325,7 +325,7 @@ class ScenarioSimulation:
         starts = [instance.start_pose(i) for i in range(self.n_rovers)]
         self.world.reset(scene, starts, self._settle_steps, until_rest=True, keep_settled=True)
         self.instance = instance
-        self._floor_ids = trap_floor_ids(self.world.hazard, self.world.hazard_body_id)
+        self._floor_ids = trap_floor_ids(self.world.hazards, self.world.hazard_body_ids)
         self._tick = 0
         self._cycle = 0
         _, _, sensor_seq = seed_streams(instance.seed)

@@ -39,7 +39,7 @@ class TruthLabels:
     ) -> None:
         self.criterion = criterion
         self.config = config
-        self._floor_ids = trap_floor_ids(world.hazard, world.hazard_body_id)
+        self._floor_ids = trap_floor_ids(world.hazards, world.hazard_body_ids)
         self._stuck = StuckTruth(world.n, config)
         self.entrapped = np.zeros(world.n, dtype=bool)
         self.stuck = self._stuck.start(0.0, state.position_m, self._holds(world))

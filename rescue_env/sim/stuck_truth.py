@@ -100,15 +100,18 @@ class StuckTruthConfig:
         return asdict(self)
 
 
-def trap_floor_ids(hazard: Any, hazard_body_id: int | None) -> frozenset[int]:
+def trap_floor_ids(hazards: Sequence[Any], body_ids: Sequence[int]) -> frozenset[int]:
     """The bodies whose contact with a wheel holds a rover in a sand hollow.
 
-    ``hazard`` and ``hazard_body_id`` as :class:`~rescue_env.sim.world.World`
-    keeps them: a sand trap registers its floor as the hazard's body.
+    ``hazards`` and their ``body_ids`` as :class:`~rescue_env.sim.world.World`
+    keeps them (``world.hazards``, ``world.hazard_body_ids``): a sand trap
+    registers its floor as the hazard's body.
     """
-    if isinstance(hazard, SandTrap) and hazard_body_id is not None and hazard_body_id >= 0:
-        return frozenset({int(hazard_body_id)})
-    return frozenset()
+    if len(hazards) != len(body_ids):
+        raise ValueError(f"trap_floor_ids: {len(hazards)} hazards but {len(body_ids)} body ids")
+    return frozenset(
+        int(body) for hazard, body in zip(hazards, body_ids, strict=True) if isinstance(hazard, SandTrap)
+    )
 
 
 def holds(rover: Rover, floor_ids: Iterable[int], config: StuckTruthConfig) -> Hold:

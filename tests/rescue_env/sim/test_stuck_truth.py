@@ -66,8 +66,10 @@ def test_bad_inputs_are_refused_naming_them():
 def test_only_a_sand_trap_has_a_floor_that_holds():
     sand = make_scenario("jiggling", 0).hazard
     ridge = make_scenario("high_centered", 0).hazard
-    assert trap_floor_ids(sand, 7) == {7}
-    assert trap_floor_ids(ridge, 7) == frozenset() and trap_floor_ids(None, None) == frozenset()
+    assert trap_floor_ids((sand,), (7,)) == {7} and trap_floor_ids((ridge, sand), (3, 8)) == {8}
+    assert trap_floor_ids((ridge,), (7,)) == frozenset() and trap_floor_ids((), ()) == frozenset()
+    with pytest.raises(ValueError, match="1 hazards but 2 body ids"):
+        trap_floor_ids((sand,), (7, 8))
 
 
 # --------------------------------------------------------------------------- rovers in PyBullet
@@ -102,7 +104,7 @@ def waiting_run(scenario: str, drive_s: float, wait_s: float):
         sim.run(drive_s)
         for _ in range(round(wait_s * sim.config.control_rate_hz)):
             sim.step([[0.0, 0.0]])
-        floors = trap_floor_ids(sim.world.hazard, sim.world.hazard_body_id)
+        floors = trap_floor_ids(sim.world.hazards, sim.world.hazard_body_ids)
         return sim.log(0), holds(sim.rovers[0], floors, sim.config.stuck)
 
 
