@@ -11,9 +11,10 @@ bar. Written to ``--out`` (default ``out/demo/SCENARIO-seedSEED``):
   view that frames the rescue (rovers painted by role, named), a top-down map, a strip
   chart of P(entrapped) and tow tension, and the status of each rover;
 * ``detector.png``: the victim's detector trace in the paper's style
-  (:func:`rescue_env.data.plots.plot_detector_trace`: Q, |v_m|, P(D), P(M) and
-  P(entrapped) against time, the ground-truth entrapment shaded, the alarm,
-  latch and freed times marked), at the control rate from the observations;
+  (:func:`agents.app.demo_figures.detector_figure`: Q, the measured and the
+  odometry speed, P(D), P(M) and P(entrapped) against time, the formal
+  criterion shaded and the physical stuck label hatched, the latched alarm,
+  the SOS, latch and freed times marked), at the control rate from the observations;
   ``detector_alarm.png`` is the same around the alarm (a detection takes a
   second or two of a mission of minutes);
 * ``trajectories.png``: top-down true trajectories of the rovers, their
@@ -309,6 +310,8 @@ def format_summary(summary: dict, out_dir: Path) -> str:
         + (" (the alarm rose before the criterion was sampled)" if summary["alarm_before_criterion"] else ""),
         f"  SOS to freed      {num(summary['sos_to_free_s'])}",
         f"  time to free      {num(summary['time_to_free_s'])}",
+        f"  ground truth      stuck_truth (physical) held {num(summary['truth_s']['stuck_truth'])}, "
+        f"entrapped_truth (formal criterion) {num(summary['truth_s']['entrapped_truth'])}",
         *(
             f"  victim {v['victim']:<10} {'freed' if v['freed'] else 'NOT freed'}, "
             f"time to free {num(v['time_to_free_s'])}, rescuer {v['rescuer'] or '-'}"

@@ -3,8 +3,11 @@
 * :func:`write_detector_figure`: the paper-style trace of
   :func:`rescue_env.data.plots.plot_detector_trace` with the onboard alarm (latched),
   the SOS sent and received, the latch and the freed times, two truths told apart
-  (``entrapped_truth``, the formal criterion, shaded; the mission's stuck phase, from
-  its ``entrapped`` event to ``freed``, hatched) and one legend for all of it;
+  (``entrapped_truth``, the formal criterion, shaded red; ``stuck_truth``, the physical
+  label read from the contacts, hatched) and one legend for all of it. The speed panel
+  shows the wheel odometry beside the measured speed: once the victim stops its wheels
+  after its SOS the two agree, so P(entrapped) falls while the victim is still stuck
+  and the alarm stays latched;
 * :func:`write_trajectory_figure`: top-down true paths, planned routes, obstacle
   footprints and the tow line, with the mission's events as numbered markers listed
   in a table beside the map (labels written on the map overlapped where several
@@ -45,31 +48,32 @@ def _event_time(summary: dict, agent: str | None, event: str) -> float | None:
     return None
 
 
-def _spans_between(summary: dict, agent: str, start_event: str, end_event: str, t_end_s: float):
-    """(start, end) of the agent's ``start_event`` to its next ``end_event`` (or ``t_end_s``)."""
-    spans, start = [], None
-    for e in summary["events"]:
-        if e["agent"] != agent:
-            continue
-        if e["event"] == start_event and start is None:
-            start = e["t"]
-        elif e["event"] == end_event and start is not None:
-            spans.append((start, e["t"]))
-            start = None
-    if start is not None:
-        spans.append((start, t_end_s))
-    return spans
+def _label_spans(t_s: np.ndarray, label: np.ndarray) -> list[tuple[float, float]]:
+    """(start, end) of the runs where a per-step label holds, each ending a step after its last."""
+    flags = np.concatenate([[False], np.asarray(label, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 0.0
+    return [(float(t_s[a]), float(t_s[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def write_detector_figure(
     record, path: Path, cfg, summary: dict, window_s: tuple[float, float] | None = None
 ) -> Path:
+    """:func:`detector_figure` written to ``path`` (PNG, atomically)."""
+    from rescue_env.data.plots import save_figure
+
+    return save_figure(detector_figure(record, cfg, summary, window_s), path)
+
+
+def detector_figure(record, cfg, summary: dict, window_s: tuple[float, float] | None = None):
     """The victim's detector trace (the first rover if there is no victim) in the paper's style.
 
+    A ``matplotlib.figure.Figure``: the formal criterion shaded, the physical label
+    (``record.stuck``) hatched, the latched alarm, the SOS, latch and freed marks.
     ``window_s`` limits it to a time span (e.g. around the alarm)."""
     from detector.features import divergence_features
     from detector.model import get_model
-    from rescue_env.data.plots import plot_detector_trace
+    from rescue_env.data.plots import detector_trace_figure
 
     agent = summary["victim"] or record.agents[0]
     i = record.agents.index(agent)
@@ -82,6 +86,7 @@ def write_detector_figure(
         live &= (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
     t, odom, meas, p = t[live], odom[live], meas[live], p[live]
     truth = record.series("truth")[live, i]
+    stuck = record.series("stuck")[live, i] if len(record.stuck) == len(record.t_s) else np.zeros(len(t))
     alarm = record.series("alarm")[live, i]
     zeros = np.zeros(len(t))
     v_a = np.stack([odom[:, 0], odom[:, 1], zeros], axis=1)
@@ -96,33 +101,36 @@ def write_detector_figure(
         when = _event_time(summary, whose[role], event) if whose[role] else None
         if when is not None and (window_s is None or window_s[0] <= when <= window_s[1]):
             markers[f"{label} ({whose[role]})"] = when
-    stuck = _spans_between(summary, agent, "entrapped", "freed", float(t[-1]) if len(t) else 0.0)
-    if window_s is not None:
-        stuck = [
-            (max(a, window_s[0]), min(b, window_s[1]))
-            for a, b in stuck
-            if b >= window_s[0] and a <= window_s[1]
-        ]
     delay = summary["detection_delay_s"]
-    notes = [f"detector {cfg.detector}, alarm at P > {cfg.alarm_threshold:g} for {cfg.alarm_hold_s:g} s"]
-    if delay is not None:
-        notes.append(f"detection delay {delay:.1f} s")
-    return plot_detector_trace(
+    rule = f"alarm at P > {cfg.alarm_threshold:g} for {cfg.alarm_hold_s:g} s"
+    notes = [f"detector {cfg.detector}, {rule}" + (f", delay {delay:.1f} s" if delay is not None else "")]
+    held = summary.get("truth_s") or {}
+    if held.get("stuck_truth"):
+        notes.append(
+            f"stuck_truth {held['stuck_truth']:.1f} s, entrapped_truth {held['entrapped_truth']:.1f} s"
+        )
+    if stuck.any():
+        notes.append("wheels stopped after the SOS: |v_a| = |v_m| = 0,")
+        notes.append("so P(entrapped) falls though still stuck;")
+        notes.append("the alarm stays latched")
+    return detector_trace_figure(
         t,
         q=q,
         speed_mps=speed,
         series={f"{agent} onboard": {"p_diverged": p[:, 0], "p_stationary": p[:, 1], "p_entrapped": p[:, 2]}},
         entrapped_truth=truth,
-        path=path,
         title=f"{agent}'s onboard detector ({record.scenario}{', around the alarm' if window_s else ''}), "
         f"at the {1.0 / (t[1] - t[0]) if len(t) > 1 else 0:g} Hz control rate",
         threshold=cfg.alarm_threshold,
         markers=markers,
         notes=notes,
         alarm=alarm,
-        stuck_spans_s=stuck,
-        truth_label="entrapped_truth: the formal criterion holds (wheels spin, body still)",
-        stuck_label="stuck on the hazard: the mission's entrapped event to freed",
+        stuck_spans_s=_label_spans(t, stuck),
+        truth_label="entrapped_truth: formal criterion (wheels spin, body still)",
+        stuck_label="stuck_truth: physically stuck (held, no progress)",
+        assumed_speed_mps=np.hypot(odom[:, 0], odom[:, 1]),
+        # Over a quiet stretch: the drive before the alarm when zoomed, else the end of the mission.
+        notes_side="left" if window_s is not None else "right",
     )
 
 

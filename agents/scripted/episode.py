@@ -24,7 +24,12 @@ tests, so all of them count the same way:
 * ``time_to_free_s`` = the victim's ``freed`` event - onset (the whole outage
   the rover suffered), ``sos_to_free_s`` = freed - alarm time (the rescue);
 * **success** = the mission terminated in phase ``done`` with no failure reason
-  (which needs every victim freed).
+  (which needs every victim freed);
+* ``truth_s``: how long each ground-truth label held for the (first) victim,
+  in seconds of control steps: ``entrapped_truth`` (the formal criterion) and
+  ``stuck_truth`` (the physical label, which holds through the wait with the
+  wheels stopped), with the physical label's first and last step. Against
+  ``time_to_free_s`` it shows what each label sees of the outage.
 
 The summary's top-level figures are the (first) victim's; ``victims`` has the
 same figures for each victim of the layout, with its rescuer (the rover freed
@@ -88,6 +93,8 @@ class EpisodeRecord:
     p: list[np.ndarray] = field(default_factory=list)
     alarm: list[np.ndarray] = field(default_factory=list)
     truth: list[np.ndarray] = field(default_factory=list)
+    #: The physical label, ``infos["stuck_truth"]``, per step and agent.
+    stuck: list[np.ndarray] = field(default_factory=list)
     tow_force_n: list[np.ndarray] = field(default_factory=list)
     phase: list[tuple[str, ...]] = field(default_factory=list)
     role: list[tuple[str, ...]] = field(default_factory=list)
@@ -176,6 +183,7 @@ def _record(rec: EpisodeRecord, base, observations: dict, infos: dict) -> float:
     p = np.full((n, 3), np.nan)
     alarm = np.zeros(n, dtype=bool)
     truth = np.zeros(n, dtype=bool)
+    stuck = np.zeros(n, dtype=bool)
     force = np.zeros(n)
     phase, role = [], []
     idx = OBS_INDEX
@@ -190,6 +198,7 @@ def _record(rec: EpisodeRecord, base, observations: dict, infos: dict) -> float:
         if info is not None:
             alarm[i] = info["alarm"]
             truth[i] = info["entrapped_truth"]
+            stuck[i] = info.get("stuck_truth", False)
             force[i] = info["tow_force_n"]
             phase.append(info["phase"])
             role.append(info["role"])
@@ -202,6 +211,7 @@ def _record(rec: EpisodeRecord, base, observations: dict, infos: dict) -> float:
     rec.p.append(p)
     rec.alarm.append(alarm)
     rec.truth.append(truth)
+    rec.stuck.append(stuck)
     rec.tow_force_n.append(force)
     rec.phase.append(tuple(phase))
     rec.role.append(tuple(role))
@@ -307,6 +317,30 @@ def victim_summaries(rec: EpisodeRecord, victims: list[dict]) -> list[dict]:
     return out
 
 
+def truth_durations(rec: EpisodeRecord, agent: str | None) -> dict:
+    """Seconds each ground-truth label held for ``agent``, and the physical label's first and last step."""
+    out: dict = {
+        "entrapped_truth": None,
+        "stuck_truth": None,
+        "stuck_first_t_s": None,
+        "stuck_last_t_s": None,
+    }
+    if agent is None or len(rec.t_s) < 2:
+        return out
+    i = rec.agents.index(agent)
+    t = np.asarray(rec.t_s)
+    dt = float(np.median(np.diff(t)))
+    out["entrapped_truth"] = round(float(np.count_nonzero(np.asarray(rec.truth)[:, i])) * dt, 6)
+    if len(rec.stuck) != len(rec.t_s):  # a record filled by hand may lack the physical label
+        return out
+    stuck = np.asarray(rec.stuck, dtype=bool)[:, i]
+    out["stuck_truth"] = round(float(np.count_nonzero(stuck)) * dt, 6)
+    if stuck.any():
+        steps = np.flatnonzero(stuck)
+        out["stuck_first_t_s"], out["stuck_last_t_s"] = float(t[steps[0]]), float(t[steps[-1]])
+    return out
+
+
 def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
     """The JSON-ready summary of an episode (see the module docstring for every definition)."""
     final_phases = rec.phase[-1] if rec.phase else ()
@@ -349,6 +383,7 @@ def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
         "alarm_before_criterion": bool(main["alarm_before_criterion"]) if main is not None else False,
         "time_to_free_s": ttf,
         "sos_to_free_s": sos_to_free,
+        "truth_s": truth_durations(rec, rec.victim),
         "towed": any(e["event"] == "latched" for e in rec.events),
         "false_sos": sum(1 for v in victims if not v["real"]),
         "victims": per_victim,

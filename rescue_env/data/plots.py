@@ -26,14 +26,29 @@ def _truth_spans(t_s: np.ndarray, truth: np.ndarray) -> list[tuple[float, float]
     return [(float(t_s[a]), float(t_s[b - 1]) + dt) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def plot_detector_trace(
+def plot_detector_trace(t_s: np.ndarray, *, path: str | Path, **figure_args) -> Path:
+    """The figure of :func:`detector_trace_figure` (same keyword arguments) written to ``path`` (PNG).
+
+    Parent folders are created; the file is replaced atomically. Returns the path written.
+    """
+    return save_figure(detector_trace_figure(t_s, **figure_args), path)
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """Write a matplotlib ``Figure`` to ``path`` atomically; returns the path."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
+    return path
+
+
+def detector_trace_figure(
     t_s: np.ndarray,
     *,
     q: np.ndarray,
     speed_mps: np.ndarray,
     series: Mapping[str, Mapping[str, np.ndarray]],
     entrapped_truth: np.ndarray,
-    path: str | Path,
     title: str | None = None,
     threshold: float | None = 0.5,
     markers: Mapping[str, float] | None = None,
@@ -42,8 +57,10 @@ def plot_detector_trace(
     stuck_spans_s: Sequence[tuple[float, float]] = (),
     truth_label: str = "entrapped (ground truth)",
     stuck_label: str = "stuck (ground truth)",
-) -> Path:
-    """Q, |v_m|, P(diverged), P(stopped) and P(entrapped) over time, truth shaded.
+    assumed_speed_mps: np.ndarray | None = None,
+    notes_side: str = "right",
+):
+    """Q, |v_m|, P(diverged), P(stopped) and P(entrapped) over time, truth shaded: a ``Figure``.
 
     One legend below the panels names every line, band and marker.
 
@@ -53,27 +70,32 @@ def plot_detector_trace(
         series: per detector label, a mapping with (N,) ``p_diverged``,
             ``p_stationary`` and ``p_entrapped`` arrays.
         entrapped_truth: (N,) ground-truth label; entrapped spans are shaded.
-        path: PNG file to write (parent folders are created).
         threshold: drawn as a dashed line on the P(entrapped) panel.
         markers: vertical lines, each in its own style and named in the legend with its time,
             e.g. ``{"SOS (HMM)": 6.8}`` (s).
         notes: lines of text printed in the last panel (e.g. the literal rule's saturation).
         alarm: (N,) the alarm's raised state (latched: it holds until its release rule), drawn
             as a 0/1 step on the P(entrapped) panel.
-        stuck_spans_s: (start, end) times of a second, longer truth (e.g. a mission's stuck phase,
-            onset to freed), hatched on every panel.
+        stuck_spans_s: (start, end) times of a second, longer truth (e.g. the physical label,
+            which holds while the rover waits with its wheels stopped), hatched on every panel.
         truth_label, stuck_label: the legend's names of the two shadings (say which truth they are).
+        assumed_speed_mps: (N,) the wheel odometry's speed, drawn beside |v_m| (it shows when the
+            wheels stop).
+        notes_side: ``"right"`` or ``"left"``: where in the last panel the notes go (over a quiet
+            stretch of the trace).
 
     Returns:
-        The path written.
+        A ``matplotlib.figure.Figure`` on its own Agg canvas (five axes, then the legend).
     """
     from matplotlib.figure import Figure
 
+    if notes_side not in ("right", "left"):
+        raise ValueError(f"notes_side must be 'right' or 'left', got {notes_side!r}")
     t_s = np.asarray(t_s, dtype=float)
     _check_trace(t_s, q, speed_mps, series, entrapped_truth)
     fig = Figure(figsize=(10, 10), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
-    _plot_features(axes[:2], t_s, q, speed_mps)
+    _plot_features(axes[:2], t_s, q, speed_mps, assumed_speed_mps)
     _plot_series(axes[2:], t_s, series)
     _plot_alarm(axes[4], t_s, threshold, alarm)
     labels = (truth_label, stuck_label)
@@ -81,11 +103,11 @@ def plot_detector_trace(
     _figure_legend(fig, axes)
     if notes:
         axes[4].text(
-            0.99,
+            0.99 if notes_side == "right" else 0.01,
             0.5,
             "\n".join(notes),
             transform=axes[4].transAxes,
-            ha="right",
+            ha=notes_side,
             va="center",
             fontsize=8,
             bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
@@ -93,17 +115,26 @@ def plot_detector_trace(
     _time_axes(axes, t_s)
     if title:
         fig.suptitle(title)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    return path
+    return fig
 
 
-def _plot_features(axes, t_s: np.ndarray, q: np.ndarray, speed_mps: np.ndarray) -> None:
+def _plot_features(
+    axes, t_s: np.ndarray, q: np.ndarray, speed_mps: np.ndarray, assumed_speed_mps: np.ndarray | None
+) -> None:
     axes[0].plot(t_s, q, color="tab:blue", lw=0.8, label="Q, velocity divergence")
     axes[0].set_ylabel("Q (dimensionless)")
+    if assumed_speed_mps is not None:
+        if np.shape(assumed_speed_mps) != t_s.shape:
+            raise ValueError(
+                f"assumed_speed_mps must have shape {t_s.shape} like t_s, got {np.shape(assumed_speed_mps)}"
+            )
+        axes[1].plot(
+            t_s, assumed_speed_mps, color="tab:orange", lw=1.0, ls="--", label="|v_a|, wheel odometry speed"
+        )
+        axes[1].set_ylabel("speed (m/s)")
+    else:
+        axes[1].set_ylabel("|v_m| (m/s)")
     axes[1].plot(t_s, speed_mps, color="tab:cyan", lw=0.8, label="|v_m|, measured speed")
-    axes[1].set_ylabel("|v_m| (m/s)")
 
 
 def _plot_alarm(ax, t_s: np.ndarray, threshold: float | None, alarm: np.ndarray | None) -> None:
@@ -147,6 +178,10 @@ def _plot_series(axes, t_s: np.ndarray, series: Mapping[str, Mapping[str, np.nda
         ax.set_ylim(-0.05, 1.05)
 
 
+#: The stuck band: a light fill under grey hatching, distinct from the formal truth's red shade.
+_STUCK_FACE = (1.0, 0.85, 0.4, 0.25)
+_STUCK_EDGE = "0.6"
+
 #: Marker line styles, in order: distinct colours and dashes so that close events stay apart.
 _MARKER_STYLES = (
     ("black", ":"),
@@ -171,7 +206,7 @@ def _mark_truth_and_events(
     """
     for ax in axes:
         for start, end in stuck_spans_s:
-            ax.axvspan(start, end, facecolor="none", edgecolor="0.78", hatch="//", lw=0)
+            ax.axvspan(start, end, facecolor=_STUCK_FACE, edgecolor=_STUCK_EDGE, hatch="//", lw=0)
         for start, end in spans:
             ax.axvspan(start, end, color="tab:red", alpha=0.18, lw=0)
         ax.grid(alpha=0.3)
@@ -183,7 +218,9 @@ def _mark_truth_and_events(
     if spans:
         axes[0].fill_between([], [], color="tab:red", alpha=0.3, lw=0, label=labels[0])
     if stuck_spans_s:
-        axes[0].fill_between([], [], facecolor="none", edgecolor="0.78", hatch="//", lw=0, label=labels[1])
+        axes[0].fill_between(
+            [], [], facecolor=_STUCK_FACE, edgecolor=_STUCK_EDGE, hatch="//", lw=0, label=labels[1]
+        )
 
 
 def _figure_legend(fig, axes) -> None:
