@@ -80,17 +80,19 @@ class StuckTruthConfig:
         min_belly_load_fraction: share of the rover's weight the chassis must
             carry for the rover to count as high-centred (1 = all of it).
             Half: most of the weight, so the wheels carry less than the rest.
-        progress_window_s: the window (s) over which progress is measured.
+        progress_window_s: the window (s) over which progress is measured; the
+            label starts at most this long after the body stops.
         min_progress_m: horizontal displacement (m) of the chassis centre over
-            the window below which the body makes no progress: 0.01 m in
-            0.5 s is a mean 0.02 m/s, a third of the slowest drive the
-            scenarios command (0.06 m/s), and above the net drift of a rover
-            jiggling in sand.
+            the window below which the body makes no progress: 0.004 m in
+            0.2 s is a mean 0.02 m/s, a third of the slowest drive the
+            scenarios command (0.06 m/s), and more than twice the net
+            displacement of a rover jiggling in the sand trap with its wheels
+            spinning (at most 1.6 mm over 0.2 s).
     """
 
     min_belly_load_fraction: float = checked(0.5, open_unit_float)
-    progress_window_s: float = checked(0.5, positive_float)
-    min_progress_m: float = checked(0.01, positive_float)
+    progress_window_s: float = checked(0.2, positive_float)
+    min_progress_m: float = checked(0.004, positive_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -19,7 +19,7 @@ CONFIG = StuckTruthConfig()
 def test_a_held_rover_is_stuck_only_while_its_body_makes_no_progress():
     truth = StuckTruth(2, CONFIG)
     held = np.array([True, True])
-    # Rover 0 stays put; rover 1 creeps at 0.03 m/s, above 0.01 m per 0.5 s.
+    # Rover 0 stays put; rover 1 creeps at 0.03 m/s, above the default 0.004 m per 0.2 s.
     for k in range(20):
         t = 0.1 * k
         label = truth.update(t, [[1.0, 2.0], [0.03 * t, 0.0]], held)
