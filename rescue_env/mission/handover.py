@@ -1,4 +1,4 @@
-"""How rovers change rescues: a rescuer stuck on its way, a rover of a resumed rescue taking another.
+"""How rovers leave rescues: a rescuer stuck on its way, a rover of a resumed rescue stuck again.
 
 :class:`RescueHandovers` holds these transitions of the
 :class:`~rescue_env.mission.mission.Mission` (its base class, over the mission's
@@ -8,9 +8,7 @@ own state), which calls them from its stages:
   on its way (:meth:`~RescueHandovers._stuck_on_the_way`): it hands the rescue
   back (:meth:`~RescueHandovers._hand_back`) and becomes a victim itself;
 * a rover of a resumed rescue (freed and released, not yet ``done``) that
-  answers another SOS leaves the old rescue
-  (:meth:`~RescueHandovers._leave_resumed_rescue`), and one that raises an SOS
-  of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`).
+  raises an SOS of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`).
 """
 
 from __future__ import annotations
@@ -31,7 +29,6 @@ class RescueRecord(Protocol):
     victim: int
     rescuer: int | None
     last_sos_t_s: float
-    progress_at_release: dict[int, float]
 
 
 R = TypeVar("R", bound=RescueRecord)
@@ -47,7 +44,6 @@ class RescueHandovers(Generic[R]):
     rescues: dict[int, R]
     _rescue_of: dict[int, R]
     _approach_dist: dict[int, float]
-    rescued: set[int]
 
     def _stuck_on_the_way(self, r: int, inp: MissionInputs) -> bool:
         """Whether rescuer ``r`` is still approaching, away from its victim (see ``_broadcast``)."""
@@ -69,22 +65,6 @@ class RescueHandovers(Generic[R]):
         self.phase[r] = Phase.EXPLORE
         self.role[r] = Role.EXPLORER
         self._approach_dist.pop(r, None)
-
-    def _leave_resumed_rescue(self, r: int) -> None:
-        """Rover ``r`` of a resumed rescue takes a new one: it leaves the old one.
-
-        A rescuer leaves the victim to finish alone; a victim's rescue is done (it was freed and
-        released), its rescuer unlinked and back on its route.
-        """
-        old = self._rescue_of.pop(r, None)
-        if old is not None:
-            old.rescuer = None
-            old.progress_at_release.pop(r, None)
-        old = self.rescues.pop(r, None)
-        if old is not None:
-            if old.rescuer is not None:
-                self._rescue_of.pop(old.rescuer, None)
-            self.rescued.add(r)
 
     def _end_resumed_rescues_of(self, i: int) -> None:
         """Drop the resumed rescues rover ``i`` is part of, as it raises an SOS of its own.

@@ -20,7 +20,7 @@ A control step runs these stages, in this order:
 2. **deliver**: the messages due arrive; an SOS that reaches the nearest free
    rover to the victim's reported position (judged on the rovers' own pose
    estimates) makes it the rescuer (both rovers ``approaching``). A rover of a
-   resumed rescue is free: taking a new rescue ends its part in the old one.
+   resumed rescue is free again once that rescue is done (stage 6).
 3. **ground truth**: an exploring rover whose formal criterion holds while its
    alarm is down is ``entrapped``; it explores again once the criterion has
    been clear for ``entrapped_clear_s`` (the criterion flickers while a stuck
@@ -528,7 +528,6 @@ class Mission(RescueHandovers[Rescue]):
             nearest = min(free, key=lambda i: (float(np.hypot(*(inp.est_pose[i, :2] - victim_xy))), i))
             if nearest != r:
                 return None
-        self._leave_resumed_rescue(r)
         rescue.rescuer = r
         rescue.side = self._victim_side(self.heard[r][v][1], inp.est_pose[r])
         self._rescue_of[r] = rescue
@@ -538,7 +537,14 @@ class Mission(RescueHandovers[Rescue]):
         return self.agents[r], self.agents[v], rescue.side
 
     def _is_free(self, i: int) -> bool:
-        return self.role[i] == Role.EXPLORER and self.phase[i] in _FREE
+        # A rover of a resumed rescue first finishes it: its way back starts beside the other rover
+        # and the hazard, and a new rescue would cut it short among them.
+        return (
+            self.role[i] == Role.EXPLORER
+            and self.phase[i] in _FREE
+            and i not in self._rescue_of
+            and i not in self.rescues
+        )
 
     def _victim_side(self, victim_pose: np.ndarray, rescuer_pose: np.ndarray) -> str:
         if self.victim_side != "auto":

@@ -209,15 +209,24 @@ def test_one_rescuer_serves_both_victims_in_turn_and_the_mission_ends_when_both_
     assert all(Event.DONE in r.events[a] for a in m.agents) and m.rescued == {1, 2}
 
 
-def test_the_freed_victim_nearest_to_the_next_victim_answers_it_and_its_own_rescue_is_done():
+def test_the_rovers_of_a_resumed_rescue_answer_the_next_sos_once_it_is_done():
     s = ThreeRovers()
     m = s.mission
     s.step(rose=(False, True, True))
     s.rescue(0, 1)
-    # rover_1, freed and resumed near rover_2, is the nearest free rover when rover_2's SOS repeats.
+    # rover_2 keeps calling, but the pair finishes its rescue first (its way back starts beside
+    # the hazard): nobody answers while it is on the books.
+    for _ in range(25):
+        r = s.step()
+        assert not r.assignments and m.rescue_for_victim(2).rescuer is None
+    assert m.rescue_for_victim(1) is not None
+    while m.rescue_for_victim(1) is not None:
+        s.drive_on((0, 1))
+        r = s.step()
+    assert m.rescued == {1} and not r.terminated
+    # rover_1, still on its hazard's lane, is the nearest free rover to rover_2 when it calls again.
     s.until(lambda: m.role[1] == Role.RESCUER)
-    assert m.peer_of(1) == 2 and 1 in m.rescued and m.rescue_for_victim(1) is None
-    assert m.rescue_for_rescuer(0) is None and m.phase[0] == Phase.RESUMED
+    assert m.peer_of(1) == 2 and m.role[0] == Role.EXPLORER
     s.rescue(1, 2)
     for _ in range(200):
         s.drive_on((1, 2))
