@@ -93,8 +93,9 @@ def test_the_same_seed_gives_the_same_two_victim_episode(env):
 @pytest.mark.slow
 @pytest.mark.parametrize(("scenario", "num_rovers"), [("high_centered", 3), ("jiggling", 4)])
 def test_the_scripted_team_frees_two_victims(scenario, num_rovers):
+    # The settings of bench_robustness.py's "two victims" rows, on their first seed.
     env = rescue_env.parallel_env(
-        scenario=scenario, num_rovers=num_rovers, num_victims=2, max_cycles=3600, **FAST
+        scenario=scenario, num_rovers=num_rovers, num_victims=2, max_cycles=3600, fidelity="fast"
     )
     team = ScriptedTeam.for_env(env)
     record = run_episode(env, team, 6100, {"victim": "rover_1"}, record_truth=False)
