@@ -33,6 +33,7 @@ def _summary(victims: list[dict]) -> dict:
         "sos_to_free_s": 40.0,
         "time_to_free_s": 40.3,
         "sim_time_s": 150.0,
+        "truth_s": {"stuck_truth": 120.0, "entrapped_truth": 90.0},
         "_wall_s": 1.0,
         "outputs": {
             "video": None,
