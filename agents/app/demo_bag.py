@@ -29,6 +29,7 @@ def bag_format(path: str | Path) -> str:
 def demo_tracks(record: Any) -> list[RoverTrack]:
     """One track per rover of an episode record (arrays over steps, then agents)."""
     t_s = np.asarray(record.t_s, dtype=float)
+    stuck = record.series("stuck") if len(record.stuck) == len(record.t_s) else None
     series = {
         name: record.series(name)
         for name in ("true_pose", "est_pose", "odom_twist", "meas_twist", "p", "alarm", "truth")
@@ -45,6 +46,7 @@ def demo_tracks(record: Any) -> list[RoverTrack]:
             alarm=series["alarm"][:, i].astype(bool),
             truth=series["truth"][:, i].astype(bool),
             phase=tuple(step[i] for step in record.phase),
+            stuck=stuck[:, i].astype(bool) if stuck is not None else None,
         )
         for i, agent in enumerate(record.agents)
     ]

@@ -10,6 +10,8 @@ writes them in the messages of :mod:`.writer` (``R`` each rover's name):
 - ``/tf`` (``tf2_msgs/msg/TFMessage``): ``world`` -> ``R/base_link``, the true poses;
 - ``/R/detector/posteriors`` (``std_msgs/msg/Float64MultiArray``), ``/R/detector/status``
   (``std_msgs/msg/String``), ``/R/detector/alarm`` and ``/R/truth/entrapped`` (``std_msgs/msg/Bool``);
+- ``/R/truth/stuck`` (``std_msgs/msg/Bool``): the physical label, for tracks that have it
+  (``detect run`` then scores against it by default);
 - ``/R/mission/phase`` (``std_msgs/msg/String``): the rover's phase, when it changes;
 - ``/mission/events`` (``std_msgs/msg/String``): ``R: EVENT`` (``sos_sent``, ``docked``, ``freed``...);
 - ``/rover_rescue/metadata``: the mission's description and, per rover, the sources
@@ -49,6 +51,7 @@ _NS = 1_000_000_000
 class RoverTrack:
     """One rover's per-step arrays: ``t_s`` (T,), poses ``(x, y, yaw)`` (T, 3), planar twists
     ``(vx, vy, wz)`` (T, 3), posteriors ``(P(D), P(M), P(E))`` (T, 3), flags (T,), phases (T,).
+    ``truth`` is the formal criterion, ``stuck`` the physical label (None when not recorded).
 
     Steps where the rover has no observation (NaN rows, e.g. after it is done) are left out.
     """
@@ -63,14 +66,15 @@ class RoverTrack:
     alarm: np.ndarray = field(repr=False)
     truth: np.ndarray = field(repr=False)
     phase: tuple[str, ...] = ()
+    stuck: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         n = np.shape(self.t_s)[0]
         for name in ("true_pose", "est_pose", "odom_twist", "meas_twist", "posteriors"):
             if np.shape(getattr(self, name)) != (n, 3):
                 raise ValueError(f"RoverTrack {self.rover}: {name} must have shape ({n}, 3)")
-        for name in ("alarm", "truth"):
-            if np.shape(getattr(self, name)) != (n,):
+        for name in ("alarm", "truth", "stuck"):
+            if (name != "stuck" or self.stuck is not None) and np.shape(getattr(self, name)) != (n,):
                 raise ValueError(f"RoverTrack {self.rover}: {name} must have shape ({n},)")
         if self.phase and len(self.phase) != n:
             raise ValueError(f"RoverTrack {self.rover}: phase must list {n} phases")
@@ -114,9 +118,19 @@ def _track_messages(sink: BagSink, track: RoverTrack) -> Iterator[Message]:
         yield t, f"{ns}/detector/status", sink.text(_status(p))
         yield t, f"{ns}/detector/alarm", sink.flag(track.alarm[k])
         yield t, f"{ns}/truth/entrapped", sink.flag(track.truth[k])
+        if track.stuck is not None:
+            yield t, f"{ns}/truth/stuck", sink.flag(track.stuck[k])
         if track.phase and track.phase[k] != last_phase:
             last_phase = track.phase[k]
             yield t, f"{ns}/mission/phase", sink.text(last_phase)
+
+
+def _labels(track: RoverTrack) -> dict[str, Any]:
+    """A track's label topics for ``detect run`` (``--label formal|physical``) and its default one."""
+    labels = {"formal": f"bool:/{track.rover}/truth/entrapped"}
+    if track.stuck is not None:
+        labels["physical"] = f"bool:/{track.rover}/truth/stuck"
+    return {"label": labels.get("physical", labels["formal"]), "labels": labels}
 
 
 def _tf_messages(sink: BagSink, tracks: Sequence[RoverTrack]) -> Iterator[Message]:
@@ -156,7 +170,7 @@ def write_mission_bag(
         sink.add(METADATA_TOPIC, "std_msgs/msg/String")
         sink.add(EVENTS_TOPIC, "std_msgs/msg/String")
         # The mission's observations carry no reference validity flag: no "valid" source.
-        rovers = {t.rover: {**bag_sources(t.rover), "rate_hz": control_rate_hz} for t in tracks}
+        rovers = {t.rover: {**bag_sources(t.rover), **_labels(t), "rate_hz": control_rate_hz} for t in tracks}
         for sources in rovers.values():
             sources.pop("valid")
         metadata = {"schema": BAG_SCHEMA, "rovers": rovers, "mission": dict(description or {})}
@@ -166,6 +180,8 @@ def write_mission_bag(
         for track in tracks:
             for topic, msgtype in _TRACK_TOPICS:
                 sink.add(f"/{track.rover}/{topic}", msgtype)
+            if track.stuck is not None:
+                sink.add(f"/{track.rover}/truth/stuck", "std_msgs/msg/Bool")
         events_in_order = (
             (round(t_s * _NS), EVENTS_TOPIC, sink.text(f"{r}: {e}")) for t_s, r, e in sorted(events)
         )

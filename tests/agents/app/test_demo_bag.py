@@ -99,3 +99,24 @@ def test_detect_run_picks_the_victim_of_a_mission_bag_or_the_rover_asked_for(tmp
     assert detect_run(path, tmp_path / "other", rover="rover_0", figure=False)[0]["rover"] == "rover_0"
     with pytest.raises(ValueError, match=r"no rover 'rover_9' \(rovers: rover_0, rover_1\)"):
         detect_run(path, tmp_path / "x", rover="rover_9", figure=False)
+
+
+def test_a_mission_bag_carries_the_physical_label_and_detect_run_scores_against_it(tmp_path):
+    record = _record()
+    # The physical label holds from 10.3 s (the body has stopped for the window) to the end.
+    record.stuck = [np.array([False, t >= 10.3]) for t in record.t_s]
+    path = write_demo_bag(record, tmp_path / "mission.mcap", 10.0, {"victim": "rover_1"})
+    with BagFile(path) as bag:
+        assert bag.topics()["/rover_1/truth/stuck"] == ("std_msgs/msg/Bool", 200)
+    physical = detect_run(path, tmp_path / "physical", figure=False)
+    assert physical[0]["label"] == "bool:/rover_1/truth/stuck"
+    np.testing.assert_array_equal(physical[1].label == 1, np.asarray(record.t_s) >= 10.3)
+    formal = detect_run(path, tmp_path / "formal", label="formal", figure=False)[0]
+    assert formal["label"] == "bool:/rover_1/truth/entrapped"
+    # A record without the physical label writes no such topic, and the formal label is the default.
+    plain = write_demo_bag(_record(), tmp_path / "plain.mcap", 10.0, {"victim": "rover_1"})
+    with BagFile(plain) as bag:
+        assert "/rover_1/truth/stuck" not in bag.topics()
+    assert detect_run(plain, tmp_path / "plain", figure=False)[0]["label"] == "bool:/rover_1/truth/entrapped"
+    with pytest.raises(ValueError, match="no physical label topic"):
+        detect_run(plain, tmp_path / "none", label="physical", figure=False)
