@@ -9,7 +9,10 @@ victim freed), median time to free (over every victim), false SOS and the
 failure reasons; then the success over the matrix.
 
     python benchmarks/bench_robustness.py [--seeds 8] [--fidelity fast|default|both] [--workers 2]
-        [--only NAME ...] [--json]
+        [--only NAME ...] [--set FIELD=VALUE ...] [--json]
+
+``--set`` adds settings to every variation (``--set tow.victim_side=auto``: the front hook for a
+rescuer that answers from ahead of the victim).
 """
 
 from __future__ import annotations
@@ -50,10 +53,10 @@ VARIATIONS: dict[str, tuple[str, ...]] = {
 SCENARIOS = ("high_centered", "jiggling")
 
 
-def run(job: tuple[str, str, int, str]) -> dict:
-    """One episode: (variation, scenario, seed, fidelity) -> its summary row."""
-    name, scenario, seed, fidelity = job
-    config = mission_settings(VARIATIONS[name], scenario=scenario, fidelity=fidelity)
+def run(job: tuple[str, str, int, str, tuple[str, ...]]) -> dict:
+    """One episode: (variation, scenario, seed, fidelity, extra settings) -> its summary row."""
+    name, scenario, seed, fidelity, extra = job
+    config = mission_settings(VARIATIONS[name] + extra, scenario=scenario, fidelity=fidelity)
     env = rescue_env.parallel_env(**config)
     try:
         record = run_episode(env, ScriptedTeam.for_env(env), seed, {"victim": "rover_1"}, record_truth=False)
@@ -104,12 +107,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fidelity", choices=("fast", "default", "both"), default="both")
     parser.add_argument("--workers", type=int, default=2, help="processes (seeded episodes: same results)")
     parser.add_argument("--only", nargs="+", choices=list(VARIATIONS), default=None, metavar="NAME")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", dest="settings")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    extra = tuple(args.settings)
     fidelities = ("fast", "default") if args.fidelity == "both" else (args.fidelity,)
     names = args.only or list(VARIATIONS)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    jobs = [(n, s, seed, f) for f in fidelities for n in names for s in SCENARIOS for seed in seeds]
+    jobs = [(n, s, seed, f, extra) for f in fidelities for n in names for s in SCENARIOS for seed in seeds]
     start = time.perf_counter()
     if args.workers > 1:
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
@@ -121,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"table": result, "wall_s": round(wall, 1)}))
         return 0
-    print(f"scripted team over world variations, seeds {seeds.start}-{seeds.stop - 1}, victim rover_1:")
+    also = f", with {' '.join(extra)}" if extra else ""
+    print(f"scripted team over world variations, seeds {seeds.start}-{seeds.stop - 1}, victim rover_1{also}:")
     for t in result:
         median = "-" if t["median_time_to_free_s"] is None else f"{t['median_time_to_free_s']:.1f} s"
         reasons = "; ".join(f"{k} x{v}" for k, v in t["failures"].items())

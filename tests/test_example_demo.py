@@ -32,4 +32,6 @@ def test_rescue_demo_example_runs():
     # The victim gets stuck on the ridge after about 15 s, its SOS is answered; the run stops at 20 s.
     assert any(line.endswith("rover_1  victim    sos_sent") for line in lines)
     assert any(line.endswith("rover_0  rescuer   sos_received") for line in lines)
-    assert lines[-1].startswith("no success at t = 20.0 s: max_cycles: rover_1 still entrapped")
+    assert lines[-1].startswith(
+        "no success at t = 20.0 s: docking_failed: max_cycles reached with rover_1 still entrapped"
+    )

@@ -64,6 +64,9 @@ _TIMELINE_TEXT = {
     "line_broken": "line broke",
     "latch_missed": "latch missed",
     "claw_slipped": "the claw slipped off the hook (re-latches)",
+    "docking_missed": "docking missed (tries again)",
+    "tow_stalled": "the tow stalled (releases, re-docks)",
+    "hook_switched": "the rescue moves to the other hook",
     "flipped": "flipped",
     "failed": "mission failed",
 }

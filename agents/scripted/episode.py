@@ -65,6 +65,9 @@ TIMELINE_EVENTS = (
     "line_broken",
     "latch_missed",
     "claw_slipped",
+    "docking_missed",
+    "tow_stalled",
+    "hook_switched",
     "flipped",
     "failed",
 )

@@ -75,9 +75,11 @@ for ``settle_s`` before the first observation.
 
 Termination (every agent at once): mission success (phase ``done``: for every victim, both rovers of
 its rescue made 1 m of route progress after the line's release) or an unrecoverable failure (a flip,
-the last tow line broken while the victim is still trapped); ``infos[agent]["failure_reason"]`` says
-which. Truncation at ``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then
-tells whether a rescue was left unfinished.
+the last tow line broken, or, while a victim is still trapped, the claw slipping, docking missing or
+the tow stalling too often: :mod:`rescue_env.mission.recovery`); ``infos[agent]["failure_reason"]``
+says which, led by the stage (``docking_failed: ...``, ``tow_stalled: ...``). Truncation at
+``max_cycles`` control steps (default 1800 = 180 s); ``failure_reason`` then names the stage a rescue
+was stuck in.
 
 ## Infos
 
@@ -401,23 +403,20 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
         )
 
     def _carry_out(self, result: MissionStep) -> None:
-        """The mission's decisions on the tow lines: automatic releases, new rescues, finished ones."""
-        index = self.possible_agents.index
-        for name in result.auto_release:
-            self._tow.release(index(name), self.control_period_s)
-        for rescuer, victim, side in result.assignments:
-            self._tow.assign(index(rescuer), index(victim), side)
-        self._tow.drop_unused([self._mission.rescue_for_rescuer(i) is not None for i in range(self._n)])
+        """The mission's decisions on the tow lines (see :meth:`TowRigs.carry_out`)."""
+        in_rescue = [self._mission.rescue_for_rescuer(i) is not None for i in range(self._n)]
+        self._tow.carry_out(result, self.possible_agents, in_rescue, self.control_period_s)
 
     # -- observations and infos -------------------------------------------------------------------
 
     def _observations(self) -> dict[str, np.ndarray]:
         cfg = self.config
         true_pose = np.asarray(self._tru.pose_xyyaw, dtype=float)
+        tow = self._tow.readings()
         docking = read_docking_sensor(
             self._mission,
             true_pose,
-            self._tow_x,
+            tow,
             cfg.tow.rescuer_side,
             cfg.docking_sensor_range_m,
             self._docking_rng,
@@ -432,7 +431,7 @@ class RoverRescueEnv(EpisodeSnapshots, ParallelEnv):
             posteriors=self._p,
             alarms=self._alarm_state,
             height_patch=self._patch.sample_many(true_pose),
-            tow=self._tow.readings(),
+            tow=tow,
             docking=docking,
         )
         obs32 = self._builder.build(self._mission, inputs)

@@ -16,7 +16,7 @@ it. The keys:
 ``sos_received``    bool       it has heard an SOS
 ``tow_force_n``     float      tension of the line it is on (0 without one)
 ``events``          int64 (E)  this step's count of each event of
-                               :data:`rescue_env.mission.phases.EVENTS` (E = 15), in that order
+                               :data:`rescue_env.mission.phases.EVENTS` (E = 18), in that order
 ``failed``          bool       the episode carries a failure reason
 ``t_s``             float      simulated time
 ==================  =========  =================================================================

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rescue_env.mission.observation_builder import TowReading
-from rescue_env.mission.step_io import TowStatus
+from rescue_env.mission.step_io import MissionStep, TowStatus
 from rescue_env.sim.rover import Rover
 from rescue_env.sim.tow_line import TowCommand, TowConfig, TowLine, tow_band
 from rescue_env.sim.tow_rig import TowRig
@@ -63,11 +63,16 @@ class TowRigs:
         out = {}
         for r, rig in self.rigs.items():
             line = rig.line
+            distance, misalignment = rig.geometry()
+            peak = self.peak_force_n[r]
             out[agents[r]] = TowStatus(
                 latched=line.latched,
-                tension_n=self.peak_force_n[r],
+                tension_n=peak,
                 events=tuple(line.drain_events()),
                 exhausted=line.exhausted,
+                tension_fraction=peak / line.config.winch_force_limit_n,
+                claw_distance_m=distance,
+                misalignment_rad=misalignment,
             )
         return out
 
@@ -76,12 +81,13 @@ class TowRigs:
         out = {}
         for r, rig in self.rigs.items():
             line = rig.line
-            distance, misalignment = rig.geometry()
+            offset, distance, misalignment = rig.offset()
             out[r] = TowReading(
                 latched=line.latched,
                 line_length_m=line.length_m,
                 tension_fraction=self.peak_force_n.get(r, 0.0) / line.config.winch_force_limit_n,
                 in_capture=line.in_capture(distance, misalignment),
+                claw_to_hook_m=(float(offset[0]), float(offset[1]), float(offset[2])),
             )
         return out
 
@@ -91,12 +97,33 @@ class TowRigs:
         if rig is not None:
             rig.line.command(TowCommand.RELEASE, 0.0, 0.0, dt_control_s)
 
+    def carry_out(
+        self, result: MissionStep, agents: Sequence[str], in_rescue: Sequence[bool], dt_control_s: float
+    ) -> None:
+        """The mission's decisions on the lines: automatic releases, new rescues, hook switches,
+        and the rigs of rovers no longer in a rescue (``in_rescue`` per rover) dropped."""
+        index = list(agents).index
+        for name in result.auto_release:
+            self.release(index(name), dt_control_s)
+        for rescuer, victim, side in result.assignments:
+            self.assign(index(rescuer), index(victim), side)
+        for rescuer, victim, side in result.hook_switches:
+            self.rebind(index(rescuer), index(victim), side)
+        self.drop_unused(in_rescue)
+
     def assign(self, rescuer: int, victim: int, victim_side: str) -> None:
         """Bind ``rescuer``'s fresh line to ``victim``'s tow point on ``victim_side``."""
         self.lines[rescuer].reset()
         self.rigs[rescuer] = TowRig(
             self.lines[rescuer], self.rovers[rescuer], self.rovers[victim], victim_side
         )
+
+    def rebind(self, rescuer: int, victim: int, victim_side: str) -> None:
+        """Aim ``rescuer``'s line, as it is (open, its spares left), at ``victim``'s other hook."""
+        line = self.lines[rescuer]
+        if line.latched:
+            raise RuntimeError(f"rover {rescuer}'s claw is latched: open it before switching hooks")
+        self.rigs[rescuer] = TowRig(line, self.rovers[rescuer], self.rovers[victim], victim_side)
 
     def drop_unused(self, in_rescue: Sequence[bool]) -> None:
         """Remove the rigs of rovers no longer in a rescue whose claw is open."""

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["docking_goal_pose", "tow_point_xy"]
+__all__ = ["docking_goal_pose", "hook_side", "tow_point_xy"]
 
 
 def tow_point_xy(pose: np.ndarray, x_body_m: float) -> np.ndarray:
@@ -41,3 +41,19 @@ def docking_goal_pose(
     yaw = out_yaw if rescuer_side == "rear" else out_yaw + math.pi
     centre = claw - tow_x[rescuer_side] * np.array([math.cos(yaw), math.sin(yaw)])
     return np.array([centre[0], centre[1], math.atan2(math.sin(yaw), math.cos(yaw))])
+
+
+def hook_side(
+    choice: str, victim_pose: np.ndarray, rescuer_pose: np.ndarray, front_min_ahead_m: float
+) -> str:
+    """The victim's tow point to hook: ``choice`` (``TowConfig.victim_side``) unless it is ``"auto"``.
+
+    With ``"auto"``: the rear, unless the rescuer stands more than ``front_min_ahead_m`` ahead
+    of the victim along its heading. A hazard lies ahead of the victim (it drove onto it), so
+    the rear hook, the way back out, is the default.
+    """
+    if choice != "auto":
+        return choice
+    heading = np.array([math.cos(victim_pose[2]), math.sin(victim_pose[2])])
+    ahead = float(heading @ (np.asarray(rescuer_pose[:2]) - np.asarray(victim_pose[:2])))
+    return "front" if ahead > front_min_ahead_m else "rear"

@@ -28,7 +28,8 @@ A control step runs these stages, in this order:
 4. **rescues**, each in turn: its tow line (latch -> ``docked``, tension above
    ``tow_tension_threshold_n`` -> ``towing``, unlatched -> ``approaching``, the
    last line broken or the claw slipped off ``max_claw_slips`` times before the
-   victim was freed -> failure); the freed test
+   victim was freed -> failure); missed dockings, stalled tows, the switch to the
+   victim's other hook and their bounds (:mod:`rescue_env.mission.recovery`); the freed test
    (``freed_hold_s`` of free motion without the criterion, see
    :func:`~rescue_env.mission.rules.moving_freely`; self-rescue counts too);
    once freed, the release (the rescuer opens the claw; after
@@ -56,9 +57,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rescue_env.mission.comms import Channel
-from rescue_env.mission.docking import docking_goal_pose, tow_point_xy
+from rescue_env.mission.docking import docking_goal_pose, hook_side, tow_point_xy
 from rescue_env.mission.handover import RescueHandovers
 from rescue_env.mission.phases import Event, MessageKind, Phase, Role
+from rescue_env.mission.recovery import RescueAttempts, other_side, timeout_reason
 from rescue_env.mission.routes import RouteTracker, detour_with_index
 from rescue_env.mission.rules import MissionRules, RewardConfig
 from rescue_env.mission.step_io import MissionInputs, MissionStep, TowStatus
@@ -100,6 +102,8 @@ class Rescue:
         progress_at_release: per rover of the pair, its route progress (m) at the release.
         last_sos_t_s: when the victim last sent its SOS.
         claw_slips: how often the rescuer's claw slipped off the victim's hook.
+        attempts: missed dockings, stalled tows and hook switches
+            (:mod:`rescue_env.mission.recovery`).
     """
 
     victim: int
@@ -113,6 +117,7 @@ class Rescue:
     last_sos_t_s: float = -math.inf
     towing: bool = False
     claw_slips: int = 0
+    attempts: RescueAttempts = field(default_factory=RescueAttempts)
 
     @property
     def pair(self) -> list[int]:
@@ -128,6 +133,7 @@ class _StepOutcome:
     events: list[list[Event]]
     auto_release: list[str] = field(default_factory=list)
     assignments: list[tuple[str, str, str]] = field(default_factory=list)
+    hook_switches: list[tuple[str, str, str]] = field(default_factory=list)
 
     @classmethod
     def empty(cls, n: int) -> _StepOutcome:
@@ -261,14 +267,12 @@ class Mission(RescueHandovers[Rescue]):
         """Why an episode cut off at ``max_cycles`` counts as a failed rescue, if it does."""
         if self.failure_reason is not None:
             return self.failure_reason
-        for v in self.rescues:
-            if self.phase[v] == Phase.ENTRAPPED or self.phase[v] in _AWAITING_FREEDOM:
-                return f"max_cycles: {self.agents[v]} still entrapped (phase {self.phase[v]})"
-            if self.phase[v] in _OUT:
-                return f"max_cycles: rescue of {self.agents[v]} not completed (phase {self.phase[v]})"
+        for v, rescue in self.rescues.items():
+            if self.phase[v] in (Phase.ENTRAPPED, *_AWAITING_FREEDOM, *_OUT):
+                return timeout_reason(self.agents[v], self.phase[v], rescue.attempts)
         for i in range(self.n):
             if self.phase[i] == Phase.ENTRAPPED:
-                return f"max_cycles: {self.agents[i]} entrapped and never detected"
+                return timeout_reason(self.agents[i], Phase.ENTRAPPED, None)
         return None
 
     # -- one control step -------------------------------------------------------------------------
@@ -296,6 +300,7 @@ class Mission(RescueHandovers[Rescue]):
             failure_reason=self.failure_reason,
             auto_release=out.auto_release,
             assignments=out.assignments,
+            hook_switches=out.hook_switches,
         )
 
     # -- the stages, in the order step() runs them ----------------------------------------------
@@ -363,6 +368,7 @@ class Mission(RescueHandovers[Rescue]):
         status = self._tow_status(inp, r)
         if r is not None and status is not None:
             self._follow_tow_line(rescue, r, status, out)
+            self._follow_attempts(rescue, r, status, inp, out)
         if self.phase[v] in _AWAITING_FREEDOM:
             self._test_freed(rescue, inp, out)
         if self.phase[v] == Phase.FREED:
@@ -404,6 +410,21 @@ class Mission(RescueHandovers[Rescue]):
             out.events[v].append(Event.TOWING)
         if not status.latched and self.phase[v] in _ATTACHED:
             self._set_pair(rescue, Phase.APPROACHING)
+
+    def _follow_attempts(
+        self, rescue: Rescue, r: int, status: TowStatus, inp: MissionInputs, out: _StepOutcome
+    ) -> None:
+        """Missed dockings, stalled tows, hook switches and their bounds (:mod:`.recovery`)."""
+        v, names = rescue.victim, (self.agents[r], self.agents[rescue.victim])
+        step = rescue.attempts.update(status, inp.true_pose[v, :2], self.phase[v], self.rules, self.dt, names)
+        for event in step.events:
+            out.events[r].append(event)
+            out.events[v].append(event)
+        if step.switch_hook:
+            rescue.side = other_side(rescue.side)
+            out.hook_switches.append((*names, rescue.side))
+        if step.failure is not None:
+            self._fail(step.failure)
 
     def _test_freed(self, rescue: Rescue, inp: MissionInputs, out: _StepOutcome) -> None:
         """Free motion without the criterion for ``freed_hold_s``: the pair is ``freed``."""
@@ -529,7 +550,9 @@ class Mission(RescueHandovers[Rescue]):
             if nearest != r:
                 return None
         rescue.rescuer = r
-        rescue.side = self._victim_side(self.heard[r][v][1], inp.est_pose[r])
+        rescue.side = hook_side(
+            self.victim_side, self.heard[r][v][1], inp.est_pose[r], self.rules.front_hook_min_ahead_m
+        )
         self._rescue_of[r] = rescue
         self.role[r] = Role.RESCUER
         self.sos_received[r] = True
@@ -546,19 +569,8 @@ class Mission(RescueHandovers[Rescue]):
             and i not in self.rescues
         )
 
-    def _victim_side(self, victim_pose: np.ndarray, rescuer_pose: np.ndarray) -> str:
-        if self.victim_side != "auto":
-            return self.victim_side
-        heading = np.array([math.cos(victim_pose[2]), math.sin(victim_pose[2])])
-        ahead = float(heading @ (rescuer_pose[:2] - victim_pose[:2]))
-        # A hazard lies ahead of the victim (it drove onto it), so the rear hook, the way back out,
-        # is the default unless the rescuer is clearly ahead already.
-        return "front" if ahead > self.rules.front_hook_min_ahead_m else "rear"
-
     def _tow_status(self, inp: MissionInputs, r: int | None) -> TowStatus | None:
-        if r is None:
-            return None
-        return inp.tow.get(self.agents[r])
+        return None if r is None else inp.tow.get(self.agents[r])
 
     def _claw_distance(self, rescue: Rescue, r: int, inp: MissionInputs) -> float:
         a = tow_point_xy(inp.true_pose[r], self.tow_x[self.rescuer_side])

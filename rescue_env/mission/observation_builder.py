@@ -6,7 +6,8 @@ rover's sensors, detector and tow rig gave this control step) and the
 :class:`~rescue_env.mission.mission.Mission` (role, phase, what the radio
 brought). Nothing here reads ground truth except the short-range docking
 sensor (:func:`read_docking_sensor`), which measures the relative position of
-the two tow points in use, with noise.
+the two tow points in use, with noise: the vector between the very points the
+claw's capture test uses (:mod:`rescue_env.sim.capture`), seen from above.
 
 Rows are built in Python floats and turned into one array at the end: for a
 few rovers, per-component array assignments would cost more than the values
@@ -39,12 +40,15 @@ class TowReading:
         line_length_m: line paid out.
         tension_fraction: the peak tension of the last control step over the winch's force limit.
         in_capture: the claw is within the capture distance and angle of the target hook.
+        claw_to_hook_m: world (x, y, z) vector from the claw to the target hook (m), between
+            the tow points the capture test and the line use.
     """
 
     latched: bool
     line_length_m: float
     tension_fraction: float
     in_capture: bool
+    claw_to_hook_m: tuple[float, float, float] = (math.inf, math.inf, math.inf)
 
 
 @dataclass(frozen=True)
@@ -60,7 +64,8 @@ class ObservationInputs:
         alarms: (N,) the onboard alarm.
         height_patch: (N, P * P) the local height patch.
         tow: per rescuer index, its :class:`TowReading`.
-        docking: per rover, the docking sensor's target (own frame, m) or None out of range.
+        docking: per rover, the docking sensor's target ``(dx, dy)`` (m, own heading frame) or
+            None out of range.
     """
 
     t_s: float
@@ -100,28 +105,32 @@ def tow_link(mission: Mission, i: int, rescuer_side: str) -> tuple[int, str, int
 def read_docking_sensor(
     mission: Mission,
     true_pose: np.ndarray,
-    tow_x_m: dict[str, float],
+    tow: dict[int, TowReading],
     rescuer_side: str,
     range_m: float,
     rng: np.random.Generator,
 ) -> list[tuple[float, float] | None]:
-    """Per rover, the noisy offset from its tow point in use to its peer's, in its own frame.
+    """Per rover, the noisy offset from its tow point in use to its peer's, in its own heading frame.
 
-    Only rovers in a rescue have a target; beyond ``range_m`` the sensor sees nothing. Noise is
-    drawn in rover order, only for rovers that see their target.
+    The offset is the horizontal part of the rig's claw-to-hook vector
+    (:attr:`TowReading.claw_to_hook_m`, reversed for the victim): the very points the claw's
+    capture test and the line use, pitch and roll included (a pitched rover's tow point is
+    nearer its centre in plan view than on flat ground). The claw's own verdict on the 3-D
+    distance is the observation's ``tow_in_capture``. Only rovers in a rescue have a target;
+    beyond ``range_m`` (3-D) the sensor sees nothing. Noise is drawn in rover order, only for
+    rovers that see their target.
     """
     poses = true_pose.tolist()
     out: list[tuple[float, float] | None] = []
     for i in range(len(poses)):
         link = tow_link(mission, i, rescuer_side)
-        if link is None:
+        reading = tow.get(link[0]) if link is not None else None
+        if reading is None:
             out.append(None)
             continue
-        _, own_side, other, other_side = link
-        own_pt = tow_point_xy(true_pose[i], tow_x_m[own_side])
-        other_pt = tow_point_xy(true_pose[other], tow_x_m[other_side])
-        d = (other_pt - own_pt).tolist()
-        if math.hypot(d[0], d[1]) > range_m:
+        sign = 1.0 if link[0] == i else -1.0  # the victim looks from its hook to the claw
+        d = [sign * c for c in reading.claw_to_hook_m]
+        if not math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) <= range_m:
             out.append(None)
             continue
         noise = rng.normal(0.0, DOCKING_SENSOR_NOISE_M, 2)

@@ -21,7 +21,7 @@ answered one. Phases, per rover:
 ``resumed``     the line is released; both are back on their routes
 ``done``        both made enough route progress after the release: success
 ``failed``      unrecoverable failure (a flip, the last line broke, the claw
-                kept slipping off)
+                kept slipping off, docking kept missing, the tow kept stalling)
 ==============  ==============================================================
 """
 
@@ -66,7 +66,9 @@ class Event(StrEnum):
     """What happened to a rover during one control step (see :class:`rescue_env.mission.mission.Mission`).
 
     ``latched``, ``latch_missed``, ``released``, ``line_broken`` and
-    ``claw_slipped`` come from the rescuer's tow line; the mission adds the rest.
+    ``claw_slipped`` come from the rescuer's tow line; the mission adds the rest
+    (``docking_missed``, ``tow_stalled`` and ``hook_switched`` are its recovery rules,
+    :mod:`rescue_env.mission.recovery`).
     """
 
     ENTRAPPED = "entrapped"
@@ -84,6 +86,9 @@ class Event(StrEnum):
     DONE = "done"
     FAILED = "failed"
     CLAW_SLIPPED = "claw_slipped"
+    DOCKING_MISSED = "docking_missed"
+    TOW_STALLED = "tow_stalled"
+    HOOK_SWITCHED = "hook_switched"
 
 
 class MessageKind(StrEnum):

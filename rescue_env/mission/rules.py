@@ -25,6 +25,7 @@ import numpy as np
 
 from detector.validation import (
     checked,
+    float_in,
     non_negative_float,
     optional,
     positive_float,
@@ -64,6 +65,20 @@ class MissionRules:
         max_claw_slips: a rescue fails once the rescuer's claw slipped off the
             victim's hook this many times (a claw that cannot hold the pull
             the victim needs would otherwise re-latch until the time limit).
+        dock_attempt_near_m, dock_attempt_far_m, dock_attempt_max_s: a docking attempt begins
+            when the claw comes this near the victim's hook (3-D) and counts as missed when it
+            goes back beyond ``dock_attempt_far_m`` or lasts ``dock_attempt_max_s`` without a
+            latch (see :mod:`rescue_env.mission.recovery`)...
+        dock_attempt_stall_s, dock_attempt_progress_m: ...or when the claw came no
+            ``dock_attempt_progress_m`` closer for ``dock_attempt_stall_s``.
+        dock_attempts_per_hook: after this many missed dockings on one hook the rescue moves
+            to the victim's other hook.
+        max_dock_attempts: a rescue fails (``docking_failed``) after this many missed dockings.
+        tow_stall_s, tow_stall_tension_fraction, tow_stall_motion_m: a latched tow stalls when
+            the line pulls at this fraction of the winch's force limit or more while the victim
+            moves less than ``tow_stall_motion_m`` for ``tow_stall_s``; the next docking goes
+            to the other hook.
+        max_tow_stalls: a rescue fails (``tow_stalled``) after this many stalled tows.
         designated_rescuer: the rover (agent name) that answers every SOS but its own while it
             is free; ``None`` (default) = the nearest free rover that hears the SOS. An SOS of
             the designated rover itself, or one sent while it is busy, goes to the nearest.
@@ -87,11 +102,27 @@ class MissionRules:
     entrapped_clear_s: float = checked(1.0, positive_float)
     front_hook_min_ahead_m: float = checked(1.0, non_negative_float)
     max_claw_slips: int = checked(3, positive_int)
+    dock_attempt_near_m: float = checked(0.45, positive_float)
+    dock_attempt_far_m: float = checked(1.0, positive_float)
+    dock_attempt_max_s: float = checked(30.0, positive_float)
+    dock_attempt_stall_s: float = checked(4.0, positive_float)
+    dock_attempt_progress_m: float = checked(0.02, positive_float)
+    dock_attempts_per_hook: int = checked(2, positive_int)
+    max_dock_attempts: int = checked(8, positive_int)
+    tow_stall_s: float = checked(4.0, positive_float)
+    tow_stall_tension_fraction: float = checked(0.8, float_in(0.0, 1.0), positive_float)
+    tow_stall_motion_m: float = checked(0.05, positive_float)
+    max_tow_stalls: int = checked(3, positive_int)
     designated_rescuer: str | None = checked(None, optional(_agent_name))
     hand_back_min_distance_m: float = checked(2.0, non_negative_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if not self.dock_attempt_far_m > self.dock_attempt_near_m:
+            raise ValueError(
+                f"MissionRules.dock_attempt_far_m must be above dock_attempt_near_m "
+                f"({self.dock_attempt_near_m!r}), got {self.dock_attempt_far_m!r}"
+            )
 
 
 @dataclass(frozen=True)

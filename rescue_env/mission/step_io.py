@@ -7,6 +7,7 @@ tow lines; :meth:`rescue_env.mission.mission.Mission.step` answers with a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,14 +25,20 @@ class TowStatus:
         latched: the claw holds the victim's tow point.
         tension_n: line tension (N).
         events: the line's events this step (``latched``, ``latch_missed``,
-            ``released``, ``line_broken``; values of :class:`Event`).
+            ``released``, ``line_broken``, ``claw_slipped``; values of :class:`Event`).
         exhausted: the last line broke; no spare is left.
+        tension_fraction: ``tension_n`` over the winch's force limit.
+        claw_distance_m, misalignment_rad: the claw's capture geometry to the victim's hook
+            after the step (3-D distance, see :mod:`rescue_env.sim.capture`).
     """
 
     latched: bool
     tension_n: float
     events: tuple[str, ...]
     exhausted: bool
+    tension_fraction: float = 0.0
+    claw_distance_m: float = math.inf
+    misalignment_rad: float = math.pi
 
 
 @dataclass
@@ -75,6 +82,8 @@ class MissionStep:
         failure_reason: why it failed (``"<cause>: <details>"``), else ``None``.
         auto_release: rescuers whose line the mission opens (release grace expired).
         assignments: new (rescuer, victim, victim tow side) assignments made this step.
+        hook_switches: (rescuer, victim, new victim tow side) of rescues whose next docking goes
+            to the victim's other hook (the rescuer's line stays as it is, open).
     """
 
     rewards: dict[str, float]
@@ -83,3 +92,4 @@ class MissionStep:
     failure_reason: str | None
     auto_release: list[str]
     assignments: list[tuple[str, str, str]]
+    hook_switches: list[tuple[str, str, str]] = field(default_factory=list)

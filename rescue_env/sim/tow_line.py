@@ -45,8 +45,6 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-import numpy as np
-
 from detector.validation import (
     checked,
     non_negative_float,
@@ -55,6 +53,19 @@ from detector.validation import (
     positive_float,
     validate_fields,
 )
+from rescue_env.sim.capture import CAPTURE_ANGLE_RAD, CAPTURE_DISTANCE_M, capture_geometry, within_capture
+
+__all__ = [
+    "LATCH_ABOVE",
+    "RELEASE_BELOW",
+    "ClawState",
+    "TowCommand",
+    "TowConfig",
+    "TowLine",
+    "WinchState",
+    "capture_geometry",
+    "tow_band",
+]
 
 #: Command bands of the tow action component; values exactly on a boundary hold.
 RELEASE_BELOW = -1.0 / 3.0
@@ -111,8 +122,9 @@ class TowConfig:
     the 200 Hz physics rate (``sqrt(k / m_eff) * dt`` is about 0.1, far below 2).
     """
 
-    capture_distance_m: float = checked(0.3, positive_float)
-    capture_angle_rad: float = checked(math.radians(45.0), _capture_angle)
+    capture_distance_m: float = checked(CAPTURE_DISTANCE_M, positive_float)
+    """Reach of the claw: the 3-D distance between the tow points (:mod:`rescue_env.sim.capture`)."""
+    capture_angle_rad: float = checked(CAPTURE_ANGLE_RAD, _capture_angle)
     claw_close_time_s: float = checked(0.5, positive_float)
     stiffness_n_per_m: float = checked(800.0, positive_float)
     damping_n_s_per_m: float = checked(40.0, non_negative_float)
@@ -140,26 +152,6 @@ class TowConfig:
                 f"TowConfig.min_length_m ({self.min_length_m!r}) must be below "
                 f"max_length_m ({self.max_length_m!r})"
             )
-
-
-def capture_geometry(
-    rescuer_point: np.ndarray,
-    rescuer_outward: np.ndarray,
-    victim_point: np.ndarray,
-    victim_outward: np.ndarray,
-) -> tuple[float, float]:
-    """Distance (m) between the tow points and their misalignment angle (rad).
-
-    ``*_outward`` are unit vectors (world, 2-D or 3-D) pointing out of each
-    rover through its tow point. The claw can grip when the two points face
-    each other: the misalignment is the angle between the rescuer's outward
-    axis and the reverse of the victim's (0 = perfectly facing).
-    """
-    distance = float(np.linalg.norm(np.asarray(victim_point) - np.asarray(rescuer_point)))
-    a = np.asarray(rescuer_outward, dtype=float)[:2]
-    b = -np.asarray(victim_outward, dtype=float)[:2]
-    cos = float(np.dot(a, b) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
-    return distance, math.acos(max(-1.0, min(1.0, cos)))
 
 
 class TowLine:
@@ -205,9 +197,9 @@ class TowLine:
         return self.lines_left <= 0
 
     def in_capture(self, distance_m: float, misalignment_rad: float) -> bool:
-        return (
-            distance_m <= self.config.capture_distance_m and misalignment_rad <= self.config.capture_angle_rad
-        )
+        """The capture rule of :func:`rescue_env.sim.capture.within_capture` with this claw's limits."""
+        cfg = self.config
+        return within_capture(distance_m, misalignment_rad, cfg.capture_distance_m, cfg.capture_angle_rad)
 
     def drain_events(self) -> list[str]:
         events, self._events = self._events, []

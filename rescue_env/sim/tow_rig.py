@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from rescue_env.sim.bullet import WORLD_FRAME
-from rescue_env.sim.tow_line import TowCommand, TowLine, capture_geometry
+from rescue_env.sim.capture import capture_geometry
+from rescue_env.sim.tow_line import TowCommand, TowLine
 
 
 def _rotation(quat_xyzw: tuple[float, float, float, float]) -> np.ndarray:
@@ -67,10 +68,21 @@ class TowRig:
         return point, velocity, outward
 
     def geometry(self) -> tuple[float, float]:
-        """(distance m, misalignment rad) between the claw and the victim's tow point now."""
+        """(distance m, misalignment rad) between the claw and the victim's tow point now (3-D points,
+        see :mod:`rescue_env.sim.capture`)."""
+        _, distance, misalignment = self.offset()
+        return distance, misalignment
+
+    def offset(self) -> tuple[np.ndarray, float, float]:
+        """The world 3-D vector (m) from the claw to the victim's tow point, and :meth:`geometry`.
+
+        The tow points are the ones the line pulls at (the rovers' bodies' tow points, pitch and
+        roll included); the docking sensor measures this same vector.
+        """
         rp, _, ro = self._point_state(self.rescuer.body_id, self._r_local)
         vp, _, vo = self._point_state(self.victim.body_id, self._v_local)
-        return capture_geometry(rp, ro, vp, vo)
+        distance, misalignment = capture_geometry(rp, ro, vp, vo)
+        return vp - rp, distance, misalignment
 
     def command(self, band: TowCommand, dt_s: float) -> None:
         """Pass one control step's tow command to the claw and winch."""

@@ -22,22 +22,38 @@ Stages (:attr:`RescuerPolicy.stage`), driven by the observation alone:
     reverse along the docking axis into the capture region, pulling out and
     trying again if misaligned. Within range the docking sensor's offset from
     the claw to the hook replaces the comms report as the victim's position
-    (centimetre-accurate, smoothed).
+    (centimetre-accurate, smoothed). "Captured" is the claw's own verdict
+    (``tow_in_capture``, the 3-D capture rule), not the plan-view distance: on a
+    slope the two can differ. Attempts are counted per hook across re-docks (a
+    missed latch, a lost line, a re-plan); once ``DockingConfig.max_attempts``
+    are used up the rescuer re-plans from another pre-dock distance, one
+    approach per plan.
 ``latch``
     Stopped in the capture region, the claw closes (tow command in the latch
     band, 0.5 s). If the hook leaves the jaws or nothing latches in time, back
-    to ``dock``.
+    to ``dock`` (a new attempt).
 ``tow``
     Latched: drive away along the docking axis, i.e. straight out through the
     victim's hook: for the usual rear hook, back along the track the victim
     came in on, ground it has just crossed safely. The winch holds the line;
     the victim helps by driving its wheels the same way (:mod:`.victim`).
-    If the line breaks and a spare is left, dock again.
+    If the line breaks and a spare is left, dock again. A tow that makes no
+    progress (the victim's reported position moves less than ``stall_motion_m``
+    in ``stall_s`` while the line pulls at ``stall_tension_fraction`` of the
+    winch limit, or after the straight run has ended) is released
+    (``release_stalled``), and the rescuer plans afresh to the hook the mission
+    names next (the mission moves a stalled rescue to the victim's other hook,
+    :mod:`rescue_env.mission.recovery`).
 ``release``
     The mission declared the victim free: tow on for ``release_after_freed_m``
     (its wheels onto firm ground: the freed test passes while a rover pulled
     out of a sand hollow is still on the lip), then open the claw (release
     band). The team then hands the rover back to its explorer behaviour.
+
+What is behaviour and what is rule: pulling out, re-docking, releasing a stalled
+tow and re-planning are this rescuer's choices; counting missed dockings and
+stalled tows, switching the hook and failing the rescue once they are used up
+are the mission's rules, the same for every policy.
 """
 
 from __future__ import annotations
@@ -105,6 +121,10 @@ class RescuerConfig:
     escape_speed_mps: float = checked(0.15, positive_float)
     no_path_wait_s: float = checked(2.0, positive_float)
     latch_timeout_s: float = checked(2.0, positive_float)
+    dock_stall_s: float = checked(10.0, positive_float)
+    """A docking approach whose claw came no 2 cm closer for this long (stuck on a bank) is given
+    up as a missed attempt; longer than ``MissionRules.dock_attempt_stall_s``, so the mission's
+    hook switch comes first."""
     target_smoothing: float = checked(0.3, float_in(0.0, 1.0), positive_float)
     """Weight in (0, 1] of each new docking-sensor fix in the running estimate of the victim's hook."""
     tow_speed_mps: float = checked(0.2, positive_float)
@@ -116,6 +136,12 @@ class RescuerConfig:
     which the claw opens by itself."""
     tow_distance_m: float = checked(4.0, positive_float)
     """Length of the straight tow run; the mission frees the victim long before it ends."""
+    stall_s: float = checked(5.0, positive_float)
+    """A tow stalls when the victim's reported position moved less than ``stall_motion_m`` for
+    this long while the line pulled hard (or after the run ended)..."""
+    stall_motion_m: float = checked(0.15, positive_float)
+    stall_tension_fraction: float = checked(0.8, float_in(0.0, 1.0), positive_float)
+    """...at this fraction of the winch's force limit or more (the observation's ``tow_tension``)."""
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -170,6 +196,13 @@ class RescuerPolicy:
         self._freed_t = 0.0
         self._stall.reset()
         self.tow_gear = 1
+        #: Docking approaches made on the current hook, across re-docks and re-plans.
+        self.dock_attempts = 0
+        self._avoid_pre_dock_m: float | None = None
+        self._dock_closest_m = math.inf
+        self._dock_still_s = 0.0
+        self._tow_still_from: np.ndarray | None = None
+        self._tow_still_s = 0.0
 
     # -- the step ---------------------------------------------------------------------------------
 
@@ -187,22 +220,31 @@ class RescuerPolicy:
             moved = float(np.hypot(*(ref[:2] - self._freed_xy)))
             cfg = self.config
             if moved < cfg.release_after_freed_m and self._freed_t < cfg.release_after_freed_s:
-                return self._tow(ref)
+                return self._tow(view, ref, dt_s)
         if view.phase in ("freed", "resumed", "done", "failed"):
             self._set("release")
             return action(0.0, 0.0, TOW_RELEASE)
         if view.tow_latched:
+            if self.stage == "release_stalled":
+                return action(0.0, 0.0, TOW_RELEASE)
             if self.stage != "tow":
                 self._start_tow(ref)
-            return self._tow(ref)
+            return self._tow(view, ref, dt_s)
         if self.stage == "tow":
-            # Latched no more and not freed: the line broke; hook up again with a spare.
+            # Latched no more and not freed: the line broke or the claw slipped; hook up again.
             self.events.append("line_lost")
             self._start_dock(view, ref)
+        if self.stage == "release_stalled":
+            self._set("plan")  # to the hook the mission names now (it moves a stalled rescue)
         if view.peer_pose is None:
             return action(0.0, 0.0)
-        if self.side is None:
-            self.side = self._infer_side(view)
+        side = self._infer_side(view)
+        if self.side is not None and side != self.side:
+            # The mission moved the rescue to the other hook: a fresh count and a fresh plan.
+            self.events.append("hook_switched")
+            self.dock_attempts, self._avoid_pre_dock_m, self._dock_config = 0, None, None
+            self._set("plan")
+        self.side = side
         victim = self._victim_reference(view)
         if self.stage == "escape":
             if self._t < self.config.escape_s:
@@ -221,7 +263,7 @@ class RescuerPolicy:
             if out is not None:
                 return out
         if self.stage == "dock":
-            out = self._dock(view, ref, victim)
+            out = self._dock(view, ref, victim, dt_s)
             if out is not None:
                 return out
         if self.stage == "latch":
@@ -237,7 +279,10 @@ class RescuerPolicy:
     # -- the victim -------------------------------------------------------------------------------
 
     def _infer_side(self, view: RoverView) -> str:
-        """The victim tow point whose docking pose is nearest the mission's docking goal (the waypoint)."""
+        """The victim tow point the mission names: the one the observation's hook faces out of, or
+        without a hook, the one whose docking pose is nearest the mission's docking goal (the waypoint)."""
+        if view.dock is not None:
+            return "front" if math.cos(view.dock[2] - view.peer_pose[2]) > 0.0 else "rear"
         victim = chassis_to_reference(view.peer_pose, self.spec)
 
         def miss(side: str) -> float:
@@ -282,7 +327,8 @@ class RescuerPolicy:
             self.events.append("escape")
             return
         candidates = []
-        for distance in cfg.pre_dock_distances_m:
+        distances = [d for d in cfg.pre_dock_distances_m if d != self._avoid_pre_dock_m]
+        for distance in distances or cfg.pre_dock_distances_m:
             dock_config = replace(self.docking[self.side], pre_dock_distance_m=distance)
             goal = pre_dock_pose(victim, self.spec, dock_config)
             if not planner.is_pose_free(goal):
@@ -353,25 +399,47 @@ class RescuerPolicy:
     # -- dock and latch ---------------------------------------------------------------------------
 
     def _start_dock(self, view: RoverView, ref: np.ndarray) -> None:
+        """A new docking approach: its controller numbers it after every earlier one on this hook."""
         dock_config = self._dock_config or self.docking[self.side or "rear"]
         victim = chassis_to_reference(view.peer_pose, self.spec) if view.peer_pose is not None else ref
-        self._controller = DockingController(victim, self.spec, dock_config)
+        self.dock_attempts += 1
+        self._controller = DockingController(victim, self.spec, dock_config, first_attempt=self.dock_attempts)
+        self._dock_closest_m, self._dock_still_s = math.inf, 0.0
         self._set("dock")
 
-    def _dock(self, view: RoverView, ref: np.ndarray, victim: np.ndarray) -> np.ndarray | None:
+    def _dock(self, view: RoverView, ref: np.ndarray, victim: np.ndarray, dt_s: float) -> np.ndarray | None:
         ctrl = self._controller
         ctrl.update_victim(victim)
-        cmd = ctrl.command(ref)
-        standoff = ctrl.config.standoff_m
-        if cmd.phase == "captured" or (view.tow_in_capture and cmd.error.along_m - standoff < 0.05):
+        # Within the docking sensor's range the claw's own capture verdict decides "captured".
+        cmd = ctrl.command(ref, view.tow_in_capture if view.target is not None else None)
+        if cmd.phase == "approach" and self._dock_stalled(cmd.error.distance_m, dt_s):
+            self.events.append("dock_stalled")
+            cmd = ctrl.abort(ref)
+        self.dock_attempts = max(self.dock_attempts, ctrl.attempts)
+        if cmd.phase == "captured" or (
+            view.tow_in_capture and cmd.error.along_m - ctrl.config.standoff_m < 0.05
+        ):
             self.events.append("docked")
             self._set("latch")
             return None
         if cmd.phase == "failed":
+            # Every approach on this line failed: plan again, from another pre-dock distance.
             self.events.append("dock_failed")
+            self._avoid_pre_dock_m = ctrl.config.pre_dock_distance_m
             self._set("plan")
             return action(0.0, 0.0)
         return action(cmd.throttle, cmd.steer)
+
+    def _dock_stalled(self, distance_m: float, dt_s: float) -> bool:
+        """The claw has come no 2 cm closer for ``dock_stall_s`` (the timer restarts when it does)."""
+        if distance_m < self._dock_closest_m - 0.02:
+            self._dock_closest_m, self._dock_still_s = distance_m, 0.0
+            return False
+        self._dock_still_s += dt_s
+        if self._dock_still_s < self.config.dock_stall_s:
+            return False
+        self._dock_closest_m, self._dock_still_s = math.inf, 0.0
+        return True
 
     def _latch(self, view: RoverView, ref: np.ndarray) -> np.ndarray:
         if self._t > self.config.latch_timeout_s or (self._t > 0.3 and not view.tow_in_capture):
@@ -398,10 +466,33 @@ class RescuerPolicy:
             lookahead_max_m=0.8,
         )
         self._follower = PurePursuitFollower(path, self.spec, pursuit)
+        self._tow_still_from, self._tow_still_s = None, 0.0
         self._set("tow")
 
-    def _tow(self, ref: np.ndarray) -> np.ndarray:
+    def _tow(self, view: RoverView, ref: np.ndarray, dt_s: float) -> np.ndarray:
         cmd = self._follower.command(ref)
+        if view.phase != "freed" and self._tow_stalled(view, cmd.done, dt_s):
+            self.events.append("tow_stalled")
+            self._set("release_stalled")
+            return action(0.0, 0.0, TOW_RELEASE)
         if cmd.done:
             return action(0.0, 0.0, TOW_HOLD)
         return action(cmd.throttle, cmd.steer, TOW_HOLD)
+
+    def _tow_stalled(self, view: RoverView, run_done: bool, dt_s: float) -> bool:
+        """The victim's reported position has not moved ``stall_motion_m`` for ``stall_s`` while
+        the line pulled at ``stall_tension_fraction`` of the winch limit or the run was over."""
+        cfg = self.config
+        pulling = view.tow_tension >= cfg.stall_tension_fraction or run_done
+        if not pulling or view.peer_pose is None:
+            self._tow_still_from, self._tow_still_s = None, 0.0
+            return False
+        victim = view.peer_pose[:2]
+        if (
+            self._tow_still_from is None
+            or float(np.hypot(*(victim - self._tow_still_from))) >= cfg.stall_motion_m
+        ):
+            self._tow_still_from, self._tow_still_s = victim.copy(), 0.0
+            return False
+        self._tow_still_s += dt_s
+        return self._tow_still_s >= cfg.stall_s

@@ -18,6 +18,13 @@ most precise (for the kinematic rear-axle model reverse and forward tracking
 are the same geometry). If the rescuer arrives misaligned it pulls forward to
 the pre-dock pose and tries again, rather than forcing a bad latch.
 
+"Captured" is the claw's own capture rule (:func:`rescue_env.sim.capture.within_capture`): on
+flat ground the plan-view distance between the tow points is the claw's 3-D one, but a rover
+pitched on a slope carries its tow point up or down, so :meth:`DockingController.command` takes
+the claw's own verdict (the observation's ``tow_in_capture``) when it has it: a docking reported
+as captured is one the claw can close on. Attempts are counted from ``first_attempt``, so a
+rescuer that starts a fresh controller (after a missed latch, a lost line) keeps its count.
+
 Poses are rear-axle reference poses (``rescue_env.mission.geometry``); the tow
 offsets are measured from the chassis centre, as a rover description gives them.
 """
@@ -41,6 +48,7 @@ from detector.validation import (
     validate_fields,
 )
 from rescue_env.mission.geometry import RoverSpec, as_pose, body_point_world, world_to_body, wrap_angle
+from rescue_env.sim.capture import CAPTURE_DISTANCE_M, within_capture
 
 
 @dataclass(frozen=True)
@@ -51,7 +59,7 @@ class DockingConfig:
     """Chassis-frame x of the rescuer's tow point (its rear); not zero."""
     victim_tow_offset_m: float = checked(0.42, finite_float)
     """Chassis-frame x of the victim tow point used: positive = its front, negative = its rear; not zero."""
-    capture_distance_m: float = checked(0.3, positive_float)
+    capture_distance_m: float = checked(CAPTURE_DISTANCE_M, positive_float)
     capture_angle_rad: float = checked(math.radians(25.0), float_in(0.0, math.pi / 2, closed=False))
     """Stricter than the claw needs (the tow line latches within 45 degrees) so that a
     docking reported as captured always latches; :meth:`from_configs` uses the tow's own.
@@ -179,9 +187,9 @@ def docking_error(
 
 
 def is_captured(rescuer_pose: object, victim_pose: object, spec: RoverSpec, config: DockingConfig) -> bool:
-    """Whether the tow points are within the capture distance and angle."""
+    """Whether the tow points, in plan view, are within the capture distance and angle."""
     err = docking_error(rescuer_pose, victim_pose, spec, config)
-    return err.distance_m <= config.capture_distance_m and err.angle_rad <= config.capture_angle_rad
+    return within_capture(err.distance_m, err.angle_rad, config.capture_distance_m, config.capture_angle_rad)
 
 
 @dataclass(frozen=True)
@@ -201,7 +209,9 @@ class DockingController:
     """Final approach from around the pre-dock pose into the capture region.
 
     Call :meth:`command` every control step with the rescuer's reference pose;
-    :meth:`update_victim` if the estimate of the victim's pose improves.
+    :meth:`update_victim` if the estimate of the victim's pose improves. ``first_attempt``
+    (>= 1) numbers the first approach: the attempts of earlier controllers on the same hook
+    count towards ``max_attempts``.
     """
 
     def __init__(
@@ -209,7 +219,10 @@ class DockingController:
         victim_pose: object,
         spec: RoverSpec | None = None,
         config: DockingConfig | None = None,
+        first_attempt: int = 1,
     ) -> None:
+        if isinstance(first_attempt, bool) or not isinstance(first_attempt, int) or first_attempt < 1:
+            raise ValueError(f"first_attempt must be an int >= 1, got {first_attempt!r}")
         self.spec = spec or RoverSpec()
         self.config = config or DockingConfig()
         self._pursuit_config = PursuitConfig(
@@ -223,12 +236,17 @@ class DockingController:
             goal_tolerance_m=0.03,
         )
         self._phase = "approach"
-        self._attempts = 1
+        self._attempts = first_attempt
         self.update_victim(victim_pose)
 
     @property
     def phase(self) -> str:
         return self._phase
+
+    @property
+    def attempts(self) -> int:
+        """The number of the current approach (``first_attempt`` for the first)."""
+        return self._attempts
 
     @property
     def victim_pose(self) -> np.ndarray:
@@ -265,11 +283,18 @@ class DockingController:
         path = Path.from_segments(start, [(0.0, gear * length)], spacing_m=0.05)
         return PurePursuitFollower(path, self.spec, self._pursuit_config)
 
-    def command(self, rescuer_pose: object) -> DockingCommand:
+    def command(self, rescuer_pose: object, claw_in_capture: bool | None = None) -> DockingCommand:
+        """One step's drive command; ``claw_in_capture`` is the claw's own capture verdict (3-D
+        tow points) when known, which then decides "captured" instead of the plan-view test."""
         rescuer = as_pose(rescuer_pose, "rescuer_pose")
         cfg = self.config
         err = docking_error(rescuer, self._victim, self.spec, cfg)
-        captured = err.distance_m <= cfg.capture_distance_m and err.angle_rad <= cfg.capture_angle_rad
+        if claw_in_capture is None:
+            captured = within_capture(
+                err.distance_m, err.angle_rad, cfg.capture_distance_m, cfg.capture_angle_rad
+            )
+        else:
+            captured = bool(claw_in_capture)
         if self._phase in ("captured", "failed"):
             return DockingCommand(0.0, 0.0, self._phase, err, self._attempts, captured)
         if self._phase == "approach":
@@ -294,8 +319,15 @@ class DockingController:
         if cmd.done:
             self._phase = "approach"
             self._follower = None
-            return self.command(rescuer)
+            return self.command(rescuer, claw_in_capture)
         return DockingCommand(cmd.throttle, cmd.steer, "pull_out", err, self._attempts, captured)
+
+    def abort(self, rescuer_pose: object) -> DockingCommand:
+        """Give up the current approach (it makes no progress): pull out and try again, or
+        ``failed`` once ``max_attempts`` are used up."""
+        rescuer = as_pose(rescuer_pose, "rescuer_pose")
+        err = docking_error(rescuer, self._victim, self.spec, self.config)
+        return self._retry(rescuer, err, False)
 
     def _retry(self, rescuer: np.ndarray, err: DockingError, captured: bool) -> DockingCommand:
         if self._attempts >= self.config.max_attempts:

@@ -386,7 +386,10 @@ def test_an_undetected_entrapment_clears_only_after_entrapped_clear_s():
     for _ in range(9):
         s.step(truth=(False, False))
         assert m.phase[1] == Phase.ENTRAPPED
-    assert m.truncation_reason() == "max_cycles: rover_1 entrapped and never detected"
+    assert (
+        m.truncation_reason()
+        == "detection_missed: max_cycles reached with rover_1 entrapped and never detected"
+    )
     s.step(truth=(False, False))  # 1.0 s clear
     assert m.phase[1] == Phase.EXPLORE and m.truncation_reason() is None
 

@@ -65,6 +65,9 @@ def test_the_derived_tuples_are_the_plain_names_in_observation_order():
         "done",
         "failed",
         "claw_slipped",
+        "docking_missed",
+        "tow_stalled",
+        "hook_switched",
     )
     for names in (PHASES, ROLES, EVENTS, RESCUE_PHASES):
         assert all(type(name) is str for name in names)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -162,3 +163,72 @@ def test_nothing_heard_means_standing_still_and_the_config_checks_its_fields():
     with pytest.raises(ValueError, match=r"RescuerConfig\.approach"):
         RescuerConfig(approach=None)
     assert RescuerConfig(approach=PursuitConfig()).target_smoothing == 0.3
+
+
+class OutOfReachMission(MockMission):
+    """The claw never reaches the hook (as over a bank: in plan view it is there, in 3-D it is not)."""
+
+    def view(self, rover: Rover):
+        v = super().view(rover)
+        return replace(v, tow_in_capture=False)
+
+
+def test_docking_attempts_are_counted_across_re_docks_and_re_plans():
+    docking = {side: replace(dc, max_attempts=2) for side, dc in DOCKING.items()}
+    mission = OutOfReachMission((0.0, 0.0, 0.0), "rear")
+    rover = Rover((-4.0, 0.0, math.pi))
+    rescuer = RescuerPolicy(SPEC, docking, flat_map(around=((0.0, 0.0), (-4.0, 0.0))))
+    events, attempts, pre_dock = [], [], []
+    for _ in range(4000):
+        out = rescuer.act(mission.view(rover), DT)
+        events += rescuer.events
+        attempts.append(rescuer.dock_attempts)
+        if "planned" in rescuer.events or "dock" in rescuer.events:
+            pre_dock.append(rescuer._dock_config.pre_dock_distance_m)
+        if events.count("dock_failed") >= 2:
+            break
+        rover.apply(out)
+        mission.answer(rover, out, False)
+    # It never claims a capture the claw does not confirm, never closes the claw on nothing...
+    assert "docked" not in events and rescuer.stage != "latch"
+    # ...and counts on: two approaches, the bound, a re-plan from another pre-dock distance, one more.
+    assert events.count("dock_failed") == 2 and attempts == sorted(attempts) and attempts[-1] == 3
+    assert len(set(pre_dock)) >= 2, pre_dock
+
+
+def test_a_fresh_docking_controller_continues_the_attempt_count():
+    from agents.scripted.control.docking import DockingController
+
+    ctrl = DockingController((0.0, 0.0, 0.0), SPEC, DOCKING["rear"], first_attempt=3)
+    assert ctrl.attempts == 3
+    with pytest.raises(ValueError, match="first_attempt must be an int >= 1, got 0"):
+        DockingController((0.0, 0.0, 0.0), SPEC, DOCKING["rear"], first_attempt=0)
+
+
+def test_a_stalled_tow_is_released_and_the_rescuer_plans_for_the_hook_the_mission_names():
+    victim = (0.0, 0.0, 0.0)
+    rescuer = RescuerPolicy(SPEC, DOCKING, flat_map(around=((0.0, 0.0), (-4.0, 0.0))))
+    goal = (-(0.42 + 0.12 + 0.42), 0.0)
+    rescuer.act(
+        view(pose=(-4.0, 0.0, math.pi), role="rescuer", phase="approaching", peer=victim, waypoint=goal), DT
+    )
+    assert rescuer.side == "rear"
+    pulling = dict(role="rescuer", phase="towing", peer=victim, latched=True, tension=0.95, waypoint=goal)
+    out = [rescuer.act(view(pose=(-1.0 - 0.001 * k, 0.0, math.pi), **pulling), DT) for k in range(80)]
+    released = [k for k, a in enumerate(out) if a[2] == TOW_RELEASE]
+    # 5 s (stall_s) of a full pull with the victim's report still: the claw opens.
+    assert released and 49 <= released[0] <= 52 and rescuer.stage == "release_stalled"
+    assert all(a[2] != TOW_RELEASE for a in out[: released[0]])
+    # Open now, and the mission has moved the rescue to the victim's front hook.
+    front_goal = (0.42 + 0.12 + 0.42, 0.0)
+    rescuer.act(
+        view(
+            pose=(-1.1, 0.0, math.pi), role="rescuer", phase="approaching", peer=victim, waypoint=front_goal
+        ),
+        DT,
+    )
+    assert (
+        rescuer.side == "front"
+        and rescuer.dock_attempts == 0
+        and rescuer.stage in ("approach", "escape", "plan")
+    )
