@@ -124,11 +124,12 @@ def read_docking_sensor(
     out: list[tuple[float, float] | None] = []
     for i in range(len(poses)):
         link = tow_link(mission, i, rescuer_side)
-        reading = tow.get(link[0]) if link is not None else None
+        owner = link[0] if link is not None else None
+        reading = tow.get(owner) if owner is not None else None
         if reading is None:
             out.append(None)
             continue
-        sign = 1.0 if link[0] == i else -1.0  # the victim looks from its hook to the claw
+        sign = 1.0 if owner == i else -1.0  # the victim looks from its hook to the claw
         d = [sign * c for c in reading.claw_to_hook_m]
         if not math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) <= range_m:
             out.append(None)

@@ -51,16 +51,20 @@ def test_missed_dockings_are_events_switch_the_hook_and_end_in_a_docking_failure
     assert m.phase == [Phase.FAILED, Phase.FAILED]
 
 
-def test_a_closing_claw_that_loses_the_hook_and_a_docking_that_lasts_too_long_are_misses():
-    s = _rescue_in_progress(MissionRules(dock_attempt_max_s=1.0))
+def test_a_closing_claw_that_loses_the_hook_a_stuck_claw_and_a_docking_that_lasts_too_long_are_misses():
+    rules = MissionRules(dock_attempt_max_s=3.0, dock_attempt_stall_s=1.0, dock_attempts_per_hook=5)
+    s = _rescue_in_progress(rules)
     s.step(tow=_open(0.3))
     r = s.step(tow=_open(0.35, "latch_missed"))
     assert Event.DOCKING_MISSED in r.events["rover_0"]
     events = [e for _ in range(11) for e in s.step(tow=_open(0.35)).events["rover_0"]]
-    assert events == [Event.DOCKING_MISSED]  # parked near the hook for 1 s without a latch
+    assert events == [Event.DOCKING_MISSED]  # stuck 0.35 m out for 1 s (dock_attempt_stall_s)
+    # Creeping in by 3 mm a step (2 cm in 0.7 s) is progress, but 3 s without a latch is the limit.
+    missed = [k for k in range(40) if s.step(tow=_open(0.32 - 0.003 * k)).events["rover_0"]]
+    assert missed == [28]  # 3 s after the attempt began, at the previous miss
     # A latch ends the attempt: no miss as the latched claw moves off with the victim.
     s.step(tow=_latched(0.1, "latched"))
-    assert s.mission.rescue_for_rescuer(0).attempts.dock_misses == 2
+    assert s.mission.rescue_for_rescuer(0).attempts.dock_misses == 3
 
 
 def test_a_tow_that_pulls_at_the_winch_limit_without_moving_the_victim_stalls():

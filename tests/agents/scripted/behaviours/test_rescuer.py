@@ -232,3 +232,58 @@ def test_a_stalled_tow_is_released_and_the_rescuer_plans_for_the_hook_the_missio
         and rescuer.dock_attempts == 0
         and rescuer.stage in ("approach", "escape", "plan")
     )
+
+
+def _mission(scenario: str, seed: int, **config) -> tuple[dict, list[dict], list[str]]:
+    """One scripted mission at the fast preset (victim rover_1): summary, events, the hooks used."""
+    import rescue_env
+    from agents.scripted.behaviours.team import ScriptedTeam
+    from agents.scripted.episode import run_episode, summarize
+
+    env = rescue_env.parallel_env(scenario=scenario, fidelity="fast", **config)
+    sides: list[str] = []
+
+    def note_side(e, _step):
+        rescue = e.unwrapped.mission.rescue_for_victim(1)
+        if rescue is not None and rescue.rescuer is not None and (not sides or sides[-1] != rescue.side):
+            sides.append(rescue.side)
+
+    try:
+        record = run_episode(
+            env, ScriptedTeam.for_env(env), seed, {"victim": "rover_1"}, note_side, record_truth=False
+        )
+    finally:
+        env.close()
+    return summarize(record), record.events, sides
+
+
+@pytest.mark.slow
+def test_a_tow_stalled_by_a_weak_winch_is_released_and_re_docked_on_the_other_hook():
+    from rescue_env.sim.tow_line import TowConfig
+
+    # An 8 N winch slips long before the ridge's 15 N: the line pays out, the victim stays put.
+    summary, events, sides = _mission("high_centered", 0, tow=TowConfig(winch_force_limit_n=8.0))
+    rescuer = [e["event"] for e in events if e["agent"] == "rover_0"]
+    stalled = rescuer.index("tow_stalled")
+    assert rescuer[stalled:].index("released") < rescuer[stalled:].index("hook_switched")
+    assert rescuer.count("latched") >= 2 and sides[:2] == ["rear", "front"]  # re-docked, other hook
+    assert "freed" not in rescuer
+    # The bound: after max_tow_stalls stalls the mission ends, before the time limit, naming the stage.
+    assert not summary["success"] and not summary["truncated"]
+    assert summary["failure_reason"].startswith("tow_stalled: the tow of rover_1 by rover_0 stalled 3 times")
+
+
+@pytest.mark.slow
+def test_a_docking_stuck_on_the_sand_hollows_bank_moves_to_the_other_hook_and_frees_the_victim():
+    from rescue_env.mission.comms import ChannelConfig
+    from rescue_env.sim.tow_line import TowConfig
+
+    # The "auto" hook of a rescuer that answers late, from past the victim, is the front one, facing
+    # the hollow's back bank: backing up its outer face the claw stops just out of reach.
+    summary, events, sides = _mission(
+        "jiggling", 6101, tow=TowConfig(victim_side="auto"), channel=ChannelConfig(drop_probability=0.6)
+    )
+    rescuer = [e["event"] for e in events if e["agent"] == "rover_0"]
+    assert sides == ["front", "rear"]
+    assert rescuer.index("docking_missed") < rescuer.index("hook_switched") < rescuer.index("latched")
+    assert "freed" in rescuer and summary["time_to_free_s"] is not None
