@@ -11,6 +11,8 @@ failure reasons; then the success over the matrix.
     python benchmarks/bench_robustness.py [--seeds 8] [--fidelity fast|default|both] [--workers 2]
         [--only NAME ...] [--set FIELD=VALUE ...] [--json]
 
+Freed counts the victims pulled free, success the missions done (freed, and both rovers back on
+their routes) before the time limit.
 ``--set`` adds settings to every variation (``--set tow.victim_side=auto``: the front hook for a
 rescuer that answers from ahead of the victim).
 """
@@ -87,6 +89,7 @@ def table(rows: list[dict]) -> list[dict]:
                 "scenario": scenario,
                 "episodes": len(mine),
                 "success": sum(r["success"] for r in mine),
+                "freed": len(freed),
                 "median_time_to_free_s": round(float(np.median(freed)), 1) if freed else None,
                 "false_sos": sum(r["false_sos"] for r in mine),
                 "failures": dict(failures),
@@ -133,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
         reasons = "; ".join(f"{k} x{v}" for k, v in t["failures"].items())
         print(
             f"  {t['fidelity']:7s} {t['variation']:26s} {t['scenario']:13s} "
-            f"{t['success']:2d}/{t['episodes']:<2d}  median free {median:>7s}  "
+            f"{t['success']:2d}/{t['episodes']:<2d}  freed {t['freed']:2d}  median free {median:>7s}  "
             f"false SOS {t['false_sos']}  {reasons}"
         )
     for fidelity in fidelities:
