@@ -11,12 +11,18 @@ import math
 
 import numpy as np
 
-__all__ = ["docking_goal_pose", "hook_side", "tow_point_xy"]
+__all__ = ["docking_goal_pose", "hook_side", "tow_gap_m", "tow_point_xy"]
 
 
 def tow_point_xy(pose: np.ndarray, x_body_m: float) -> np.ndarray:
     """World (x, y) of a tow point at ``x_body_m`` on the centre line of a rover at ``pose``."""
     return np.array([pose[0] + x_body_m * math.cos(pose[2]), pose[1] + x_body_m * math.sin(pose[2])])
+
+
+def tow_gap_m(pose_a: np.ndarray, x_body_a_m: float, pose_b: np.ndarray, x_body_b_m: float) -> float:
+    """Plan-view distance (m) between a tow point of one rover and a tow point of another."""
+    a, b = tow_point_xy(pose_a, x_body_a_m), tow_point_xy(pose_b, x_body_b_m)
+    return float(np.hypot(*(a - b)))
 
 
 def docking_goal_pose(

@@ -28,8 +28,7 @@ A control step runs these stages, in this order:
 4. **rescues**, each in turn: its tow line (latch -> ``docked``, tension above
    ``tow_tension_threshold_n`` -> ``towing``, unlatched -> ``approaching``, the
    last line broken or the claw slipped off ``max_claw_slips`` times before the
-   victim was freed -> failure); missed dockings, stalled tows, the switch to the
-   victim's other hook and their bounds (:mod:`rescue_env.mission.recovery`); the freed test
+   victim was freed -> failure; misses, stalls, hook switches: :mod:`.recovery`); the freed test
    (``freed_hold_s`` of free motion without the criterion, see
    :func:`~rescue_env.mission.rules.moving_freely`; self-rescue counts too);
    once freed, the release (the rescuer opens the claw; after
@@ -57,7 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rescue_env.mission.comms import Channel
-from rescue_env.mission.docking import docking_goal_pose, hook_side, tow_point_xy
+from rescue_env.mission.docking import docking_goal_pose, hook_side, tow_gap_m
 from rescue_env.mission.handover import RescueHandovers
 from rescue_env.mission.phases import Event, MessageKind, Phase, Role
 from rescue_env.mission.recovery import RescueAttempts, other_side, timeout_reason
@@ -417,9 +416,8 @@ class Mission(RescueHandovers[Rescue]):
         """Missed dockings, stalled tows, hook switches and their bounds (:mod:`.recovery`)."""
         v, names = rescue.victim, (self.agents[r], self.agents[rescue.victim])
         step = rescue.attempts.update(status, inp.true_pose[v, :2], self.phase[v], self.rules, self.dt, names)
-        for event in step.events:
-            out.events[r].append(event)
-            out.events[v].append(event)
+        for i in (r, v):
+            out.events[i].extend(step.events)
         if step.switch_hook:
             rescue.side = other_side(rescue.side)
             out.hook_switches.append((*names, rescue.side))
@@ -458,7 +456,8 @@ class Mission(RescueHandovers[Rescue]):
         """The rescue's time penalty, and reward for the claw closing in on the victim's tow point."""
         rw = self.reward_config
         out.rewards[r] -= rw.rescue_time_penalty_per_s * self.dt
-        d = self._claw_distance(rescue, r, inp)
+        pose, tow_x = inp.true_pose, self.tow_x
+        d = tow_gap_m(pose[r], tow_x[self.rescuer_side], pose[rescue.victim], tow_x[rescue.side])
         prev = self._approach_dist.get(r, d)
         out.rewards[r] += rw.approach_per_m * (prev - d)
         self._approach_dist[r] = d
@@ -571,11 +570,6 @@ class Mission(RescueHandovers[Rescue]):
 
     def _tow_status(self, inp: MissionInputs, r: int | None) -> TowStatus | None:
         return None if r is None else inp.tow.get(self.agents[r])
-
-    def _claw_distance(self, rescue: Rescue, r: int, inp: MissionInputs) -> float:
-        a = tow_point_xy(inp.true_pose[r], self.tow_x[self.rescuer_side])
-        b = tow_point_xy(inp.true_pose[rescue.victim], self.tow_x[rescue.side])
-        return float(np.hypot(*(a - b)))
 
     def _set_pair(self, rescue: Rescue, phase: Phase) -> None:
         self.phase[rescue.victim] = phase
