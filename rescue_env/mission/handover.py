@@ -4,9 +4,10 @@
 :class:`~rescue_env.mission.mission.Mission` (its base class, over the mission's
 own state), which calls them from its stages:
 
-* a rescuer still approaching whose alarm rises away from its victim is stuck
-  on its way (:meth:`~RescueHandovers._stuck_on_the_way`): it hands the rescue
-  back (:meth:`~RescueHandovers._hand_back`) and becomes a victim itself;
+* a rescuer still approaching whose alarm rises away from its victim, and
+  that has not collided just before, is stuck on its way
+  (:meth:`~RescueHandovers._stuck_on_the_way`): it hands the rescue back
+  (:meth:`~RescueHandovers._hand_back`) and becomes a victim itself;
 * a rover of a resumed rescue (freed and released, not yet ``done``) that
   raises an SOS of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`).
 """
@@ -44,12 +45,15 @@ class RescueHandovers(Generic[R]):
     rescues: dict[int, R]
     _rescue_of: dict[int, R]
     _approach_dist: dict[int, float]
+    _collided_t_s: list[float]
 
     def _stuck_on_the_way(self, r: int, inp: MissionInputs) -> bool:
         """Whether rescuer ``r`` is still approaching, away from its victim (see ``_broadcast``)."""
         rescue = self._rescue_of.get(r)
         if rescue is None or self.phase[r] != Phase.APPROACHING:
             return False
+        if inp.t_s - self._collided_t_s[r] <= self.rules.hand_back_collision_s:
+            return False  # blocked by another body: its stall back-off gets it going again
         heard = self.heard[r].get(rescue.victim)
         if heard is None:
             return True

@@ -13,9 +13,8 @@ A control step runs these stages, in this order:
 1. **broadcast**: every ``1 / position_broadcast_hz`` each rover reports its
    own pose estimate; a rover whose alarm rose and that is not in a rescue
    (phase ``explore``, ``entrapped`` or ``resumed``) becomes a victim and
-   opens a rescue, and so does a rescuer still ``approaching`` farther than
-   ``hand_back_min_distance_m`` from its victim (stuck on its way: it hands
-   its rescue back, and its victim waits for another rover); a victim
+   opens a rescue, and so does a rescuer stuck on its way (it hands its
+   rescue back, :mod:`rescue_env.mission.handover`); a victim
    without a rescuer (re-)sends its SOS every ``sos_repeat_s``.
 2. **deliver**: the messages due arrive; an SOS that reaches the nearest free
    rover to the victim's reported position (judged on the rovers' own pose
@@ -55,6 +54,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rescue_env.mission.assignment import nearest_pairs
 from rescue_env.mission.comms import Channel
 from rescue_env.mission.docking import docking_goal_pose, hook_side, tow_gap_m
 from rescue_env.mission.handover import RescueHandovers
@@ -219,6 +219,7 @@ class Mission(RescueHandovers[Rescue]):
         self._progress = [0.0] * self.n
         self._own_est: dict[int, np.ndarray] = {}
         self._truth_clear_s = [math.inf] * self.n
+        self._collided_t_s = [-math.inf] * self.n
         self._started = False
 
     def peer_of(self, i: int) -> int | None:
@@ -318,6 +319,8 @@ class Mission(RescueHandovers[Rescue]):
             for i in range(self.n):
                 self._send(t, i, MessageKind.POSITION, inp)
         for i in range(self.n):
+            if inp.collided[i]:
+                self._collided_t_s[i] = inp.t_s
             if inp.alarm_rose[i] and self._stuck_on_the_way(i, inp):
                 self._hand_back(i)
             if inp.alarm_rose[i] and self.phase[i] in _SOS_FROM:
@@ -534,7 +537,8 @@ class Mission(RescueHandovers[Rescue]):
 
     def _maybe_assign(self, r: int, v: int, inp: MissionInputs) -> tuple[str, str, str] | None:
         """Make ``r`` the rescuer of ``v`` if it is the rover that answers (see ``designated_rescuer``):
-        the designated one while it is free, else the nearest free rover to ``v``'s reported position."""
+        the designated one while it is free, else the nearest free rover to ``v``'s reported position
+        (with several victims waiting, nearest pairs first: :mod:`rescue_env.mission.assignment`)."""
         rescue = self.rescues.get(v)
         if rescue is None or rescue.rescuer is not None or not self._is_free(r):
             return None
@@ -543,10 +547,10 @@ class Mission(RescueHandovers[Rescue]):
             if r != designated:
                 return None
         else:
-            victim_xy = self.heard[r][v][1][:2]
-            free = [i for i in range(self.n) if i != v and self._is_free(i)]
-            nearest = min(free, key=lambda i: (float(np.hypot(*(inp.est_pose[i, :2] - victim_xy))), i))
-            if nearest != r:
+            free = {i: inp.est_pose[i, :2] for i in range(self.n) if i != v and self._is_free(i)}
+            heard, rescues = self.heard[r], self.rescues.items()
+            waiting = {u: heard[u][1][:2] for u, o in rescues if o.rescuer is None and u in heard}
+            if nearest_pairs(free, waiting).get(v) != r:
                 return None
         rescue.rescuer = r
         rescue.side = hook_side(

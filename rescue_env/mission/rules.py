@@ -86,6 +86,8 @@ class MissionRules:
             this from its victim (its own pose estimate to the victim's report) is stuck on its
             way: it hands the rescue back and sends its own SOS. Closer, it is docking, where
             the victim's body may stall its wheels for a moment, and keeps the rescue.
+        hand_back_collision_s: nor does a rescuer that collided (with a rover or an obstacle)
+            within this long before its alarm: it is blocked, not stuck, and backs off.
     """
 
     sos_repeat_s: float = checked(2.0, positive_float)
@@ -115,6 +117,7 @@ class MissionRules:
     max_tow_stalls: int = checked(3, positive_int)
     designated_rescuer: str | None = checked(None, optional(_agent_name))
     hand_back_min_distance_m: float = checked(2.0, non_negative_float)
+    hand_back_collision_s: float = checked(3.0, non_negative_float)
 
     def __post_init__(self) -> None:
         validate_fields(self)

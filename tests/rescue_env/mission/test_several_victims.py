@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from rescue_env.mission.assignment import nearest_pairs
 from rescue_env.mission.comms import Channel, ChannelConfig
 from rescue_env.mission.config import MissionConfig
 from rescue_env.mission.layout import LayoutConfig, make_layout
@@ -135,7 +136,7 @@ class ThreeRovers:
         self.alarm = np.zeros(3, dtype=bool)
         self.truth = np.array([False, True, True])
 
-    def step(self, rose=(False, False, False), free=(False, False, False), tow=None):
+    def step(self, rose=(False, False, False), free=(False, False, False), tow=None, collided=(False,) * 3):
         self.t = round(self.t + DT, 9)
         self.alarm = self.alarm | np.array(rose)
         inp = MissionInputs(
@@ -147,7 +148,7 @@ class ThreeRovers:
             true_pose=self.pose.copy(),
             est_pose=self.pose.copy(),
             flipped=np.zeros(3, dtype=bool),
-            collided=np.zeros(3, dtype=bool),
+            collided=np.array(collided),
             tow=tow or {},
         )
         return self.mission.step(inp)
@@ -246,12 +247,17 @@ def test_a_rescuer_stuck_on_its_way_hands_the_rescue_back_and_calls_for_help():
     s.truth[2] = True
     r = s.step(rose=(False, False, True))
     assert m.role[2] == Role.VICTIM and Event.SOS_SENT in r.events["rover_2"]
-    # The radio has no latency here: rover_0, the one free rover, answers rover_2 at once.
-    assert m.rescue_for_rescuer(2) is None and m.rescue_for_rescuer(0) is m.rescue_for_victim(2)
-    assert m.rescue_for_victim(1).rescuer is None and m.phase[1] == Phase.SOS_SENT
-    # rover_1 calls again, and keeps calling until someone is free.
+    assert m.rescue_for_rescuer(2) is None and m.rescue_for_victim(1).rescuer is None
+    assert m.phase[1] == Phase.SOS_SENT
+    # rover_0, the one free rover, is nearer to rover_1 than to rover_2: it waits for rover_1's SOS,
+    # sent again at the next step, and answers it; rover_2 keeps calling.
     r = s.step()
-    assert Event.SOS_SENT in r.events["rover_1"] and m.rescue_for_victim(1).rescuer is None
+    assert Event.SOS_SENT in r.events["rover_1"] and r.assignments == [("rover_0", "rover_1", "rear")]
+    assert m.rescue_for_victim(2).rescuer is None
+    sent = []
+    for _ in range(30):  # 3 s: rover_2 re-sends every 2 s
+        sent += s.step().events["rover_2"]
+    assert Event.SOS_SENT in sent and m.rescue_for_victim(2).rescuer is None
 
 
 def test_the_mission_rejects_victims_that_are_not_its_rovers():
@@ -270,3 +276,25 @@ def test_the_mission_rejects_victims_that_are_not_its_rovers():
     )
     with pytest.raises(ValueError, match="Mission victims must be among"):
         Mission(*args, victims=("rover_3",))
+
+
+def test_a_rescuer_blocked_by_a_collision_keeps_its_rescue():
+    s = ThreeRovers()
+    m = s.mission
+    s.truth[2] = False
+    s.step(rose=(False, True, False))
+    assert m.rescue_for_rescuer(2) is m.rescue_for_victim(1)
+    s.step(collided=(False, False, True))  # rover_2 bumps into something; its alarm rises soon after
+    for _ in range(int(MissionRules().hand_back_collision_s / DT) - 1):
+        s.step()
+    s.step(rose=(False, False, True))
+    assert m.role[2] == Role.RESCUER and m.rescue_for_rescuer(2) is m.rescue_for_victim(1)
+
+
+def test_nearest_pairs_first_gives_each_rover_the_victim_it_is_nearest_to():
+    xy = {i: np.array([0.0, y]) for i, y in enumerate((-7.5, -2.5, 2.5, 7.5))}
+    # Whatever order the SOS come in, rover_2 takes rover_1 and rover_3 the far rover_0: nobody crosses.
+    assert nearest_pairs({2: xy[2], 3: xy[3]}, {0: xy[0], 1: xy[1]}) == {1: 2, 0: 3}
+    assert nearest_pairs({2: xy[2], 3: xy[3]}, {0: xy[0]}) == {0: 2}  # one victim: the nearest rover
+    assert nearest_pairs({3: xy[3]}, {0: xy[0], 1: xy[1]}) == {1: 3}  # the far victim waits
+    assert nearest_pairs({}, {0: xy[0]}) == {}
