@@ -9,7 +9,8 @@ own state), which calls them from its stages:
   (:meth:`~RescueHandovers._stuck_on_the_way`): it hands the rescue back
   (:meth:`~RescueHandovers._hand_back`) and becomes a victim itself;
 * a rover of a resumed rescue (freed and released, not yet ``done``) that
-  raises an SOS of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`).
+  raises an SOS of its own drops it (:meth:`~RescueHandovers._end_resumed_rescues_of`);
+  it answers another SOS only once that rescue is done (:meth:`~RescueHandovers._is_free`).
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ class RescueRecord(Protocol):
 
 
 R = TypeVar("R", bound=RescueRecord)
+#: Phases of a rover free to answer an SOS (with the explorer role).
+_FREE = (Phase.EXPLORE, Phase.RESUMED)
 
 
 class RescueHandovers(Generic[R]):
@@ -46,6 +49,19 @@ class RescueHandovers(Generic[R]):
     _rescue_of: dict[int, R]
     _approach_dist: dict[int, float]
     _collided_t_s: list[float]
+
+    def _is_free(self, i: int) -> bool:
+        """Whether rover ``i`` may answer an SOS: an explorer exploring, in no rescue on the books.
+
+        A rover of a resumed rescue first finishes it: its way back starts beside the other rover
+        and the hazard, and a new rescue would cut it short among them.
+        """
+        return (
+            self.role[i] == Role.EXPLORER
+            and self.phase[i] in _FREE
+            and i not in self._rescue_of
+            and i not in self.rescues
+        )
 
     def _stuck_on_the_way(self, r: int, inp: MissionInputs) -> bool:
         """Whether rescuer ``r`` is still approaching, away from its victim (see ``_broadcast``)."""

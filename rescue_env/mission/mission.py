@@ -71,8 +71,6 @@ _EPS_S = 1e-9
 
 #: A rover in one of these phases is not in a rescue: its alarm opens a new one.
 _SOS_FROM = (Phase.EXPLORE, Phase.ENTRAPPED, Phase.RESUMED)
-#: Phases of a rover free to answer an SOS (with the explorer role).
-_FREE = (Phase.EXPLORE, Phase.RESUMED)
 #: The victim still needs freeing: the freed test runs.
 _AWAITING_FREEDOM = (Phase.SOS_SENT, Phase.APPROACHING, Phase.DOCKED, Phase.TOWING)
 #: The rescuer is on its way to the victim or attached to it; it docks on a latch.
@@ -561,16 +559,6 @@ class Mission(RescueHandovers[Rescue]):
         self.sos_received[r] = True
         self._set_pair(rescue, Phase.APPROACHING)
         return self.agents[r], self.agents[v], rescue.side
-
-    def _is_free(self, i: int) -> bool:
-        # A rover of a resumed rescue first finishes it: its way back starts beside the other rover
-        # and the hazard, and a new rescue would cut it short among them.
-        return (
-            self.role[i] == Role.EXPLORER
-            and self.phase[i] in _FREE
-            and i not in self._rescue_of
-            and i not in self.rescues
-        )
 
     def _tow_status(self, inp: MissionInputs, r: int | None) -> TowStatus | None:
         return None if r is None else inp.tow.get(self.agents[r])
