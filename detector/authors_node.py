@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from detector.baselines import _Batched
-from detector.model import AUTHORS_MODEL, EntrapmentModel, get_model
+from detector.model import AUTHORS_MODEL, EntrapmentModel, get_fixed_model
 from detector.protocol import RoverSelection
 from detector.validation import (
     check_batch_shape,
@@ -139,7 +139,7 @@ class AuthorsNodeDetector(_Batched):
         prior_moving: float = 0.01,
         probability_floor: float = 1e-4,
     ) -> None:
-        self.model = get_model(model)
+        self.model = get_fixed_model(model)
         self.decay = open_unit_float("decay", decay)
         self.window = positive_int("window", window)
         self.node_rate_hz = positive_float("node_rate_hz", node_rate_hz)

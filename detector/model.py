@@ -16,36 +16,11 @@ import numpy as np
 
 from detector import sim_model
 from detector.distributions import Density, Gaussian, HalfGaussian, density_from_dict
+from detector.speed_model import SIM_SPEED_MODEL, SpeedAwareModel
 from detector.validation import checked, instance_of, required, validate_fields
-
-Weight = tuple[tuple[float, float], tuple[float, float]]
-
-#: The authors' R = diag(1, 0.05): angular error (rad/s) counts 0.05 as much as
-#: linear error (m/s). The paper states no R; this is from their ROS node.
-AUTHORS_WEIGHT: Weight = ((1.0, 0.0), (0.0, 0.05))
+from detector.weight import AUTHORS_WEIGHT, Weight, psd_weight
 
 _ROLES = ("diverged", "consistent", "moving", "stopped")
-
-
-def psd_weight(name: str, value: object) -> Weight:
-    """``value`` as a symmetric positive semi-definite 2x2 matrix (tuple of rows), not all zero."""
-    try:
-        matrix = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a 2x2 matrix, got {value!r}") from None
-    if matrix.shape != (2, 2):
-        raise ValueError(f"{name} must be 2x2, got shape {matrix.shape}")
-    if not np.isfinite(matrix).all():
-        raise ValueError(f"{name} must be finite, got {matrix.tolist()}")
-    if matrix[0, 1] != matrix[1, 0]:
-        raise ValueError(f"{name} must be symmetric, got {matrix.tolist()}")
-    scale = float(np.abs(matrix).max())
-    if scale == 0.0:
-        raise ValueError(f"{name} must not be all zero (Q would always be 0), got {matrix.tolist()}")
-    if float(np.linalg.eigvalsh(matrix).min()) < -1e-12 * scale:
-        raise ValueError(f"{name} must be positive semi-definite, got {matrix.tolist()}")
-    return ((float(matrix[0, 0]), float(matrix[0, 1])), (float(matrix[1, 0]), float(matrix[1, 1])))
-
 
 _density = instance_of(Gaussian, HalfGaussian)
 
@@ -138,18 +113,31 @@ SIM_MODEL = EntrapmentModel(
     weight=AUTHORS_WEIGHT,
 )
 
+#: Any model the Naive Bayes detector takes.
+AnyModel = EntrapmentModel | SpeedAwareModel
+
 #: Named presets. Read-only: presets are code, not runtime state.
-MODELS: Mapping[str, EntrapmentModel] = MappingProxyType(
-    {"paper": PAPER_MODEL, "authors": AUTHORS_MODEL, "sim": SIM_MODEL}
+MODELS: Mapping[str, AnyModel] = MappingProxyType(
+    {"paper": PAPER_MODEL, "authors": AUTHORS_MODEL, "sim": SIM_MODEL, "sim_speed": SIM_SPEED_MODEL}
 )
 
 
-def get_model(name: str | EntrapmentModel) -> EntrapmentModel:
-    """A preset by name (see :data:`MODELS`); an ``EntrapmentModel`` passes through."""
-    if isinstance(name, EntrapmentModel):
+def get_model(name: str | AnyModel) -> AnyModel:
+    """A preset by name (see :data:`MODELS`); an ``EntrapmentModel`` or ``SpeedAwareModel`` passes through."""
+    if isinstance(name, (EntrapmentModel, SpeedAwareModel)):
         return name
     try:
         return MODELS[name]
     except (KeyError, TypeError):
         choices = sorted(MODELS)
-        raise ValueError(f"model must be one of {choices} or an EntrapmentModel, got {name!r}") from None
+        raise ValueError(
+            f"model must be one of {choices}, an EntrapmentModel or a SpeedAwareModel, got {name!r}"
+        ) from None
+
+
+def get_fixed_model(name: str | AnyModel) -> EntrapmentModel:
+    """:func:`get_model` for a tool that needs the paper's fixed densities (not a speed-aware model)."""
+    model = get_model(name)
+    if not isinstance(model, EntrapmentModel):
+        raise ValueError(f"model must have fixed densities (an EntrapmentModel), got {name!r}")
+    return model

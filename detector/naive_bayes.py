@@ -42,8 +42,9 @@ from typing import Literal
 
 import numpy as np
 
-from detector.model import SIM_MODEL, EntrapmentModel, get_model
+from detector.model import SIM_MODEL, AnyModel, get_model
 from detector.protocol import RoverSelection
+from detector.speed_model import SpeedAwareModel
 from detector.validation import (
     check_batch_shape,
     missing_samples,
@@ -132,7 +133,9 @@ class NaiveBayesEntrapmentDetector:
     """Batched streaming entrapment detector (see the module docstring).
 
     Args:
-        model: likelihoods and weight R (an :class:`EntrapmentModel` or a preset name).
+        model: likelihoods and weight R (an :class:`EntrapmentModel`, a
+            :class:`~detector.speed_model.SpeedAwareModel` whose likelihoods also
+            depend on the assumed speed, or a preset name).
         recursion: ``"hmm"`` (default) or ``"paper"``.
         prior_diverged: initial ``P(D = diverged)``.
         prior_stationary: initial ``P(M = stopped)``.
@@ -164,7 +167,7 @@ class NaiveBayesEntrapmentDetector:
 
     def __init__(
         self,
-        model: EntrapmentModel | str = SIM_MODEL,
+        model: AnyModel | str = SIM_MODEL,
         recursion: Recursion = "hmm",
         prior_diverged: float = 0.01,
         prior_stationary: float = 0.99,
@@ -210,7 +213,13 @@ class NaiveBayesEntrapmentDetector:
 
         weight = self.model.weight
         self._r00, self._r01, self._r11 = weight[0][0], weight[0][1], weight[1][1]
-        coefficients = self.model.log_likelihood_ratio_coefficients()
+        # A speed-aware model's ratios depend on each sample's assumed speed: no fixed coefficients.
+        self._speed_model = self.model if isinstance(self.model, SpeedAwareModel) else None
+        coefficients = (
+            np.zeros((2, 3))
+            if isinstance(self.model, SpeedAwareModel)
+            else self.model.log_likelihood_ratio_coefficients()
+        )
         self._llr = coefficients[:, :, None]  # (2, 3, 1): broadcast over the batch
         self._llr_f = tuple(tuple(row) for row in coefficients.tolist())
 
@@ -419,6 +428,7 @@ class NaiveBayesEntrapmentDetector:
         floor = self.probability_floor if self.recursion == "paper" else 0.0
         ceiling = 1.0 - floor
         limit, exp, sqrt, isfinite = LLR_LIMIT, math.exp, math.sqrt, math.isfinite
+        speed_model = self._speed_model
         p_d, p_m = self._p.tolist()
         out: list[float] = []
         rovers = range(n)
@@ -446,10 +456,15 @@ class NaiveBayesEntrapmentDetector:
                     report_non_finite(TWIST_NAMES, arrays)
                 q, s = sqrt(q2), sqrt(s2)
                 # max(min(x, limit), -limit) as conditional expressions (NaN passes through both).
-                ld = (ad * q + bd) * q + cd
-                ld = -limit if ld < -limit else (limit if ld > limit else ld)
-                lm = (am * s + bm) * s + cm
-                lm = -limit if lm < -limit else (limit if lm > limit else lm)
+                if speed_model is not None:
+                    ld, lm = speed_model.log_ratios_float(
+                        q, s, a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2
+                    )
+                else:
+                    ld = (ad * q + bd) * q + cd
+                    ld = -limit if ld < -limit else (limit if ld > limit else ld)
+                    lm = (am * s + bm) * s + cm
+                    lm = -limit if lm < -limit else (limit if lm > limit else lm)
                 pd, pm = p_d[i], p_m[i]
                 if hmm:
                     pd = pd * keep_d + enter_d
@@ -506,8 +521,12 @@ class NaiveBayesEntrapmentDetector:
             report_non_finite(TWIST_NAMES, arrays)
 
         f = np.sqrt(f2)  # fresh: rows Q, |v_m| are returned
-        a, b, c = self._llr[:, 0], self._llr[:, 1], self._llr[:, 2]
         llr = work
+        if self._speed_model is not None:
+            u = self._speed_model.assumed_speed_from_squares(np.sum(va * va, axis=1), np.sum(wa * wa, axis=1))
+            np.exp(self._speed_model.log_ratios(f[0], f[1], u), out=llr)
+            return f, llr
+        a, b, c = self._llr[:, 0], self._llr[:, 1], self._llr[:, 2]
         np.multiply(f, a, out=llr)
         np.add(llr, b, out=llr)
         np.multiply(llr, f, out=llr)
