@@ -15,7 +15,9 @@ release hold 0.5 s): per hazard, entrapments flagged within 5 s of onset and
 the median / p95 delay of the SOS (hold included) and release delay when the
 label ends; on the nominal recordings, false alarms per hour and the largest
 score; on all of them, AUC and Brier score. The onset is the log's label
-``--onset`` (``entrapped_truth``: the paper's criterion on ground truth).
+``--onset``: ``stuck_truth`` by default (physical: a trap holds the body and it
+moved less than 1 cm over the last 0.5 s), or ``entrapped_truth`` (the paper's
+criterion on ground truth, blind at 0.06 m/s).
 
 The speed-aware model is fitted on training seeds 0 .. ``--train-seeds``-1
 at :data:`~rescue_env.data.speed_sweep.TRAIN_SPEEDS_MPS` (``--model fit``) or
@@ -29,6 +31,7 @@ the same way on seeds 0 and 1).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import platform
 import sys
@@ -134,7 +137,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     for speed in args.speeds:
         for reverse in (False, True):
             cases = sweep_cases(held_out, (speed,), (*HAZARDS, *NOMINAL), args.nominal_s)
-            cases = [c for c in cases if c.reverse == reverse]
+            cases = [
+                c if c.nominal or args.hazard_s is None else dataclasses.replace(c, duration_s=args.hazard_s)
+                for c in cases
+                if c.reverse == reverse
+            ]
             logs = record_cases(cases, cache, progress=args.progress)
             episodes = [
                 Episode.from_trace(log, label_key=args.onset, name=f"{c.scenario}/{c.seed}")
@@ -230,7 +237,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--model", choices=["preset", "fit"], default="preset", help="the speed-aware model")
     parser.add_argument("--nominal-s", type=float, default=60.0, help="length of each nominal recording (s)")
     parser.add_argument(
-        "--onset", default="entrapped_truth", help="the log's label whose runs are the entrapments"
+        "--hazard-s",
+        type=float,
+        default=None,
+        help="length of each hazard recording (default: the scenario's)",
+    )
+    parser.add_argument(
+        "--onset",
+        choices=["stuck_truth", "entrapped_truth"],
+        default="stuck_truth",
+        help="the log's label whose runs are the entrapments",
     )
     parser.add_argument("--cache", default="out/cache/detector_speeds", help="recordings cache folder")
     parser.add_argument("--out", default="out/bench_detector_speeds.json", help="JSON result")

@@ -288,13 +288,13 @@ class SpeedAwareModel:
         missing = [key for key in (*_ROLES, "weight", "max_log_ratio", "min_speed_mps") if key not in data]
         if missing:
             raise ValueError(f"SpeedAwareModel.from_dict: missing keys {missing}")
-        densities = {role: _linear_density(data[role]) for role in _ROLES}
+        densities: dict[str, Any] = {role: _linear_density(data[role]) for role in _ROLES}
         return cls(
             **densities,
             weight=data["weight"],
             max_log_ratio=data["max_log_ratio"],
             min_speed_mps=data["min_speed_mps"],
-        )  # type: ignore[arg-type]
+        )
 
 
 @dataclass(frozen=True)

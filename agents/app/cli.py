@@ -149,6 +149,12 @@ def _add_data_parsers(sub) -> None:
     )
     fit.add_argument("--out", default="out/fit", help="output folder")
     fit.add_argument("--json", action="store_true", help="print the result as JSON only")
+    fit.add_argument(
+        "--speed-aware",
+        action="store_true",
+        help="fit the speed-aware model (sim_speed) on every scenario at 0.05-0.5 m/s, both ways",
+    )
+    fit.add_argument("--cache", default=None, help="with --speed-aware: cache the recordings in this folder")
     fit.set_defaults(func=_lazy("rescue_env.data.fitting:cli_fit"))
 
     record = sub.add_parser("record", help="drive one rover through a scenario and log its sensors")

@@ -348,7 +348,12 @@ def preset_literal(model: EntrapmentModel) -> str:
 
 
 def cli_fit(args: argparse.Namespace) -> int:
-    """``rover-rescue detect fit [--seeds N] [--eval-seeds M] [--duration S] [--out DIR] [--json]``."""
+    """``rover-rescue detect fit [--seeds N] [--eval-seeds M] [--duration S] [--out DIR] [--json]``;
+    with ``--speed-aware``, :func:`rescue_env.data.speed_sweep.cli_fit_speed`."""
+    if getattr(args, "speed_aware", False):
+        from rescue_env.data.speed_sweep import cli_fit_speed
+
+        return cli_fit_speed(args)
     result = run_fit(args.seeds, args.eval_seeds, args.duration, progress=not args.json)
     data = result.to_dict()
     out = Path(args.out)

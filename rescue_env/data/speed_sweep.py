@@ -22,7 +22,9 @@ half the odometry's, capped at the criterion's ``eps0`` (and at least
 
 from __future__ import annotations
 
+import argparse
 import hashlib
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -32,7 +34,7 @@ import numpy as np
 
 from detector.criteria import CriterionThresholds, twist_norm
 from detector.features import divergence_features
-from detector.speed_model import SpeedFitReport, assumed_speed, fit_speed_model
+from detector.speed_model import SpeedAwareModel, SpeedFitReport, assumed_speed, fit_speed_model
 from detector.validation import (
     boolean,
     checked,
@@ -44,6 +46,7 @@ from detector.validation import (
     validate_fields,
 )
 from detector.weight import AUTHORS_WEIGHT
+from rescue_env.data.atomic import write_json_atomic
 from rescue_env.data.logs import SCHEMA_VERSION, RoverLog, load_log
 from rescue_env.data.recording import RecordingConfig, ScenarioSimulation, record
 from rescue_env.data.scenarios import SCENARIO_NAMES, Drive
@@ -53,6 +56,8 @@ __all__ = [
     "FAST_ROVER",
     "SweepCase",
     "TRAIN_SPEEDS_MPS",
+    "cli_fit_speed",
+    "preset_literal",
     "fit_speed_logs",
     "record_case",
     "record_cases",
@@ -209,3 +214,49 @@ def fit_speed_logs(logs: Sequence[RoverLog], max_log_ratio: float = 1.0) -> Spee
             column.append(values)
     q, s, u, d, m = (np.concatenate(c) for c in columns)
     return fit_speed_model(q, s, u, d, m, weight=AUTHORS_WEIGHT, max_log_ratio=max_log_ratio)
+
+
+def preset_literal(model: SpeedAwareModel) -> str:
+    """Python lines for the ``SIM_SPEED_MODEL`` preset of :mod:`detector.speed_model` holding ``model``."""
+    d, c, m, s = model.diverged, model.consistent, model.moving, model.stopped
+    return (
+        "SIM_SPEED_MODEL = SpeedAwareModel(\n"
+        f"    diverged=LinearGaussian({d.mean_mps!r}, {d.mean_slope!r}, {d.std_mps!r}, {d.std_slope!r}),\n"
+        f"    consistent=LinearHalfGaussian({c.std_mps!r}, {c.std_slope!r}),\n"
+        f"    moving=LinearGaussian({m.mean_mps!r}, {m.mean_slope!r}, {m.std_mps!r}, {m.std_slope!r}),\n"
+        f"    stopped=LinearHalfGaussian({s.std_mps!r}, {s.std_slope!r}),\n"
+        "    weight=AUTHORS_WEIGHT,\n"
+        f"    max_log_ratio={model.max_log_ratio!r},\n"
+        f"    min_speed_mps={model.min_speed_mps!r},\n"
+        ")"
+    )
+
+
+def cli_fit_speed(args: argparse.Namespace) -> int:
+    """``rover-rescue detect fit --speed-aware [--seeds N] [--out DIR] [--cache DIR] [--json]``: record
+    seeds ``0 .. N-1`` of every scenario at :data:`TRAIN_SPEEDS_MPS` both ways and fit the model."""
+    cases = sweep_cases(range(args.seeds), TRAIN_SPEEDS_MPS)
+    logs = record_cases(cases, getattr(args, "cache", None), progress=not args.json)
+    report = fit_speed_logs(logs)
+    data = {
+        "train_seeds": list(range(args.seeds)),
+        "train_speeds_mps": list(TRAIN_SPEEDS_MPS),
+        "fit": report.to_dict(),
+    }
+    path = write_json_atomic(Path(args.out) / "fit_speed_result.json", data, sort_keys=True)
+    if args.json:
+        print(json.dumps(data, sort_keys=True))
+        return 0
+    speeds = ", ".join(f"{s:g}" for s in TRAIN_SPEEDS_MPS)
+    print(
+        f"fitted on seeds 0..{args.seeds - 1} of every scenario at {speeds} m/s, "
+        f"forward and reversing ({len(logs)} recordings)"
+    )
+    print(
+        f"samples: diverged {report.n_diverged}, consistent {report.n_consistent}, "
+        f"moving {report.n_moving}, stopped {report.n_stopped}"
+    )
+    print("\npreset literal for detector/speed_model.py:")
+    print(preset_literal(report.model))
+    print(f"\nresult: {path}")
+    return 0
