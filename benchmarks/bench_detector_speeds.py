@@ -14,7 +14,8 @@ Each detector runs over every recording of a (speed, direction) and
 release hold 0.5 s): per hazard, entrapments flagged within 5 s of onset and
 the median / p95 delay of the SOS (hold included) and release delay when the
 label ends; on the nominal recordings, false alarms per hour and the largest
-score; on all of them, AUC and Brier score. The onset is the log's label
+score (a rover held by a rock, the criterion's ``entrapped_truth``, is no
+false alarm); on all of them, AUC and Brier score. The onset is the log's label
 ``--onset``: ``stuck_truth`` by default (physical: a trap holds the body and it
 moved less than 1 cm over the last 0.5 s), or ``entrapped_truth`` (the paper's
 criterion on ground truth, blind at 0.06 m/s).
@@ -40,6 +41,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from detector import (
     PAPER_MODEL,
     SIM_MODEL,
@@ -55,7 +58,14 @@ from detector import (
 )
 from rescue_env.data.atomic import atomic_path, write_json_atomic
 from rescue_env.data.fitting import EVAL_SEED_START
-from rescue_env.data.speed_sweep import TRAIN_SPEEDS_MPS, fit_speed_logs, record_cases, sweep_cases
+from rescue_env.data.logs import RoverLog
+from rescue_env.data.speed_sweep import (
+    TRAIN_SPEEDS_MPS,
+    SweepCase,
+    fit_speed_logs,
+    record_cases,
+    sweep_cases,
+)
 
 SPEEDS_MPS = (0.05, 0.1, 0.25, 0.5)
 HAZARDS = {"high_centered": "ridge", "jiggling": "sand hollow"}
@@ -74,6 +84,27 @@ def detectors(speed_model: Any) -> dict[str, Any]:
         "MER slip": SlipRatioDetector(),
         "CUSUM": CusumDetector(),
     }
+
+
+def episode(case: SweepCase, log: RoverLog, onset: str) -> Episode:
+    """The recording as an episode labelled by ``onset``; on nominal ground also by the criterion.
+
+    ``stuck_truth`` knows the hazards' traps only; a rock can hold a rover too
+    (wheels spinning, body still: the criterion's ``entrapped_truth``), and
+    flagging that is no false alarm.
+    """
+    label = np.asarray(log[onset], dtype=bool)
+    if case.nominal:
+        label = label | np.asarray(log.entrapped_truth, dtype=bool)
+    return Episode(
+        log.t,
+        log.v_assumed,
+        log.w_assumed,
+        log.v_measured,
+        log.w_measured,
+        label,
+        f"{case.scenario}/{case.seed}",
+    )
 
 
 def _num(value: float) -> float | None:
@@ -115,9 +146,12 @@ def judge(detector: Any, episodes: Sequence[Episode], kinds: Sequence[str]) -> d
         "false_alarms": r.n_false_alarms,
         "hours": r.nominal_hours,
         "false_alarms_per_hour": _num(r.false_alarms_per_hour),
-        "max_score": float(max(traces[i][0].max() for i in nominal)),
-        "steps_above_threshold": int(sum((traces[i][0] > threshold).sum() for i in nominal)),
-        "steps": int(sum(traces[i][0].size for i in nominal)),
+        # Over the samples not labelled entrapped (a rock holding the rover is no nominal step).
+        "max_score": float(max(traces[i][0][episodes[i].label == 0].max() for i in nominal)),
+        "steps_above_threshold": int(
+            sum((traces[i][0][episodes[i].label == 0] > threshold).sum() for i in nominal)
+        ),
+        "steps": int(sum((episodes[i].label == 0).sum() for i in nominal)),
     }
     overall = report(range(len(episodes)))
     out["auc"] = _num(overall.auc)
@@ -143,10 +177,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 if c.reverse == reverse
             ]
             logs = record_cases(cases, cache, progress=args.progress)
-            episodes = [
-                Episode.from_trace(log, label_key=args.onset, name=f"{c.scenario}/{c.seed}")
-                for c, log in zip(cases, logs, strict=True)
-            ]
+            episodes = [episode(c, log, args.onset) for c, log in zip(cases, logs, strict=True)]
             kinds = [c.scenario for c in cases]
             key = f"{speed:g} {'reverse' if reverse else 'forward'}"
             results[key] = {name: judge(d, episodes, kinds) for name, d in detectors(speed_model).items()}
