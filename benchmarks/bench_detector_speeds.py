@@ -217,43 +217,64 @@ def table(results: Mapping[str, Any]) -> str:
 
 
 def figure(results: Mapping[str, Any], path: Path) -> Path:
-    """Median delay (both hazards pooled by their worse median) and false alarms per hour against speed."""
+    """One panel per detector: median SOS delay (worse hazard) and false alarms per hour against speed.
+
+    A cross at the top marks a speed where an entrapment was missed; forward solid, reverse dashed.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullLocator
 
     names = list(next(iter(results.values())))
-    fig, (ax_delay, ax_fa) = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
-    colours = plt.get_cmap("tab10")
-    for j, name in enumerate(names):
+    columns = 4
+    rows = math.ceil(len(names) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.4 * columns, 2.9 * rows), squeeze=False)
+    top = 3.5  # delay axis limit (s); the deadline is 5 s, a later SOS counts as missed
+    for ax, name in zip(axes.flat, names, strict=False):
+        alarms_ax = ax.twinx()
         for direction, style in (("forward", "-"), ("reverse", "--")):
-            speeds, delays, alarms = [], [], []
-            for condition, rows in results.items():
+            speeds, delays, alarms, missed = [], [], [], []
+            for condition, table_rows in results.items():
                 speed, which = condition.split()
                 if which != direction:
                     continue
-                r = rows[name]
-                medians = [r[h]["delay_median_s"] for h in HAZARDS if r[h]["events"]]
-                missed = any(r[h]["flagged"] < r[h]["events"] for h in HAZARDS)
+                r = table_rows[name]
+                medians = [r[h]["delay_median_s"] for h in HAZARDS if r[h]["delay_median_s"] is not None]
                 speeds.append(float(speed))
-                worst = max((m for m in medians if m is not None), default=math.nan)
-                delays.append(math.nan if missed or not medians else worst)
+                delays.append(max(medians) if medians else math.nan)
+                missed.append(any(r[h]["flagged"] < r[h]["events"] for h in HAZARDS))
                 alarms.append(r["nominal"]["false_alarms_per_hour"] or 0.0)
-            label = name if direction == "forward" else None
-            ax_delay.plot(speeds, delays, style, marker="o", color=colours(j), label=label)
-            ax_fa.plot(speeds, alarms, style, marker="o", color=colours(j))
-    ax_delay.set(xlabel="commanded speed (m/s)", ylabel="median SOS delay, worse hazard (s)", xscale="log")
-    ax_delay.set_title("delay (gap: an entrapment missed)", fontsize=10)
-    ax_fa.set(xlabel="commanded speed (m/s)", ylabel="false alarms per hour, nominal driving", xscale="log")
-    ax_fa.set_title("false alarms (solid forward, dashed reverse)", fontsize=10)
-    for ax in (ax_delay, ax_fa):
+            ax.plot(speeds, delays, style, marker="o", color="tab:blue", label=f"delay, {direction}")
+            alarms_ax.plot(
+                speeds, alarms, style, marker="s", color="tab:red", label=f"false alarms, {direction}"
+            )
+            gone = [s for s, m in zip(speeds, missed, strict=True) if m]
+            ax.plot(gone, [top * 0.95] * len(gone), "x", color="black", markersize=9)
+        ax.set_title(name, fontsize=10)
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xticks(SPEEDS_MPS, [f"{s:g}" for s in SPEEDS_MPS])
+        ax.set_ylim(0.0, top)
+        alarms_ax.set_ylim(0.0, max(20.0, alarms_ax.get_ylim()[1]))
+        ax.tick_params(axis="y", colors="tab:blue")
+        alarms_ax.tick_params(axis="y", colors="tab:red")
         ax.grid(alpha=0.3)
-    ax_delay.legend(fontsize=8, loc="best")
+    for ax in axes.flat[len(names) :]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("median SOS delay (s)", color="tab:blue")
+    for ax in axes[-1]:
+        ax.set_xlabel("commanded speed (m/s)")
+    fig.suptitle(
+        "Entrapment detectors over commanded speed: SOS delay (blue, worse hazard; x = missed) and "
+        "false alarms per hour of nominal driving (red); solid forward, dashed reverse",
+        fontsize=10,
+    )
     fig.tight_layout()
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
     return path
 

@@ -3,7 +3,8 @@
 The paper's detector (``recursion="paper"``, with the literal rule at
 ``probability_floor=0``), an HMM filter that works in practice (the default),
 a latched alarm for the SOS, the formal entrapment criteria used to label data,
-model fitting, baselines and an evaluation harness.
+model fitting, a speed-aware model whose class densities depend on the assumed
+speed (:mod:`detector.speed_model`), baselines and an evaluation harness.
 """
 
 from detector.alarm import AlarmTrace, EntrapmentAlarm
@@ -39,7 +40,9 @@ from detector.model import (
     MODELS,
     PAPER_MODEL,
     SIM_MODEL,
+    AnyModel,
     EntrapmentModel,
+    get_fixed_model,
     get_model,
 )
 from detector.naive_bayes import (
@@ -49,6 +52,15 @@ from detector.naive_bayes import (
     switch_probabilities,
 )
 from detector.protocol import Estimate, StreamingDetector
+from detector.speed_model import (
+    SIM_SPEED_MODEL,
+    LinearGaussian,
+    LinearHalfGaussian,
+    SpeedAwareModel,
+    SpeedFitReport,
+    assumed_speed,
+    fit_speed_model,
+)
 from detector.synthetic import (
     ROCKY_NOISE,
     TRACE_KEYS,
@@ -63,6 +75,7 @@ __all__ = [
     "AUTHORS_MODEL",
     "AUTHORS_WEIGHT",
     "AlarmTrace",
+    "AnyModel",
     "AuthorsClampedDetector",
     "AuthorsNodeDetector",
     "BaselineEstimate",
@@ -81,6 +94,8 @@ __all__ = [
     "Gaussian",
     "HalfGaussian",
     "Label",
+    "LinearGaussian",
+    "LinearHalfGaussian",
     "MODELS",
     "NOT_ENTRAPPED",
     "NaiveBayesEntrapmentDetector",
@@ -90,14 +105,18 @@ __all__ = [
     "ROCKY_NOISE",
     "RoverStatus",
     "SIM_MODEL",
+    "SIM_SPEED_MODEL",
     "Segment",
     "SlipRatioDetector",
+    "SpeedAwareModel",
+    "SpeedFitReport",
     "StatusEstimate",
     "StreamingDetector",
     "TRACE_KEYS",
     "TraceNoise",
     "TruthCriterion",
     "UNDEFINED",
+    "assumed_speed",
     "divergence_features",
     "driving_trace",
     "entrapment_measured",
@@ -106,6 +125,8 @@ __all__ = [
     "evaluate_traces",
     "fit_labelled",
     "fit_model",
+    "fit_speed_model",
+    "get_fixed_model",
     "get_model",
     "paper_like_trace",
     "roc_curve",
