@@ -114,6 +114,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_fit_parser(detect) -> None:
+    """``detect fit``: the sim model at one speed, or ``--speed-aware`` over speeds."""
+    fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
+    fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
+    fit.add_argument("--eval-seeds", type=COUNT, default=4, help="held-out seeds per scenario")
+    fit.add_argument(
+        "--duration",
+        type=POSITIVE,
+        default=None,
+        help="simulated seconds per recording (default: each scenario's)",
+    )
+    fit.add_argument("--out", default="out/fit", help="output folder")
+    fit.add_argument("--json", action="store_true", help="print the result as JSON only")
+    fit.add_argument(
+        "--speed-aware",
+        action="store_true",
+        help="fit the speed-aware model (sim_speed) on every scenario at 0.05-0.5 m/s, both ways",
+    )
+    fit.add_argument("--cache", default=None, help="with --speed-aware: cache the recordings in this folder")
+    fit.set_defaults(func=_lazy("rescue_env.data.fitting:cli_fit"))
+
+
 def _add_data_parsers(sub) -> None:
     """``detect replay``, ``detect fit``, ``record`` and ``demo``."""
     detect = sub.add_parser("detect", help="entrapment detector tools").add_subparsers(
@@ -138,24 +160,7 @@ def _add_data_parsers(sub) -> None:
     replay.set_defaults(func=_lazy("rescue_env.data.replay:cli_replay"))
     add_detect_run_parser(detect, _lazy)
 
-    fit = detect.add_parser("fit", help="record scenarios, fit a model, evaluate it on held-out seeds")
-    fit.add_argument("--seeds", type=COUNT, default=4, help="training seeds per scenario")
-    fit.add_argument("--eval-seeds", type=COUNT, default=4, help="held-out seeds per scenario")
-    fit.add_argument(
-        "--duration",
-        type=POSITIVE,
-        default=None,
-        help="simulated seconds per recording (default: each scenario's)",
-    )
-    fit.add_argument("--out", default="out/fit", help="output folder")
-    fit.add_argument("--json", action="store_true", help="print the result as JSON only")
-    fit.add_argument(
-        "--speed-aware",
-        action="store_true",
-        help="fit the speed-aware model (sim_speed) on every scenario at 0.05-0.5 m/s, both ways",
-    )
-    fit.add_argument("--cache", default=None, help="with --speed-aware: cache the recordings in this folder")
-    fit.set_defaults(func=_lazy("rescue_env.data.fitting:cli_fit"))
+    _add_fit_parser(detect)
 
     record = sub.add_parser("record", help="drive one rover through a scenario and log its sensors")
     record.add_argument(
