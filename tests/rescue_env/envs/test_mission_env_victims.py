@@ -90,7 +90,7 @@ def test_the_same_seed_gives_the_same_two_victim_episode(env):
     np.testing.assert_array_equal(first, _trace(env, 5, 200))
 
 
-@pytest.mark.slow
+# About 10 s (3 rovers) and 15 s (4 rovers) of wall time each on the 2-core machine.
 @pytest.mark.parametrize(("scenario", "num_rovers"), [("high_centered", 3), ("jiggling", 4)])
 def test_the_scripted_team_frees_two_victims(scenario, num_rovers):
     # The settings of bench_robustness.py's "two victims" rows, on their first seed.
