@@ -33,7 +33,8 @@ tests, so all of them count the same way:
 
 The summary's top-level figures are the (first) victim's; ``victims`` has the
 same figures for each victim of the layout, with its rescuer (the rover freed
-with it) and whether it was freed.
+with it) and whether it was freed. The top-level ``rescuer`` is the rover freed
+with the victim too, else the first to answer its SOS.
 
 Times are simulated seconds (``infos["t_s"]`` at the end of the step in which
 the event happened). Nothing here reads wall-clock time, so a record and its
@@ -367,6 +368,12 @@ def summarize(rec: EpisodeRecord, truth_window_s: float = 5.0) -> dict:
     if rec.victim is not None:
         onset_any = first_event(rec, rec.victim, "entrapped")
     per_victim = victim_summaries(rec, victims)
+    # The rover freed with the victim, when there is one: the first to answer may have handed the
+    # rescue back (stuck on its way).
+    freed_with = next(
+        (v["rescuer"] for v in per_victim if main is not None and v["victim"] == main["agent"]), None
+    )
+    rescuer = freed_with if freed_with is not None else rescuer
     events = [
         {"t": round(e["t"], 6), "agent": e["agent"], "event": e["event"]}
         for e in rec.events
