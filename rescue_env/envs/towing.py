@@ -73,6 +73,7 @@ class TowRigs:
                 tension_fraction=peak / line.config.winch_force_limit_n,
                 claw_distance_m=distance,
                 misalignment_rad=misalignment,
+                line_length_m=line.length_m,
             )
         return out
 

@@ -16,10 +16,12 @@ one :class:`RescueAttempts` follows the rescuer's line every control step:
   or ``dock_attempt_max_s`` passed without a latch. After a miss with the claw
   still near, the next attempt begins at once.
 * **a tow stalls** (event ``tow_stalled``) when, latched, the line has pulled at
-  ``tow_stall_tension_fraction`` of the winch's force limit or more while the
-  victim moved less than ``tow_stall_motion_m`` for ``tow_stall_s`` (the timer
-  then starts again), or when the rescuer opens the claw before the victim is
-  freed (it judged the tow hopeless) without a stall counted on that latch.
+  ``tow_stall_tension_fraction`` of the winch's force limit or more while
+  neither the victim moved nor the line paid out ``tow_stall_motion_m`` for
+  ``tow_stall_s`` (the timer then starts again; a slipping drum that still has
+  line to pay out is no stall: at full length the line holds and the rescuer's
+  tyres pull), or when the rescuer opens the claw before the victim is freed
+  (it judged the tow hopeless) without a stall counted on that latch.
 * **the hook switches** to the victim's other tow point (event ``hook_switched``)
   once the line is open after a stalled tow, and after every
   ``dock_attempts_per_hook`` missed dockings on one hook: the mission's docking
@@ -88,6 +90,7 @@ class RescueAttempts:
     _no_progress_s: float = 0.0
     _stall_s: float = 0.0
     _stall_from: np.ndarray | None = None  # the victim's position when the stall timer started
+    _stall_line_m: float = 0.0  # the line paid out then
     _stalled_this_latch: bool = False
     _switch_pending: bool = False
 
@@ -181,11 +184,13 @@ class RescueAttempts:
         if status.tension_fraction < rules.tow_stall_tension_fraction:
             self._stall_s, self._stall_from = 0.0, None
             return
-        if self._stall_from is None:
+        moved = self._stall_from is None or (
+            float(np.hypot(*(victim_xy[:2] - self._stall_from))) >= rules.tow_stall_motion_m
+            or status.line_length_m - self._stall_line_m >= rules.tow_stall_motion_m
+        )
+        if moved:
             self._stall_s, self._stall_from = 0.0, np.array(victim_xy[:2], dtype=float)
-            return
-        if float(np.hypot(*(victim_xy[:2] - self._stall_from))) >= rules.tow_stall_motion_m:
-            self._stall_s, self._stall_from = 0.0, np.array(victim_xy[:2], dtype=float)
+            self._stall_line_m = status.line_length_m
             return
         self._stall_s += dt_s
         if self._stall_s >= rules.tow_stall_s - _EPS_S:

@@ -75,9 +75,9 @@ class MissionRules:
             to the victim's other hook.
         max_dock_attempts: a rescue fails (``docking_failed``) after this many missed dockings.
         tow_stall_s, tow_stall_tension_fraction, tow_stall_motion_m: a latched tow stalls when
-            the line pulls at this fraction of the winch's force limit or more while the victim
-            moves less than ``tow_stall_motion_m`` for ``tow_stall_s``; the next docking goes
-            to the other hook.
+            the line pulls at this fraction of the winch's force limit or more while neither the
+            victim moves nor the line pays out ``tow_stall_motion_m`` for ``tow_stall_s``; the
+            next docking goes to the other hook.
         max_tow_stalls: a rescue fails (``tow_stalled``) after this many stalled tows.
         designated_rescuer: the rover (agent name) that answers every SOS but its own while it
             is free; ``None`` (default) = the nearest free rover that hears the SOS. An SOS of
@@ -112,7 +112,7 @@ class MissionRules:
     dock_attempts_per_hook: int = checked(2, positive_int)
     max_dock_attempts: int = checked(8, positive_int)
     tow_stall_s: float = checked(4.0, positive_float)
-    tow_stall_tension_fraction: float = checked(0.8, float_in(0.0, 1.0), positive_float)
+    tow_stall_tension_fraction: float = checked(0.15, float_in(0.0, 1.0), positive_float)
     tow_stall_motion_m: float = checked(0.05, positive_float)
     max_tow_stalls: int = checked(3, positive_int)
     designated_rescuer: str | None = checked(None, optional(_agent_name))

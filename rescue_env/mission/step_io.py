@@ -30,6 +30,7 @@ class TowStatus:
         tension_fraction: ``tension_n`` over the winch's force limit.
         claw_distance_m, misalignment_rad: the claw's capture geometry to the victim's hook
             after the step (3-D distance, see :mod:`rescue_env.sim.capture`).
+        line_length_m: line paid out (m); it grows while the winch's drum slips.
     """
 
     latched: bool
@@ -39,6 +40,7 @@ class TowStatus:
     tension_fraction: float = 0.0
     claw_distance_m: float = math.inf
     misalignment_rad: float = math.pi
+    line_length_m: float = 0.0
 
 
 @dataclass

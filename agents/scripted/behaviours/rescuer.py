@@ -136,12 +136,13 @@ class RescuerConfig:
     which the claw opens by itself."""
     tow_distance_m: float = checked(4.0, positive_float)
     """Length of the straight tow run; the mission frees the victim long before it ends."""
-    stall_s: float = checked(5.0, positive_float)
+    stall_s: float = checked(6.0, positive_float)
     """A tow stalls when the victim's reported position moved less than ``stall_motion_m`` for
     this long while the line pulled hard (or after the run ended)..."""
-    stall_motion_m: float = checked(0.15, positive_float)
-    stall_tension_fraction: float = checked(0.8, float_in(0.0, 1.0), positive_float)
-    """...at this fraction of the winch's force limit or more (the observation's ``tow_tension``)."""
+    stall_motion_m: float = checked(0.05, positive_float)
+    stall_tension_fraction: float = checked(0.15, float_in(0.0, 1.0), positive_float)
+    """...at this fraction of the winch's force limit or more (the observation's ``tow_tension``),
+    and the line paid out less than ``stall_motion_m`` (a slipping drum with line left is no stall)."""
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -202,6 +203,7 @@ class RescuerPolicy:
         self._dock_closest_m = math.inf
         self._dock_still_s = 0.0
         self._tow_still_from: np.ndarray | None = None
+        self._tow_still_line_m = 0.0
         self._tow_still_s = 0.0
 
     # -- the step ---------------------------------------------------------------------------------
@@ -480,19 +482,21 @@ class RescuerPolicy:
         return action(cmd.throttle, cmd.steer, TOW_HOLD)
 
     def _tow_stalled(self, view: RoverView, run_done: bool, dt_s: float) -> bool:
-        """The victim's reported position has not moved ``stall_motion_m`` for ``stall_s`` while
-        the line pulled at ``stall_tension_fraction`` of the winch limit or the run was over."""
+        """Neither the victim's reported position moved nor the line paid out ``stall_motion_m`` for
+        ``stall_s`` while the line pulled at ``stall_tension_fraction`` of the winch limit or the run
+        was over."""
         cfg = self.config
         pulling = view.tow_tension >= cfg.stall_tension_fraction or run_done
         if not pulling or view.peer_pose is None:
             self._tow_still_from, self._tow_still_s = None, 0.0
             return False
-        victim = view.peer_pose[:2]
+        victim, line = view.peer_pose[:2], view.tow_line_length_m
         if (
             self._tow_still_from is None
             or float(np.hypot(*(victim - self._tow_still_from))) >= cfg.stall_motion_m
+            or line - self._tow_still_line_m >= cfg.stall_motion_m
         ):
-            self._tow_still_from, self._tow_still_s = victim.copy(), 0.0
+            self._tow_still_from, self._tow_still_line_m, self._tow_still_s = victim.copy(), line, 0.0
             return False
         self._tow_still_s += dt_s
         return self._tow_still_s >= cfg.stall_s

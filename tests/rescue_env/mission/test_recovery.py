@@ -18,8 +18,8 @@ def _open(distance_m: float, *events: str) -> dict[str, TowStatus]:
     return {"rover_0": TowStatus(False, 0.0, events, False, 0.0, distance_m, 0.1)}
 
 
-def _latched(fraction: float, *events: str) -> dict[str, TowStatus]:
-    return {"rover_0": TowStatus(True, 60.0 * fraction, events, False, fraction, 0.2, 0.1)}
+def _latched(fraction: float, *events: str, line_m: float = 0.2) -> dict[str, TowStatus]:
+    return {"rover_0": TowStatus(True, 60.0 * fraction, events, False, fraction, 0.2, 0.1, line_m)}
 
 
 def _miss(s) -> list:
@@ -72,10 +72,13 @@ def test_a_tow_that_pulls_at_the_winch_limit_without_moving_the_victim_stalls():
     m = s.mission
     side = m.rescue_for_rescuer(0).side
     s.step(tow=_latched(0.2, "latched"))
-    # A light pull (below the stall fraction) never stalls, however long.
+    # A slack line (below the stall fraction) never stalls, however long.
     assert not [
-        e for _ in range(30) for e in s.step(tow=_latched(0.5)).events["rover_0"] if e == "tow_stalled"
+        e for _ in range(30) for e in s.step(tow=_latched(0.1)).events["rover_0"] if e == "tow_stalled"
     ]
+    # Nor does a slipping drum that pays out line: the rescuer still gets somewhere.
+    for k in range(30):
+        assert Event.TOW_STALLED not in s.step(tow=_latched(1.0, line_m=0.2 + 0.06 * k)).events["rover_0"]
     # At the limit with a victim that moves: no stall either.
     for _ in range(20):
         s.pose[1, 0] += 0.06

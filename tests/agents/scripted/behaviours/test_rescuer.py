@@ -216,8 +216,8 @@ def test_a_stalled_tow_is_released_and_the_rescuer_plans_for_the_hook_the_missio
     pulling = dict(role="rescuer", phase="towing", peer=victim, latched=True, tension=0.95, waypoint=goal)
     out = [rescuer.act(view(pose=(-1.0 - 0.001 * k, 0.0, math.pi), **pulling), DT) for k in range(80)]
     released = [k for k, a in enumerate(out) if a[2] == TOW_RELEASE]
-    # 5 s (stall_s) of a full pull with the victim's report still: the claw opens.
-    assert released and 49 <= released[0] <= 52 and rescuer.stage == "release_stalled"
+    # 6 s (stall_s) of a full pull with the victim's report still: the claw opens.
+    assert released and 59 <= released[0] <= 62 and rescuer.stage == "release_stalled"
     assert all(a[2] != TOW_RELEASE for a in out[: released[0]])
     # Open now, and the mission has moved the rescue to the victim's front hook.
     front_goal = (0.42 + 0.12 + 0.42, 0.0)
@@ -258,19 +258,41 @@ def _mission(scenario: str, seed: int, **config) -> tuple[dict, list[dict], list
 
 
 @pytest.mark.slow
-def test_a_tow_stalled_by_a_weak_winch_is_released_and_re_docked_on_the_other_hook():
-    from rescue_env.sim.tow_line import TowConfig
+def test_a_tow_stalled_on_slippery_ground_is_released_and_re_docked_on_the_other_hook():
+    from rescue_env.mission.world_config import WorldConfig
 
-    # An 8 N winch slips long before the ridge's 15 N: the line pays out, the victim stays put.
-    summary, events, sides = _mission("high_centered", 0, tow=TowConfig(winch_force_limit_n=8.0))
+    # On ground this slippery (friction 0.25) the rescuer's tyres slip at about 12 N while the
+    # victim's belly holds it on the ridge: the line pulls, nothing moves.
+    summary, events, sides = _mission("high_centered", 0, world=WorldConfig(ground_friction=0.25))
     rescuer = [e["event"] for e in events if e["agent"] == "rover_0"]
     stalled = rescuer.index("tow_stalled")
     assert rescuer[stalled:].index("released") < rescuer[stalled:].index("hook_switched")
-    assert rescuer.count("latched") >= 2 and sides[:2] == ["rear", "front"]  # re-docked, other hook
-    assert "freed" not in rescuer
-    # The bound: after max_tow_stalls stalls the mission ends, before the time limit, naming the stage.
+    assert rescuer.count("latched") == 2 and sides == ["rear", "front"]  # re-docked, other hook
+    # Pulled over the ridge from the front, it comes free, and the mission is done.
+    assert rescuer.index("hook_switched") < rescuer.index("freed") and summary["success"]
+
+
+@pytest.mark.slow
+def test_a_winch_that_slips_is_no_stall_while_it_pays_out_line():
+    from rescue_env.sim.tow_line import TowConfig
+
+    # An 8 N winch, below the ridge's 15 N, pays its 3 m out; then the line holds and the tyres pull
+    # the victim free. No stall meanwhile: the line moved.
+    summary, events, _ = _mission("high_centered", 0, tow=TowConfig(winch_force_limit_n=8.0))
+    rescuer = [e["event"] for e in events if e["agent"] == "rover_0"]
+    assert "tow_stalled" not in rescuer[: rescuer.index("freed")]
+    assert summary["time_to_free_s"] is not None
+
+
+@pytest.mark.slow
+def test_the_stall_bound_ends_the_rescue_with_a_stage_named_reason_before_the_time_limit():
+    from rescue_env.mission.rules import MissionRules
+    from rescue_env.mission.world_config import WorldConfig
+
+    world, rules = WorldConfig(ground_friction=0.25), MissionRules(max_tow_stalls=1)
+    summary, _, _ = _mission("high_centered", 0, world=world, rules=rules)
     assert not summary["success"] and not summary["truncated"]
-    assert summary["failure_reason"].startswith("tow_stalled: the tow of rover_1 by rover_0 stalled 3 times")
+    assert summary["failure_reason"].startswith("tow_stalled: the tow of rover_1 by rover_0 stalled 1 times")
 
 
 @pytest.mark.slow
