@@ -46,6 +46,7 @@ class RescueHandovers(Generic[R]):
     role: list[Role]
     heard: list[dict[int, tuple[float, np.ndarray]]]
     rescues: dict[int, R]
+    rescued: set[int]
     _rescue_of: dict[int, R]
     _approach_dist: dict[int, float]
     _collided_t_s: list[float]
@@ -100,6 +101,10 @@ class RescueHandovers(Generic[R]):
         old = self._rescue_of.pop(i, None)
         if old is not None and self.rescues.get(old.victim) is old:
             del self.rescues[old.victim]
+            if self.phase[old.victim] == Phase.RESUMED:
+                # Its victim was freed and released: that rescue is done although its way back was
+                # cut short, else a mission whose only victim is that rover could never finish.
+                self.rescued.add(old.victim)
         old = self.rescues.get(i)
         if old is not None and old.rescuer is not None and self._rescue_of.get(old.rescuer) is old:
             del self._rescue_of[old.rescuer]

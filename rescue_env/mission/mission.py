@@ -271,6 +271,9 @@ class Mission(RescueHandovers[Rescue]):
         for i in range(self.n):
             if self.phase[i] == Phase.ENTRAPPED:
                 return timeout_reason(self.agents[i], Phase.ENTRAPPED, None)
+        for v in sorted(self._victims - self.rescued):
+            # e.g. a yawed ridge the victim drove past: no rescue failed, yet the mission is unfinished
+            return f"victim_not_entrapped: max_cycles reached with {self.agents[v]} free and never rescued"
         return None
 
     # -- one control step -------------------------------------------------------------------------

@@ -114,10 +114,8 @@ def test_named_victims_keep_their_order_and_no_hazard_scenario_has_none():
 class ThreeRovers:
     """rover_0 free at its lane's start; rover_1 and rover_2 parked on their hazards."""
 
-    def __init__(self, rules: MissionRules | None = None) -> None:
-        layout = make_layout(
-            "high_centered", 3, None, np.random.default_rng(0), victims=("rover_1", "rover_2")
-        )
+    def __init__(self, rules: MissionRules | None = None, victims=("rover_1", "rover_2")) -> None:
+        layout = make_layout("high_centered", 3, None, np.random.default_rng(0), victims=victims)
         channel = Channel(ChannelConfig(latency_s=0.0, drop_probability=0.0), np.random.default_rng(1))
         self.mission = Mission(
             layout.agents,
@@ -134,7 +132,7 @@ class ThreeRovers:
         self.pose = np.array([[-6.0, -5.0, 0.0], [-1.5, 0.0, 0.0], [-1.5, 5.0, 0.0]])
         self.t = 0.0
         self.alarm = np.zeros(3, dtype=bool)
-        self.truth = np.array([False, True, True])
+        self.truth = np.array([f"rover_{i}" in victims for i in range(3)])
 
     def step(self, rose=(False, False, False), free=(False, False, False), tow=None, collided=(False,) * 3):
         self.t = round(self.t + DT, 9)
@@ -258,6 +256,42 @@ def test_a_rescuer_stuck_on_its_way_hands_the_rescue_back_and_calls_for_help():
     for _ in range(30):  # 3 s: rover_2 re-sends every 2 s
         sent += s.step().events["rover_2"]
     assert Event.SOS_SENT in sent and m.rescue_for_victim(2).rescuer is None
+
+
+def test_a_rescue_cut_short_by_its_rescuers_own_sos_still_counts_its_victim_as_rescued():
+    # rover_1, the only victim, is freed and released; rover_0 gets stuck on its way back. rover_1's
+    # rescue leaves the books with rover_0's new one, and once that is done the mission is over.
+    s = ThreeRovers(victims=("rover_1",))
+    m = s.mission
+    s.pose[2] = [-6.0, 10.0, 0.0]  # rover_0 is the nearest free rover
+    r = s.step(rose=(False, True, False))
+    assert r.assignments == [("rover_0", "rover_1", "rear")]
+    s.pose[0] = [-2.5, 0.0, 0.0]
+    s.rescue(0, 1)
+    s.truth[0] = True
+    s.alarm[:] = False
+    r = s.step(rose=(True, False, False))
+    assert m.role[0] == Role.VICTIM and m.rescue_for_victim(1) is None and m.rescued == {1}
+    r = s.until(lambda: m.rescue_for_victim(0).rescuer is not None)
+    rescuer = m.rescue_for_victim(0).rescuer
+    s.pose[rescuer] = s.pose[0] + [-1.0, 0.0, 0.0]
+    s.rescue(rescuer, 0)
+    for _ in range(200):
+        s.drive_on((0, rescuer))
+        r = s.step()
+        if r.terminated:
+            break
+    assert r.terminated and r.failure_reason is None and m.rescued == {0, 1}
+
+
+def test_an_unfinished_mission_at_the_time_limit_names_its_stage_even_without_an_open_rescue():
+    s = ThreeRovers(victims=("rover_1",))
+    s.truth[1] = False  # rover_1 drove past its hazard: never entrapped, never rescued
+    for _ in range(5):
+        s.step()
+    assert s.mission.truncation_reason() == (
+        "victim_not_entrapped: max_cycles reached with rover_1 free and never rescued"
+    )
 
 
 def test_the_mission_rejects_victims_that_are_not_its_rovers():
