@@ -24,7 +24,9 @@ def test_demo_with_tiny_settings_writes_every_output(tmp_path, capsys):
     assert code == 1  # 3 s of mission: nothing was rescued
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
-    assert summary["success"] is False and summary["failure_reason"] is None and summary["sim_time_s"] == 3.0
+    assert summary["success"] is False and summary["sim_time_s"] == 3.0
+    # The victim has not reached its hazard yet: the time limit names that stage.
+    assert summary["failure_reason"].startswith("victim_not_entrapped: max_cycles reached with rover_1")
     assert summary["scenario"]["kind"] == "jiggling" and summary["scenario"]["seed"] == 1
     assert summary["detector"]["name"] and summary["rescuer_policy"] == "scripted"
     video = tmp_path / summary["outputs"]["video"]
